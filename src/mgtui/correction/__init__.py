@@ -1,0 +1,1 @@
+"""Fitting correction models to gathered points."""

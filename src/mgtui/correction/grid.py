@@ -1,0 +1,87 @@
+"""Recover the regular grid a set of desired points lies on (from a session or a CSV)."""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from mgtui.core.frames import UserFrame
+from mgtui.errors import MgtuiError
+
+OFF_GRID_TOLERANCE = 0.02
+"""Largest distance of a point from its grid node, as a fraction of the pitch."""
+
+
+class GridLayout(NamedTuple):
+    frame: UserFrame
+    """Origin at node (0, 0) at the mean plane height; x along the grid's columns."""
+    pitch_mm: tuple[float, float]
+    index: np.ndarray
+    """(N, 2) column and row of each point."""
+    shape: tuple[int, int]
+    """(rows, cols)."""
+
+
+def _line(lines, k: int) -> str:
+    return f"line {int(lines[k])}" if lines is not None else f"point {k + 1}"
+
+
+def infer_grid(desired_mm: np.ndarray, lines: np.ndarray | None = None) -> GridLayout:
+    """Find the grid's rotation, pitch and every point's node; refuse anything irregular."""
+    p = np.asarray(desired_mm, dtype=float)
+    if len(p) < 4:
+        raise MgtuiError(f"{len(p)} points cannot make a grid", "a bilinear map needs at least 2 × 2 points")
+    xy = p[:, :2]
+    d2 = ((xy[:, None, :] - xy[None, :, :]) ** 2).sum(-1)
+    np.fill_diagonal(d2, np.inf)
+    nn = d2.argmin(axis=1)
+    vec = xy[nn] - xy
+    if np.min(np.linalg.norm(vec, axis=1)) < 1e-6:
+        k = int(np.argmin(np.linalg.norm(vec, axis=1)))
+        raise MgtuiError(f"{_line(lines, k)} and {_line(lines, int(nn[k]))} have the same desired point",
+                         "remove the duplicate")
+    angle4 = np.arctan2(vec[:, 1], vec[:, 0]) * 4.0
+    theta = math.atan2(np.sin(angle4).mean(), np.cos(angle4).mean()) / 4.0
+    c, s = math.cos(theta), math.sin(theta)
+    g = np.stack([c * xy[:, 0] + s * xy[:, 1], -s * xy[:, 0] + c * xy[:, 1]], axis=1)
+    along = np.abs(vec @ np.array([c, s]))
+    across = np.abs(vec @ np.array([-s, c]))
+    pitch = []
+    for axis, lengths in enumerate((along, across)):
+        steps = lengths[lengths > 0.5 * np.linalg.norm(vec, axis=1)]
+        if len(steps) == 0:
+            steps = np.linalg.norm(vec, axis=1)
+        pitch.append(float(np.median(steps)))
+    lo = g.min(axis=0)
+    idx_f = (g - lo) / np.array(pitch)
+    idx = np.rint(idx_f).astype(int)
+    for axis in range(2):  # refine pitch and origin on the whole span, then re-index
+        if idx[:, axis].max() > 0:
+            pitch[axis], lo[axis] = (float(v) for v in np.polyfit(idx[:, axis], g[:, axis], 1))
+    idx_f = (g - lo) / np.array(pitch)
+    idx = np.rint(idx_f).astype(int)
+    off = np.linalg.norm((idx_f - idx) * np.array(pitch), axis=1)
+    worst = int(np.argmax(off))
+    if off[worst] > OFF_GRID_TOLERANCE * min(pitch):
+        raise MgtuiError(f"{_line(lines, worst)}: desired point is {off[worst]:.3f} mm off the regular grid "
+                         f"(pitch {pitch[0]:.3f} × {pitch[1]:.3f} mm)",
+                         "bilinear needs points on a regular grid; check that row")
+    cols, rows = idx.max(axis=0) + 1
+    seen: dict[tuple[int, int], int] = {}
+    for k, (i, j) in enumerate(idx):
+        if (i, j) in seen:
+            raise MgtuiError(f"{_line(lines, k)} and {_line(lines, seen[(i, j)])} fall on the same grid node",
+                             "remove the duplicate")
+        seen[(int(i), int(j))] = k
+    if len(seen) != rows * cols:
+        missing = [(i, j) for j in range(rows) for i in range(cols) if (i, j) not in seen]
+        raise MgtuiError(f"the grid is incomplete: {len(missing)} of {rows * cols} nodes missing "
+                         f"(first: column {missing[0][0]}, row {missing[0][1]})",
+                         "gather the missing points, or fit the complete part only")
+    if cols < 2 or rows < 2:
+        raise MgtuiError(f"the points form a {cols} × {rows} line, not a grid", "a bilinear map needs 2 × 2 or more")
+    origin_xy = lo[0] * np.array([c, s]) + lo[1] * np.array([-s, c])
+    frame = UserFrame((float(origin_xy[0]), float(origin_xy[1]), float(p[:, 2].mean())), math.degrees(theta))
+    return GridLayout(frame, (pitch[0], pitch[1]), idx, (int(rows), int(cols)))

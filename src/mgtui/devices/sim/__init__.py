@@ -1,0 +1,51 @@
+"""The built-in simulated cell: an MG400 with a hidden error model, a board and a probe.
+
+`SimCell.create(seed)` gives a reproducible robot and board placement. `truth` methods
+exist for benches and tests; procedures only see the `Robot` and `DotProbe` protocols.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mgtui.core.kinematics import Pose
+from mgtui.devices.sim.board import BoardSpec, SimBoard, SimProbe
+from mgtui.devices.sim.robot import SimFaults, SimRobot
+from mgtui.devices.sim.robot_model import RobotErrorModel
+
+__all__ = ["BoardSpec", "SimBoard", "SimCell", "SimFaults", "SimProbe", "SimRobot", "RobotErrorModel"]
+
+
+class SimCell:
+    """Robot, board and probe wired together, all drawn from one seed."""
+
+    def __init__(self, robot: SimRobot, board: SimBoard, probe: SimProbe, rng: np.random.Generator) -> None:
+        self.robot = robot
+        self.board = board
+        self.probe = probe
+        self._rng = rng
+
+    @classmethod
+    def create(cls, seed: int = 0, spec: BoardSpec = BoardSpec(), faults: SimFaults | None = None,
+               run: int = 0) -> "SimCell":
+        """Same `seed`: same robot and board placement; `run` varies only the random noise."""
+        robot = SimRobot(RobotErrorModel.from_seed(seed), np.random.default_rng([seed, 2, run]), faults)
+        board = SimBoard.placed(spec, np.random.default_rng([seed, 3]))
+        probe = SimProbe(robot, board, np.random.default_rng([seed, 4, run]))
+        return cls(robot, board, probe, np.random.default_rng([seed, 5, run]))
+
+    def move_board(self, shift_mm=(0.0, 0.0), rotate_deg: float = 0.0) -> None:
+        """The technician slides (and turns) the board between gathering and test."""
+        self.board = self.board.moved(shift_mm, rotate_deg)
+        self.probe.board = self.board
+
+    def jog_over_dot(self, col: int, row: int, z_mm: float, r_deg: float = 0.0) -> Pose:
+        """What a technician does with the pendant: bring the camera roughly over a dot.
+
+        Returns the pose they would teach, within about a millimetre of the dot by eye.
+        """
+        dot = self.board.dot_mm(col, row)
+        x, y = dot[:2] + self._rng.uniform(-1.0, 1.0, 2)
+        pose = Pose(float(x), float(y), z_mm, r_deg)
+        self.robot.move_to(pose)
+        return pose

@@ -1,0 +1,110 @@
+"""A simulated MG400 behind the `Robot` protocol: nominal controller, hidden true arm, faults."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from mgtui.core import kinematics as kin
+from mgtui.core.kinematics import Pose, Tool
+from mgtui.devices.sim.robot_model import RobotErrorModel
+from mgtui.errors import LinkLost, RobotAlarm
+
+
+@dataclass
+class SimFaults:
+    """Hardware failures the simulator reproduces on purpose."""
+
+    alarm_after_moves: int | None = None
+    """Raise a collision alarm (id 112) on this move number (1-based)."""
+    link_drop_after_moves: int | None = None
+    """Drop the link on this move number; every later call raises LinkLost."""
+
+
+class SimRobot:
+    """The controller computes joints with the nominal model; the arm lands where its truth says."""
+
+    def __init__(self, model: RobotErrorModel, rng: np.random.Generator,
+                 faults: SimFaults | None = None, name: str = "simulated MG400") -> None:
+        self.name = name
+        self.model = model
+        self.faults = faults or SimFaults()
+        self._rng = rng
+        self._tool = Tool()
+        self._q_cmd = np.array([0.0, 30.0, 30.0, 0.0])
+        self._backlash_side = np.zeros(3)
+        self._scatter_unit = rng.standard_normal(3)
+        self._moves = 0
+        self._alarm: RobotAlarm | None = None
+        self._link_up = True
+
+    # --- Robot protocol -------------------------------------------------------------
+    def move_to(self, pose: Pose) -> None:
+        self._check_link()
+        if self._alarm is not None:
+            raise self._alarm
+        try:
+            q = kin.inverse(np.array(pose, dtype=float), tool=self._tool)
+        except kin.Unreachable as exc:
+            raise self._raise_alarm(17, "inverse kinematics error, no solution", exc.what) from None
+        self._moves += 1
+        if self.faults.link_drop_after_moves == self._moves:
+            self._link_up = False
+            self._check_link()
+        if self.faults.alarm_after_moves == self._moves:
+            raise self._raise_alarm(112, "collision detected", "the arm stopped mid-move")
+        dq = q[:3] - self._q_cmd[:3]
+        moving = np.abs(dq) > 1e-9
+        self._backlash_side[moving] = np.sign(dq[moving])
+        move_mm = float(np.linalg.norm(kin.forward(q)[:3] - kin.forward(self._q_cmd)[:3]))
+        keep = self.model.scatter_keep(move_mm)
+        self._scatter_unit = keep * self._scatter_unit + math.sqrt(1.0 - keep * keep) * self._rng.standard_normal(3)
+        self._q_cmd = q
+
+    def pose(self) -> Pose:
+        self._check_link()
+        return Pose(*(float(v) for v in kin.forward(self._q_cmd, tool=self._tool)))
+
+    def joints(self) -> tuple[float, float, float, float]:
+        self._check_link()
+        return tuple(float(v) for v in self._q_cmd)
+
+    def set_tool(self, tool: Tool) -> None:
+        self._check_link()
+        self._tool = tool
+
+    def close(self) -> None:
+        self._link_up = False
+
+    # --- operator actions -------------------------------------------------------------
+    def clear_alarm(self) -> None:
+        """What ClearError() does on the real controller."""
+        self._check_link()
+        self._alarm = None
+
+    def reconnect(self) -> None:
+        self._link_up = True
+        self.faults.link_drop_after_moves = None
+
+    # --- hidden truth (simulator only; procedures never call these) -----------------
+    def true_tcp_mm(self) -> np.ndarray:
+        """Where the TCP really is, in the base frame."""
+        m = self.model
+        q = self._q_cmd + np.array(m.joint_offsets_deg)
+        q[:3] += 0.5 * np.array(m.backlash_deg) * self._backlash_side
+        p = kin.forward(q, geometry=m.geometry, tool=self._tool)[:3]
+        flange = kin.forward(q, geometry=m.geometry)[:2]
+        reach = float(np.hypot(*flange))
+        return p + m.sag_offset_mm(reach) + m.scatter_sigma_mm(reach) * self._scatter_unit
+
+    # --- internals ----------------------------------------------------------------------
+    def _check_link(self) -> None:
+        if not self._link_up:
+            raise LinkLost(f"{self.name}: link dropped",
+                           "check the cable and the controller, reconnect, then resume the session")
+
+    def _raise_alarm(self, alarm_id: int, meaning: str, detail: str) -> RobotAlarm:
+        self._alarm = RobotAlarm(self.name, alarm_id, f"{meaning} ({detail})")
+        return self._alarm

@@ -1,0 +1,71 @@
+"""Board frame from two aligned dots: centre the camera on each, build the two-point frame."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+
+from mgtui.core.frames import UserFrame, two_point_frame
+from mgtui.core.kinematics import Pose
+from mgtui.devices.protocols import DotProbe, Robot
+from mgtui.procedures.common import CentringSettings, ProgressFn, centre_on_dot, no_progress, Progress
+from mgtui.storage.session import Session
+
+RETREAT_MM = 15.0
+
+
+def frame_record(session: Session, phase: str) -> dict | None:
+    found = session.records("frame", phase=phase)
+    return found[-1] if found else None
+
+
+def frame_from_record(rec: dict) -> UserFrame:
+    return two_point_frame(rec["origin_mm"], rec["x_point_mm"])
+
+
+def teach_frame(robot: Robot, probe: DotProbe, session: Session, phase: str,
+                origin_guess: Pose, x_guess: Pose | None, dots: tuple[tuple[int, int], tuple[int, int] | None],
+                settings: CentringSettings, approaches: int = 3,
+                cancel: threading.Event | None = None, progress: ProgressFn = no_progress) -> dict:
+    """Centre on the origin dot and on the x-axis dot, each from `approaches` fresh approaches.
+
+    Averaging several approaches keeps one landing's scatter out of the whole frame (the
+    thesis taught each point once). The origin also fixes the reference height. With no
+    x-axis dot (a board only slid) just the origin is taught.
+    """
+    steps = approaches * (1 if x_guess is None else 2)
+    origin, height_ref = _centre_averaged(robot, probe, session, phase, dots[0], origin_guess, None,
+                                          settings, approaches, cancel, progress, (0, steps))
+    x_point, angle = None, None
+    if x_guess is not None:
+        x_point, _ = _centre_averaged(robot, probe, session, phase, dots[1], x_guess, height_ref,
+                                      settings, approaches, cancel, progress, (approaches, steps))
+        x_point = list(x_point)
+        angle = two_point_frame(origin, x_point).angle_deg
+    return session.append({
+        "type": "frame", "phase": phase, "dots": [list(d) if d is not None else None for d in dots],
+        "origin_mm": list(origin), "x_point_mm": x_point, "angle_deg": angle,
+        "r_deg": origin_guess.r_deg, "height_ref_mm": height_ref,
+    })
+
+
+def _centre_averaged(robot, probe, session, phase, dot, guess: Pose, height_ref, settings,
+                     approaches, cancel, progress, steps):
+    start = np.array([guess.x_mm, guess.y_mm, guess.z_mm])
+    estimates, heights = [], []
+    for k in range(approaches):
+        if k:
+            up = estimates[-1] + np.array([0.0, 0.0, RETREAT_MM])
+            robot.move_to(Pose(float(up[0]), float(up[1]), float(up[2]), guess.r_deg))
+        c = centre_on_dot(robot, probe, estimates[-1] if estimates else start, guess.r_deg, settings,
+                          height_ref, cancel, max_first_offset_mm=float("inf") if k == 0 else settings.max_step_mm)
+        for n, it in enumerate(c.iterations, start=1):
+            session.append({"type": "iteration", "phase": f"{phase}:frame", "dot": list(dot), "approach": k,
+                            "n": n, "commanded_mm": list(it.commanded_mm), "displacement_mm": list(it.displacement_mm)})
+        estimates.append(np.array(c.commanded_mm))
+        heights.append(c.height_mm)
+        progress(Progress(steps[0] + k + 1, steps[1], f"frame dot {tuple(dot)}: approach {k + 1} "
+                          f"of {approaches}, residual {np.linalg.norm(c.residual_mm):.3f} mm"))
+    mean = np.mean(estimates, axis=0)
+    return tuple(float(v) for v in mean), float(np.mean(heights))

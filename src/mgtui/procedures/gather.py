@@ -1,0 +1,85 @@
+"""Grid gathering (thesis §4.3.4): centre on every dot of the board, record what it took."""
+
+from __future__ import annotations
+
+import threading
+from typing import NamedTuple
+
+import numpy as np
+
+from mgtui.core import kinematics as kin
+from mgtui.devices.protocols import DotProbe, Robot
+from mgtui.procedures.common import Eta, ProgressFn, centre_on_dot, check_cancel, no_progress
+from mgtui.procedures.frame import frame_from_record, frame_record
+from mgtui.procedures.settings import GatherSettings
+from mgtui.errors import ProcedureError
+from mgtui.storage.session import Session
+
+PHASE = "train"
+
+
+class GatherSummary(NamedTuple):
+    points: int
+    """Points in the session after this run."""
+    gathered_now: int
+    moves_mean: float
+    not_converged: int
+
+
+def serpentine(cols: int, rows: int) -> list[tuple[int, int]]:
+    """Row by row, alternating direction, so each move is one pitch long."""
+    order = []
+    for row in range(rows):
+        cs = range(cols) if row % 2 == 0 else range(cols - 1, -1, -1)
+        order.extend((c, row) for c in cs)
+    return order
+
+
+def gather_grid(robot: Robot, probe: DotProbe, session: Session, cancel: threading.Event | None = None,
+                progress: ProgressFn = no_progress) -> GatherSummary:
+    """Gather every dot not yet in the session; a resumed session carries on where it stopped."""
+    s = GatherSettings.from_manifest(session.manifest)
+    rec = frame_record(session, PHASE)
+    if rec is None:
+        raise ProcedureError("the session has no board frame yet", "teach the frame first (two dots)")
+    frame = frame_from_record(rec)
+    tool = s.tool
+    robot.set_tool(tool)
+    done = {tuple(p["dot"]): np.array(p["commanded_mm"]) - np.array(p["desired_mm"])
+            for p in session.records("point", phase=PHASE)}
+    order = serpentine(s.cols, s.rows)
+    eta = Eta(len(order), len(done))
+    centring = s.centring
+    moves, failed = [], 0
+    for dot in order:
+        if dot in done:
+            continue
+        check_cancel(cancel)
+        desired = frame.to_base(np.array([dot[0] * s.pitch_mm, dot[1] * s.pitch_mm, 0.0]))
+        start = desired + _predicted_correction(done, dot)
+        c = centre_on_dot(robot, probe, start, rec["r_deg"], centring, rec["height_ref_mm"], cancel,
+                          max_first_offset_mm=s.pitch_mm / 3.0)
+        for n, it in enumerate(c.iterations, start=1):
+            session.append({"type": "iteration", "phase": PHASE, "dot": list(dot), "n": n,
+                            "commanded_mm": list(it.commanded_mm), "displacement_mm": list(it.displacement_mm)})
+        joints = kin.inverse(np.array([*c.commanded_mm, rec["r_deg"]]), tool=tool, limits=None)
+        session.append({
+            "type": "point", "phase": PHASE, "dot": list(dot), "desired_mm": desired.tolist(),
+            "commanded_mm": list(c.commanded_mm), "last_sent_mm": list(c.last_sent_mm),
+            "residual_mm": list(c.residual_mm), "joints_deg": joints.tolist(),
+            "moves": len(c.iterations), "converged": c.converged,
+        })
+        done[dot] = np.array(c.commanded_mm) - desired
+        moves.append(len(c.iterations))
+        failed += not c.converged
+        progress(eta.report(len(done), f"dot {dot}: {len(c.iterations)} moves, residual "
+                            f"{np.linalg.norm(c.residual_mm):.3f} mm{'' if c.converged else ' (not converged)'}"))
+    return GatherSummary(len(done), len(moves), float(np.mean(moves)) if moves else 0.0, failed)
+
+
+def _predicted_correction(done: dict, dot: tuple[int, int]) -> np.ndarray:
+    """The correction of the nearest gathered dot: a first move within a fraction of a mm."""
+    if not done:
+        return np.zeros(3)
+    nearest = min(done, key=lambda d: (d[0] - dot[0]) ** 2 + (d[1] - dot[1]) ** 2)
+    return done[nearest]

@@ -1,0 +1,57 @@
+"""Gathering settings as the session manifest stores them."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+from mgtui.core.kinematics import Tool
+from mgtui.procedures.common import CentringSettings
+from mgtui.errors import FileFormatError
+
+
+@dataclass(frozen=True)
+class GatherSettings:
+    """What a gathering needs to know; stored under [gather] in manifest.toml."""
+
+    cols: int = 26
+    rows: int = 11
+    pitch_mm: float = 15.0
+    threshold_mm: float = 0.02
+    max_moves: int = 6
+    max_step_mm: float = 5.0
+    approach_mm: float = 0.5
+    tool_x_mm: float = 59.45
+    tool_y_mm: float = 4.905
+    tool_z_mm: float = 0.0
+    frame_approaches: int = 3
+    plane_z_mm: float = -20.0
+    """Height the frame is taught at (the simulated technician jogs there)."""
+    r_deg: float = 0.0
+    """Tool orientation kept over the whole board (thesis: constant)."""
+
+    @property
+    def centring(self) -> CentringSettings:
+        return CentringSettings(self.threshold_mm, self.max_moves, self.max_step_mm, self.approach_mm)
+
+    @property
+    def tool(self) -> Tool:
+        return Tool(self.tool_x_mm, self.tool_y_mm, self.tool_z_mm)
+
+    def to_manifest(self) -> dict:
+        return {"gather": asdict(self)}
+
+    @classmethod
+    def from_manifest(cls, manifest: dict) -> "GatherSettings":
+        section = manifest.get("gather")
+        if not isinstance(section, dict):
+            raise FileFormatError("manifest.toml", "gather", "missing table")
+        values = {}
+        for name, f in cls.__dataclass_fields__.items():
+            if name not in section:
+                raise FileFormatError("manifest.toml", f"gather.{name}", "missing")
+            kind = int if f.type == "int" else float
+            v = section[name]
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or (kind is int and not isinstance(v, int)):
+                raise FileFormatError("manifest.toml", f"gather.{name}", f"expected a number, found {v!r}")
+            values[name] = kind(v)
+        return cls(**values)

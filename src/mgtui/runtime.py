@@ -1,0 +1,124 @@
+"""What pallet programs import: load a profile and correct points. numpy only.
+
+    from mgtui.runtime import load_profile
+    profile = load_profile("profiles/cell-a.toml")
+    x, y, z = profile.correct(300.0, 20.0, -20.0)          # desired TCP → command to send
+    pallet = profile.frame(taught_origin, taught_x_point)  # a board or pallet frame
+    slid = profile.translated_frame(taught_origin)         # the board slid, axes unchanged
+    x, y, z = pallet.correct(30.0, 15.0, 0.0)               # pallet coords → base command
+
+All coordinates are millimetres; `correct` takes desired TCP positions in the robot base
+frame (or, on a frame, in that frame) and returns base-frame coordinates to send with
+User 0 and the profile's tool. Points outside the mapped area raise `OutsideMappedArea`
+(a ValueError) unless `extrapolate=True` is passed.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from mgtui.core.bilinear import BilinearGrid
+from mgtui.core.frames import UserFrame, two_point_frame
+from mgtui.core.inverse import invert
+from mgtui.errors import OutsideMappedArea
+from mgtui.storage.profile_format import read_profile
+
+__all__ = ["FrameCorrection", "OutsideMappedArea", "Profile", "load_profile"]
+
+class Profile:
+    """A correction profile: the model plus what was gathered to make it."""
+
+    def __init__(self, meta: dict, model: BilinearGrid, path: Path | None = None) -> None:
+        self.meta = meta
+        """The profile file's tables (profile, gathered, frames, statistics, ...)."""
+        self.model = model
+        self.path = path
+
+    @property
+    def name(self) -> str:
+        return self.meta["profile"]["name"]
+
+    @property
+    def method(self) -> str:
+        return self.meta["profile"]["method"]
+
+    def correct(self, x: float, y: float, z: float, *, extrapolate: bool = False) -> tuple[float, float, float]:
+        """Desired TCP position (base frame, mm) → coordinates to send."""
+        e = self.model.evaluate_one(float(x), float(y), float(z), extrapolate)
+        return (x + e[0], y + e[1], z + e[2])
+
+    def correct_many(self, points, *, extrapolate: bool = False) -> np.ndarray:
+        """(N, 3) desired positions → (N, 3) commands."""
+        p = np.asarray(points, dtype=float).reshape(-1, 3)
+        return p + self.model.evaluate(p, extrapolate)
+
+    def landing(self, commands, *, extrapolate: bool = False, scheme: str = "fixed-point") -> np.ndarray:
+        """Inverse of `correct_many`: where in the map's terms each command really lands."""
+        result = invert(lambda p: self.correct_many(p, extrapolate=extrapolate), commands, scheme)
+        return result.points_mm
+
+    @property
+    def gathering_frame(self) -> UserFrame:
+        """The frame the points were gathered in (origin and axes of the board at the time)."""
+        t = self.meta["frames"]["train"]
+        return UserFrame(tuple(t["origin_mm"]), t["angle_deg"])
+
+    def frame(self, origin_mm, x_point_mm, *, inverse: str = "fixed-point",
+              extrapolate: bool = False) -> "FrameCorrection":
+        """A board or pallet frame taught by two points (commands read off the pendant).
+
+        Iterative counter-correction (thesis §4.6.2): both taught points are inverted through
+        the correction — where they really are in the map's terms — and the frame is rebuilt
+        from those, so the origin stays exactly where it was taught and the axes turn back to
+        where the board really lies. Right for any rotation and translation.
+        """
+        taught = two_point_frame(origin_mm, x_point_mm)
+        o, xp = self.landing(np.array([origin_mm, x_point_mm], dtype=float), extrapolate=extrapolate,
+                             scheme=inverse)
+        return FrameCorrection(self, taught, two_point_frame(o, xp), np.zeros(3), extrapolate)
+
+    def translated_frame(self, origin_mm, *, extrapolate: bool = False) -> "FrameCorrection":
+        """The gathering frame slid to a new taught origin, axes unchanged (thesis §4.6.1).
+
+        The fixed-offset counter-correction: the correction the origin would get is
+        subtracted everywhere, so the taught origin is sent unchanged.
+        """
+        g = self.gathering_frame
+        taught = UserFrame(tuple(float(v) for v in origin_mm), g.angle_deg)
+        o = np.asarray(origin_mm, dtype=float)
+        offset = o - np.array(self.correct(*o, extrapolate=extrapolate))
+        return FrameCorrection(self, taught, taught, offset, extrapolate)
+
+
+class FrameCorrection:
+    """Corrects points given in a taught frame; returns base-frame commands."""
+
+    def __init__(self, profile: Profile, taught: UserFrame, frame: UserFrame, offset_mm: np.ndarray,
+                 extrapolate: bool) -> None:
+        self.profile = profile
+        self.taught = taught
+        """The frame as taught: where an uncorrected program would put its points."""
+        self.frame = frame
+        """The frame in the map's terms (after counter-correction)."""
+        self.offset_mm = offset_mm
+        self.extrapolate = extrapolate
+        T = frame.T_base_frame
+        self._R = T[:3, :3]
+        self._t = T[:3, 3]
+
+    def correct(self, x: float, y: float, z: float) -> tuple[float, float, float]:
+        p = self._R @ np.array([x, y, z], dtype=float) + self._t
+        c = self.profile.correct(*p, extrapolate=self.extrapolate)
+        return (float(c[0] + self.offset_mm[0]), float(c[1] + self.offset_mm[1]), float(c[2] + self.offset_mm[2]))
+
+    def correct_many(self, points_frame) -> np.ndarray:
+        p = np.asarray(points_frame, dtype=float).reshape(-1, 3) @ self._R.T + self._t
+        return self.profile.correct_many(p, extrapolate=self.extrapolate) + self.offset_mm
+
+
+def load_profile(path: str | Path) -> Profile:
+    """Read and verify a profile file; raises FileFormatError naming the file and field."""
+    meta, model = read_profile(path)
+    return Profile(meta, model, Path(path))

@@ -1,0 +1,1 @@
+"""Files: session journals, profiles and points CSV. The profile reader is numpy-only."""

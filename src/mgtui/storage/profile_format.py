@@ -1,0 +1,121 @@
+"""Reading and checking profile files (`profiles/<name>.toml`). numpy and the stdlib only:
+`mgtui.runtime` loads profiles through this module. The format is in docs/formats.md."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import tomllib
+from pathlib import Path
+
+import numpy as np
+
+from mgtui.core.bilinear import BilinearGrid
+from mgtui.core.frames import UserFrame
+from mgtui.errors import FileFormatError
+
+FORMAT = "mgtui-profile"
+SCHEMA = 1
+METHODS = ("bilinear",)
+
+
+def checksum(doc: dict) -> str:
+    """sha256 over the canonical JSON of everything except profile.checksum."""
+    body = {k: v for k, v in doc.items()}
+    body["profile"] = {k: v for k, v in doc.get("profile", {}).items() if k != "checksum"}
+    blob = json.dumps(body, sort_keys=True, separators=(",", ":"), ensure_ascii=False)
+    return "sha256:" + hashlib.sha256(blob.encode()).hexdigest()
+
+
+def read_profile(path: str | Path) -> tuple[dict, BilinearGrid]:
+    """Parse, verify and decode a profile; every problem names the file and the field."""
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise FileFormatError(path, "(file)", f"cannot be read: {exc.strerror}", "check the path") from None
+    try:
+        doc = tomllib.loads(raw.decode("utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise FileFormatError(path, "(file)", f"not valid TOML: {exc}") from None
+    f = _Fields(path, doc)
+    if f.get("profile.format", str) != FORMAT:
+        raise FileFormatError(path, "profile.format", f"expected {FORMAT!r}, found {doc['profile']['format']!r}")
+    schema = f.get("profile.schema", int)
+    if schema != SCHEMA:
+        raise FileFormatError(path, "profile.schema", f"this mgtui reads schema {SCHEMA}, found {schema}",
+                              "use the mgtui version that wrote the profile, or re-export it")
+    stored = f.get("profile.checksum", str)
+    if stored != checksum(doc):
+        raise FileFormatError(path, "profile.checksum", "does not match the content: the file was edited or damaged",
+                              "re-export the profile with `mgtui fit`; never edit a profile by hand")
+    method = f.get("profile.method", str)
+    if method not in METHODS:
+        raise FileFormatError(path, "profile.method", f"unknown method {method!r} (this mgtui knows {', '.join(METHODS)})")
+    f.floats("frames.train.origin_mm", 3)
+    f.number("frames.train.angle_deg")
+    return doc, _bilinear(f)
+
+
+def _bilinear(f: "_Fields") -> BilinearGrid:
+    if f.get("model.kind", str) != "bilinear":
+        raise FileFormatError(f.path, "model.kind", "does not match profile.method 'bilinear'")
+    origin = f.floats("model.grid_origin_mm", 3)
+    angle = f.number("model.grid_angle_deg")
+    pitch = f.floats("model.pitch_mm", 2)
+    if min(pitch) <= 0:
+        raise FileFormatError(f.path, "model.pitch_mm", f"must be positive, found {pitch}")
+    shape = f.get("model.shape", list)
+    if len(shape) != 2 or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 2 for v in shape):
+        raise FileFormatError(f.path, "model.shape", f"expected [rows, cols] with each ≥ 2, found {shape!r}")
+    rows, cols = shape
+    values = f.matrix("model.corrections_mm", rows * cols, 3)
+    band = f.number("model.height_band_mm")
+    if band <= 0:
+        raise FileFormatError(f.path, "model.height_band_mm", f"must be positive, found {band}")
+    return BilinearGrid(UserFrame(tuple(origin), angle), tuple(pitch), values.reshape(rows, cols, 3), band)
+
+
+class _Fields:
+    """Typed access to dotted keys, raising FileFormatError with the key's name."""
+
+    def __init__(self, path: Path, doc: dict) -> None:
+        self.path = path
+        self.doc = doc
+
+    def get(self, key: str, kind: type):
+        node = self.doc
+        for part in key.split("."):
+            if not isinstance(node, dict) or part not in node:
+                raise FileFormatError(self.path, key, "missing")
+            node = node[part]
+        if kind is int and isinstance(node, bool) or not isinstance(node, kind):
+            wanted = "number" if isinstance(kind, tuple) else kind.__name__
+            raise FileFormatError(self.path, key, f"expected {wanted}, found {type(node).__name__} {node!r}")
+        return node
+
+    def number(self, key: str) -> float:
+        node = self.get(key, (int, float))  # type: ignore[arg-type]
+        if isinstance(node, bool) or not math.isfinite(node):
+            raise FileFormatError(self.path, key, f"expected a finite number, found {node!r}")
+        return float(node)
+
+    def floats(self, key: str, n: int) -> list[float]:
+        node = self.get(key, list)
+        if len(node) != n or not all(_finite(v) for v in node):
+            raise FileFormatError(self.path, key, f"expected {n} finite numbers, found {node!r}")
+        return [float(v) for v in node]
+
+    def matrix(self, key: str, rows: int, cols: int) -> np.ndarray:
+        node = self.get(key, list)
+        if len(node) != rows:
+            raise FileFormatError(self.path, key, f"expected {rows} rows, found {len(node)}")
+        for k, row in enumerate(node):
+            if not isinstance(row, list) or len(row) != cols or not all(_finite(v) for v in row):
+                raise FileFormatError(self.path, f"{key}[{k}]", f"expected {cols} finite numbers, found {row!r}")
+        return np.array(node, dtype=float)
+
+
+def _finite(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)

@@ -114,7 +114,7 @@ def summarise(runs: list[dict]) -> dict:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="print one JSON line instead of indented JSON")
-    ap.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2, 3, 4],
+    ap.add_argument("--seeds", type=int, nargs="+", default=list(range(10)),
                     help="simulated robots to run (each seed is one robot and board placement)")
     args = ap.parse_args()
     runs = []

@@ -28,8 +28,13 @@ def _line(lines, k: int) -> str:
     return f"line {int(lines[k])}" if lines is not None else f"point {k + 1}"
 
 
-def infer_grid(desired_mm: np.ndarray, lines: np.ndarray | None = None) -> GridLayout:
-    """Find the grid's rotation, pitch and every point's node; refuse anything irregular."""
+def infer_grid(desired_mm: np.ndarray, lines: np.ndarray | None = None,
+               axis_hint_deg: float | None = None) -> GridLayout:
+    """Find the grid's rotation, pitch and every point's node; refuse anything irregular.
+
+    The grid's x axis is the one of its four directions nearest `axis_hint_deg` (the
+    gathering frame's x axis), so columns and rows keep their meaning.
+    """
     p = np.asarray(desired_mm, dtype=float)
     if len(p) < 4:
         raise MgtuiError(f"{len(p)} points cannot make a grid", "a bilinear map needs at least 2 × 2 points")
@@ -44,6 +49,9 @@ def infer_grid(desired_mm: np.ndarray, lines: np.ndarray | None = None) -> GridL
                          "remove the duplicate")
     angle4 = np.arctan2(vec[:, 1], vec[:, 0]) * 4.0
     theta = math.atan2(np.sin(angle4).mean(), np.cos(angle4).mean()) / 4.0
+    if axis_hint_deg is not None:
+        hint = math.radians(axis_hint_deg)
+        theta += (math.pi / 2) * round((hint - theta) / (math.pi / 2))
     c, s = math.cos(theta), math.sin(theta)
     g = np.stack([c * xy[:, 0] + s * xy[:, 1], -s * xy[:, 0] + c * xy[:, 1]], axis=1)
     along = np.abs(vec @ np.array([c, s]))

@@ -58,7 +58,7 @@ class CentringSettings:
     max_moves: int = 6
     max_step_mm: float = 5.0
     """A larger measured displacement means the wrong dot, a moved board, or a bad frame."""
-    approach_mm: float = 0.5
+    approach_mm: float = 0.3
     """Every landing comes from this far along (−x, −y, +z), so each joint takes up its
     backlash the same way every time (ISO 9283's unidirectional approach); 0 disables."""
 

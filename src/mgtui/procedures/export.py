@@ -51,7 +51,7 @@ def export_profile(source: str | Path, out: str | Path, method: str = "bilinear"
         first, second = points.desired_mm[0], points.desired_mm[1]
         frames["train"] = {"origin_mm": first.tolist(), "x_point_mm": second.tolist(),
                            "angle_deg": two_point_frame(first, second, min_separation_mm=0.0).angle_deg}
-    grid = fit_bilinear(points, height_band_mm)
+    grid = fit_bilinear(points, height_band_mm, frames["train"]["angle_deg"])
     statistics["position_error"] = error_table(points.corrections_mm).as_dict()
     statistics["largest_correction_mm"] = float(np.max(np.linalg.norm(points.corrections_mm, axis=1)))
     rows, cols = grid.shape

@@ -12,7 +12,7 @@ from mgtui.devices.protocols import DotProbe, Robot
 from mgtui.procedures.common import CentringSettings, ProgressFn, centre_on_dot, no_progress, Progress
 from mgtui.storage.session import Session
 
-RETREAT_MM = 15.0
+RETREAT_MM = 30.0
 
 
 def frame_record(session: Session, phase: str) -> dict | None:

@@ -72,7 +72,7 @@ def gather_grid(robot: Robot, probe: DotProbe, session: Session, cancel: threadi
         done[dot] = np.array(c.commanded_mm) - desired
         moves.append(len(c.iterations))
         failed += not c.converged
-        progress(eta.report(len(done), f"dot {dot}: {len(c.iterations)} moves, residual "
+        progress(eta.report(len(done), f"dot {dot}: {len(c.iterations)} landings, residual "
                             f"{np.linalg.norm(c.residual_mm):.3f} mm{'' if c.converged else ' (not converged)'}"))
     return GatherSummary(len(done), len(moves), float(np.mean(moves)) if moves else 0.0, failed)
 

@@ -19,11 +19,11 @@ class GatherSettings:
     threshold_mm: float = 0.02
     max_moves: int = 6
     max_step_mm: float = 5.0
-    approach_mm: float = 0.5
+    approach_mm: float = 0.3
     tool_x_mm: float = 59.45
     tool_y_mm: float = 4.905
     tool_z_mm: float = 0.0
-    frame_approaches: int = 3
+    frame_approaches: int = 5
     plane_z_mm: float = -20.0
     """Height the frame is taught at (the simulated technician jogs there)."""
     r_deg: float = 0.0

@@ -3,13 +3,43 @@
 from __future__ import annotations
 
 import threading
+from pathlib import Path
 
-from mgtui.devices.sim import SimCell
+from mgtui.devices.sim import SimCell, SimFaults
+from mgtui.errors import MgtuiError
 from mgtui.procedures.common import ProgressFn, no_progress
 from mgtui.procedures.frame import frame_record, teach_frame
 from mgtui.procedures.gather import PHASE, GatherSummary, gather_grid
 from mgtui.procedures.settings import GatherSettings
-from mgtui.storage.session import Session
+from mgtui.storage.session import MANIFEST, Session
+
+
+def open_sim_session(path: Path, seed: int | None, settings: GatherSettings | None, command: str,
+                     faults: SimFaults | None = None, seconds_per_move: float = 0.0) -> tuple[Session, SimCell]:
+    """Resume the session at `path` (its simulated robot) or create it with `settings`.
+
+    Every opening is journaled, and each run of the same robot draws fresh noise.
+    """
+    if (path / MANIFEST).exists():
+        session = Session.open(path)
+        kept = session.manifest["robot"]
+        if kept.get("kind") != "sim":
+            session.close()
+            raise MgtuiError(f"{path} was gathered on {kept.get('name')}, not on the simulator",
+                             "open it with the robot it was gathered on")
+        if seed is not None and seed != kept["seed"]:
+            session.close()
+            raise MgtuiError(f"{path} was gathered on simulated robot {kept['seed']}, not {seed}",
+                             "drop --seed to resume, or choose a new session directory")
+        seed = kept["seed"]
+    elif settings is None:
+        raise MgtuiError(f"{path}: no session here", "gather one first with `mgtui gather --sim`")
+    else:
+        seed = 0 if seed is None else seed
+        session = Session.create(path, sim_manifest(seed, settings))
+    run = len(session.records("start"))
+    session.append({"type": "start", "command": command})
+    return session, SimCell.create(seed, faults=faults, run=run, seconds_per_move=seconds_per_move)
 
 
 def sim_manifest(seed: int, settings: GatherSettings) -> dict:

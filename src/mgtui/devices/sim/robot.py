@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,8 +28,11 @@ class SimRobot:
     """The controller computes joints with the nominal model; the arm lands where its truth says."""
 
     def __init__(self, model: RobotErrorModel, rng: np.random.Generator,
-                 faults: SimFaults | None = None, name: str = "simulated MG400") -> None:
+                 faults: SimFaults | None = None, name: str = "simulated MG400",
+                 seconds_per_move: float = 0.0) -> None:
         self.name = name
+        self.seconds_per_move = seconds_per_move
+        """Wall-clock time each motion takes (0: instant; the terminal app paces it like a real arm)."""
         self.model = model
         self.faults = faults or SimFaults()
         self._rng = rng
@@ -62,6 +66,8 @@ class SimRobot:
         keep = self.model.scatter_keep(move_mm)
         self._scatter_unit = keep * self._scatter_unit + math.sqrt(1.0 - keep * keep) * self._rng.standard_normal(3)
         self._q_cmd = q
+        if self.seconds_per_move:
+            time.sleep(self.seconds_per_move)
 
     def pose(self) -> Pose:
         self._check_link()

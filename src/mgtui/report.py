@@ -1,0 +1,64 @@
+"""Thesis-style tables of a session, as text, for the CLI and the terminal app."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from mgtui.core.stats import error_table
+from mgtui.storage.session import Session
+
+TEST_METHODS = ("uncorrected", "corrected")
+
+
+def gathering_summary(session: Session) -> str:
+    m = session.manifest
+    g = m["gather"]
+    pts = session.records("point", phase="train")
+    total = g["cols"] * g["rows"]
+    lines = [f"session {session.name}: {m['robot']['name']}, created {m['created']}",
+             f"gathered {len(pts)} of {total} dots ({g['cols']} × {g['rows']} at {g['pitch_mm']:g} mm), "
+             f"threshold {g['threshold_mm']:g} mm"]
+    if pts:
+        moves = [p["moves"] for p in pts]
+        lines.append(f"landings per dot: mean {np.mean(moves):.2f}, max {max(moves)}; "
+                     f"not converged: {sum(not p['converged'] for p in pts)}")
+    return "\n".join(lines)
+
+
+def position_error_table(session: Session) -> str | None:
+    pts = session.records("point", phase="train")
+    if not pts:
+        return None
+    e = np.array([p["commanded_mm"] for p in pts]) - np.array([p["desired_mm"] for p in pts])
+    return error_table(e).format("Position (mm)")
+
+
+def repeatability_table(session: Session) -> str | None:
+    reps = session.records("repeat", phase="train")
+    if not reps:
+        return None
+    return error_table([r["displacement_mm"] for r in reps]).format("Repeat. (mm)")
+
+
+def test_tables(session: Session, phase: str) -> str:
+    recs = session.records("test", phase=phase)
+    out = [f"test {phase.removeprefix('test:')} (single landings, as the camera measured them)"]
+    for method in TEST_METHODS:
+        measured = [r["displacement_mm"] for r in recs if r["method"] == method and "displacement_mm" in r]
+        skipped = sum(1 for r in recs if r["method"] == method and "skipped" in r)
+        if measured:
+            out.append(error_table(measured).format(method.capitalize()[:12]))
+        if skipped:
+            out.append(f"  {skipped} dot(s) outside the mapped area were not tested")
+    return "\n".join(out)
+
+
+def session_report(session: Session) -> str:
+    parts = [gathering_summary(session)]
+    for title, table in (("Position errors: command needed − desired (thesis Table 5.3)", position_error_table(session)),
+                         ("Repeatability: miss on returning to each point (thesis Table 5.1)", repeatability_table(session))):
+        if table:
+            parts += ["", title, table]
+    for phase in sorted({r["phase"] for r in session.records("test")}):
+        parts += ["", test_tables(session, phase)]
+    return "\n".join(parts)

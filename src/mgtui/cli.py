@@ -64,6 +64,8 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--max-moves", type=int, default=6, help="landings per dot at most")
     g.add_argument("--repeatability", action="store_true", help="then return to every point (thesis §4.4.2)")
     g.add_argument("--fault", type=_fault, help="simulate a fault: alarm@N or link@N")
+    g.add_argument("--seconds-per-move", type=float, default=0.0,
+                   help="pace the simulated arm like a real one (default: instant)")
 
     f = sub.add_parser("fit", help="fit a correction and export a profile",
                        description="Methods: " + "; ".join(f"{k}: {v}" for k, v in METHODS.items()))
@@ -141,7 +143,8 @@ def _open_sim_session(args, settings=None):
     if getattr(args, "fault", None):
         kind, n = args.fault
         faults = SimFaults(alarm_after_moves=n) if kind == "alarm" else SimFaults(link_drop_after_moves=n)
-    return open_sim_session(args.session, getattr(args, "seed", None), settings, args.command, faults)
+    return open_sim_session(args.session, getattr(args, "seed", None), settings, args.command, faults,
+                            getattr(args, "seconds_per_move", 0.0))
 
 
 def cmd_gather(args) -> int:

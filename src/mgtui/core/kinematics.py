@@ -43,6 +43,14 @@ NOMINAL = Geometry()
 FLANGE = Tool()
 
 
+LIMIT_TOLERANCE_DEG = 1e-9
+"""Rounding slack, so a pose computed exactly at a limit is not refused."""
+
+
+def _within(value: np.ndarray, bounds: tuple[float, float], tol: float) -> np.ndarray:
+    return (bounds[0] - tol <= value) & (value <= bounds[1] + tol)
+
+
 @dataclass(frozen=True)
 class JointLimits:
     """MG400 joint limits in degrees; J3 − J2 is the parallelogram's elbow angle."""
@@ -62,20 +70,18 @@ class JointLimits:
             ("J3", j3, self.j3_deg),
             ("J3−J2", j3 - j2, self.j3_minus_j2_deg),
         ):
-            if not lo <= value <= hi:
+            if not lo - LIMIT_TOLERANCE_DEG <= value <= hi + LIMIT_TOLERANCE_DEG:
                 out.append(f"{name} = {value:.2f}° outside {lo:g}…{hi:g}°")
         return out
 
     def ok(self, joints_deg: np.ndarray) -> np.ndarray:
-        """Boolean mask over (..., 4) joint arrays."""
+        """Boolean mask over (..., 4) joint arrays (a limit itself is allowed)."""
         q = np.asarray(joints_deg, dtype=float)
         j1, j2, j3 = q[..., 0], q[..., 1], q[..., 2]
-        d = j3 - j2
+        t = LIMIT_TOLERANCE_DEG
         return (
-            (self.j1_deg[0] <= j1) & (j1 <= self.j1_deg[1])
-            & (self.j2_deg[0] <= j2) & (j2 <= self.j2_deg[1])
-            & (self.j3_deg[0] <= j3) & (j3 <= self.j3_deg[1])
-            & (self.j3_minus_j2_deg[0] <= d) & (d <= self.j3_minus_j2_deg[1])
+            _within(j1, self.j1_deg, t) & _within(j2, self.j2_deg, t) & _within(j3, self.j3_deg, t)
+            & _within(j3 - j2, self.j3_minus_j2_deg, t)
         )
 
 

@@ -63,19 +63,13 @@ def infer_grid(desired_mm: np.ndarray, lines: np.ndarray | None = None,
             steps = np.linalg.norm(vec, axis=1)
         pitch.append(float(np.median(steps)))
     lo = g.min(axis=0)
-    idx_f = (g - lo) / np.array(pitch)
-    idx = np.rint(idx_f).astype(int)
-    for axis in range(2):  # refine pitch and origin on the whole span, then re-index
+    idx = np.rint((g - lo) / np.array(pitch))
+    lo = np.median(g - idx * np.array(pitch), axis=0)  # one stray point must not shift the grid
+    idx = _check_on_grid(g, lo, pitch, lines)
+    for axis in range(2):  # refine pitch and origin on the whole span, then check again
         if idx[:, axis].max() > 0:
             pitch[axis], lo[axis] = (float(v) for v in np.polyfit(idx[:, axis], g[:, axis], 1))
-    idx_f = (g - lo) / np.array(pitch)
-    idx = np.rint(idx_f).astype(int)
-    off = np.linalg.norm((idx_f - idx) * np.array(pitch), axis=1)
-    worst = int(np.argmax(off))
-    if off[worst] > OFF_GRID_TOLERANCE * min(pitch):
-        raise MgtuiError(f"{_line(lines, worst)}: desired point is {off[worst]:.3f} mm off the regular grid "
-                         f"(pitch {pitch[0]:.3f} × {pitch[1]:.3f} mm)",
-                         "bilinear needs points on a regular grid; check that row")
+    idx = _check_on_grid(g, lo, pitch, lines)
     cols, rows = idx.max(axis=0) + 1
     seen: dict[tuple[int, int], int] = {}
     for k, (i, j) in enumerate(idx):
@@ -93,3 +87,15 @@ def infer_grid(desired_mm: np.ndarray, lines: np.ndarray | None = None,
     origin_xy = lo[0] * np.array([c, s]) + lo[1] * np.array([-s, c])
     frame = UserFrame((float(origin_xy[0]), float(origin_xy[1]), float(p[:, 2].mean())), math.degrees(theta))
     return GridLayout(frame, (pitch[0], pitch[1]), idx, (int(rows), int(cols)))
+
+
+def _check_on_grid(g: np.ndarray, lo: np.ndarray, pitch: list[float], lines) -> np.ndarray:
+    idx_f = (g - lo) / np.array(pitch)
+    idx = np.rint(idx_f).astype(int)
+    off = np.linalg.norm((idx_f - idx) * np.array(pitch), axis=1)
+    worst = int(np.argmax(off))
+    if off[worst] > OFF_GRID_TOLERANCE * min(pitch):
+        raise MgtuiError(f"{_line(lines, worst)}: desired point is {off[worst]:.3f} mm off the regular grid "
+                         f"(pitch {pitch[0]:.3f} × {pitch[1]:.3f} mm)",
+                         "bilinear needs points on a regular grid; check that row")
+    return idx

@@ -1,0 +1,104 @@
+import re
+
+import numpy as np
+import pytest
+
+from mgtui.core.dataset import GatheredPoints
+from mgtui.errors import FileFormatError, MgtuiError
+from mgtui.procedures.export import export_profile
+from mgtui.storage.points_csv import read_points_csv, write_points_csv
+from mgtui.storage.session import gathered_points
+
+HEADER = "desired_x,desired_y,desired_z,commanded_x,commanded_y,commanded_z"
+
+
+def grid_csv(path, rows=3, cols=4, pitch=10.0, angle_deg=30.0, extra=""):
+    a = np.radians(angle_deg)
+    lines = [HEADER + extra]
+    for j in range(rows):
+        for i in range(cols):
+            x = 250 + pitch * (i * np.cos(a) - j * np.sin(a))
+            y = pitch * (i * np.sin(a) + j * np.cos(a))
+            lines.append(f"{x},{y},-20,{x + 0.1 * i},{y - 0.05 * j},{-22 + 0.01 * i * j}")
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def test_round_trip_with_joints_and_planes(tmp_path):
+    pts = GatheredPoints(np.arange(12.0).reshape(4, 3), np.arange(12.0).reshape(4, 3) + 0.5,
+                         np.arange(16.0).reshape(4, 4), np.array([0, 0, 1, 1]))
+    write_points_csv(tmp_path / "p.csv", pts)
+    back = read_points_csv(tmp_path / "p.csv")
+    assert np.array_equal(back.desired_mm, pts.desired_mm) and np.array_equal(back.commanded_mm, pts.commanded_mm)
+    assert np.array_equal(back.joints_deg, pts.joints_deg) and np.array_equal(back.plane, pts.plane)
+    assert list(back.source_lines) == [2, 3, 4, 5]
+
+
+def test_session_export_and_csv_fit_give_the_same_profile(tmp_path, small_session):
+    session, _ = small_session
+    write_points_csv(tmp_path / "p.csv", gathered_points(session))
+    a = export_profile(session.path, tmp_path / "a.toml")
+    b = export_profile(tmp_path / "p.csv", tmp_path / "b.toml")
+    probe = a.model.frame.to_base(np.array([[7.0, 3.0, 0.0], [40.0, 20.0, 1.0]]))
+    assert np.allclose(a.correct_many(probe), b.correct_many(probe), atol=1e-9)
+
+
+def test_a_rotated_grid_from_another_instrument_fits(tmp_path):
+    prof = export_profile(grid_csv(tmp_path / "g.csv"), tmp_path / "g.toml")
+    assert prof.model.shape == (3, 4)
+    assert prof.model.pitch_mm == pytest.approx((10.0, 10.0))
+    # a node is reproduced exactly
+    assert prof.correct(250 + 10 * np.cos(np.radians(30)), 10 * np.sin(np.radians(30)), -20) == pytest.approx(
+        (250 + 10 * np.cos(np.radians(30)) + 0.1, 10 * np.sin(np.radians(30)), -22.0))
+
+
+def test_bad_rows_are_reported_with_line_numbers(tmp_path):
+    p = tmp_path / "bad.csv"
+    p.write_text(f"{HEADER}\n1,2,3,4,5,6\n1,2,x,4,5,6\n1,2,3\n1,2,3,4,5,inf\n")
+    with pytest.raises(FileFormatError) as err:
+        read_points_csv(p)
+    msg = str(err.value)
+    assert "line 3: desired_z = 'x' is not a number" in msg
+    assert "line 4: 3 fields, expected 6" in msg and "line 5" in msg and str(p) in msg
+
+
+@pytest.mark.parametrize("text, match", [
+    ("", "empty"),
+    ("desired_x,desired_y\n1,2\n", "missing column(s) desired_z"),
+    (HEADER + ",speed\n", "unknown column(s) speed"),
+    (HEADER + ",j1,j2\n", "all of j1, j2, j3, j4"),
+    (HEADER + "\n", "no data rows"),
+    (HEADER + ",plane\n1,2,3,4,5,6,a\n", "plane = 'a' is not an integer"),
+])
+def test_bad_files_are_named(tmp_path, text, match):
+    p = tmp_path / "bad.csv"
+    p.write_text(text)
+    with pytest.raises(FileFormatError, match=re.escape(match)):
+        read_points_csv(p)
+
+
+def test_irregular_or_incomplete_grids_are_refused_with_the_line(tmp_path):
+    p = grid_csv(tmp_path / "g.csv")
+    lines = p.read_text().splitlines()
+    x, y, *rest = lines[5].split(",")
+    lines[5] = ",".join([str(float(x) + 1.5), y, *rest])           # line 6 is 1.5 mm off its node
+    p.write_text("\n".join(lines) + "\n")
+    with pytest.raises(MgtuiError, match=r"line 6: desired point is 1\.[0-9]+ mm off the regular grid"):
+        export_profile(p, tmp_path / "g.toml")
+    p = grid_csv(tmp_path / "g.csv")
+    lines = p.read_text().splitlines()
+    del lines[7]
+    p.write_text("\n".join(lines) + "\n")
+    with pytest.raises(MgtuiError, match="incomplete: 1 of 12 nodes missing"):
+        export_profile(p, tmp_path / "g.toml")
+
+
+def test_several_planes_need_a_choice(tmp_path):
+    p = tmp_path / "planes.csv"
+    body = grid_csv(tmp_path / "g.csv").read_text().splitlines()[1:]
+    p.write_text(HEADER + ",plane\n" + "\n".join(f"{r},0" for r in body) + "\n"
+                 + "\n".join(f"{r.replace(',-20,', ',-10,')},1" for r in body) + "\n")
+    with pytest.raises(MgtuiError, match="span 2 planes"):
+        export_profile(p, tmp_path / "x.toml")
+    prof = export_profile(p, tmp_path / "x.toml", plane=1)
+    assert prof.model.frame.origin_mm[2] == pytest.approx(-10.0)

@@ -1,0 +1,73 @@
+"""Every malformed or tampered profile gives an error that names the file and the field."""
+
+import tomllib
+
+import pytest
+import tomli_w
+
+from mgtui.errors import FileFormatError
+from mgtui.runtime import load_profile
+from mgtui.storage.profile_format import checksum
+
+
+@pytest.fixture
+def doc(full_profile):
+    _, path, _, _ = full_profile
+    return tomllib.loads(path.read_text())
+
+
+def write(tmp_path, doc, resign=True):
+    if resign:
+        doc["profile"]["checksum"] = checksum(doc)
+    path = tmp_path / "bad.toml"
+    path.write_text(tomli_w.dumps(doc))
+    return path
+
+
+def expect(path, field, match=""):
+    with pytest.raises(FileFormatError) as err:
+        load_profile(path)
+    assert str(path) in str(err.value) and err.value.field == field, str(err.value)
+    assert match in str(err.value)
+
+
+def test_valid_profile_loads(full_profile):
+    _, path, _, _ = full_profile
+    p = load_profile(path)
+    assert p.method == "bilinear" and p.model.shape == (11, 26)
+    assert p.meta["gathered"]["points"] == 286
+
+
+def test_tampered_value_is_caught_by_the_checksum(tmp_path, doc):
+    doc["model"]["corrections_mm"][5][2] += 0.5
+    expect(write(tmp_path, doc, resign=False), "profile.checksum", "edited or damaged")
+
+
+@pytest.mark.parametrize("mutate, field, match", [
+    (lambda d: d["model"].pop("pitch_mm"), "model.pitch_mm", "missing"),
+    (lambda d: d["model"].__setitem__("pitch_mm", [15.0]), "model.pitch_mm", "expected 2 finite numbers"),
+    (lambda d: d["model"].__setitem__("pitch_mm", [15.0, -1.0]), "model.pitch_mm", "positive"),
+    (lambda d: d["model"].__setitem__("shape", [11]), "model.shape", "rows, cols"),
+    (lambda d: d["model"].__setitem__("shape", [11, 25]), "model.corrections_mm", "expected 275 rows"),
+    (lambda d: d["model"]["corrections_mm"].__setitem__(3, [0.1, "x", 0.2]), "model.corrections_mm[3]", "finite"),
+    (lambda d: d["model"]["corrections_mm"].__setitem__(4, [0.1, float("nan"), 0.2]), "model.corrections_mm[4]", "finite"),
+    (lambda d: d["model"].__setitem__("grid_angle_deg", "ninety"), "model.grid_angle_deg", "expected number"),
+    (lambda d: d["model"].__setitem__("height_band_mm", 0), "model.height_band_mm", "positive"),
+    (lambda d: d["model"].__setitem__("kind", "spline"), "model.kind", "does not match"),
+    (lambda d: d["profile"].__setitem__("method", "magic"), "profile.method", "unknown method"),
+    (lambda d: d["profile"].__setitem__("schema", 99), "profile.schema", "schema 1"),
+    (lambda d: d["profile"].__setitem__("format", "other"), "profile.format", "expected"),
+    (lambda d: d["frames"].pop("train"), "frames.train.origin_mm", "missing"),
+])
+def test_malformed_fields_are_named(tmp_path, doc, mutate, field, match):
+    mutate(doc)
+    expect(write(tmp_path, doc), field, match)
+
+
+def test_not_toml_and_missing_file(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[profile\nformat = 1")
+    expect(bad, "(file)", "not valid TOML")
+    expect(tmp_path / "absent.toml", "(file)", "cannot be read")
+    bad.write_bytes(b"\xff\xfe\x00")
+    expect(bad, "(file)", "not valid TOML")

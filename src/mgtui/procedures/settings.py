@@ -23,7 +23,7 @@ class GatherSettings:
     tool_x_mm: float = 59.45
     tool_y_mm: float = 4.905
     tool_z_mm: float = 0.0
-    frame_approaches: int = 5
+    frame_approaches: int = 8
     plane_z_mm: float = -20.0
     """Height the frame is taught at (the simulated technician jogs there)."""
     r_deg: float = 0.0

@@ -4,7 +4,7 @@ Geometric part: joint zero offsets and link-length errors. Non-geometric part: g
 growing with reach, direction-dependent backlash on J1–J3, and path-dependent scatter (a
 long move re-draws the landing scatter, a sub-millimetre correction barely changes it —
 belt and bearing state persists over short moves, which is why the thesis's repositioning
-converges in about two moves while returning from far away scatters by ~0.05 mm).
+converges in about two landings while returning from far away scatters by ~0.05 mm).
 """
 
 from __future__ import annotations
@@ -34,7 +34,8 @@ class RobotErrorModel:
     scatter_mm: tuple[float, float, float]
     """Landing scatter σ per base axis at full reach (about half of it close in)."""
     scatter_length_mm: float
-    """A move of this length keeps e⁻¹ of the previous landing's scatter."""
+    """A move of this length keeps e⁻¹ of the previous landing's scatter (correlation
+    exp(−(s/L)²): sub-millimetre corrections barely change it, a long move re-draws it)."""
 
     @classmethod
     def from_seed(cls, seed: int) -> "RobotErrorModel":
@@ -71,4 +72,4 @@ class RobotErrorModel:
 
     def scatter_keep(self, move_mm: float) -> float:
         """Correlation between consecutive landings after a move of `move_mm`."""
-        return math.exp(-move_mm / self.scatter_length_mm)
+        return math.exp(-((move_mm / self.scatter_length_mm) ** 2))

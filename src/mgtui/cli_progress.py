@@ -15,10 +15,10 @@ def format_eta(seconds: float | None) -> str:
 
 
 class StderrProgress:
-    def __init__(self, label: str, stream=sys.stderr, every_percent: int = 10) -> None:
+    def __init__(self, label: str, stream=None, every_percent: int = 10) -> None:
         self.label = label
-        self.stream = stream
-        self.tty = stream.isatty()
+        self.stream = stream or sys.stderr
+        self.tty = self.stream.isatty()
         self.every = every_percent
         self._last_bucket = -1
 

@@ -9,6 +9,7 @@ import numpy as np
 from mgtui.core.frames import two_point_frame
 from mgtui.core.stats import error_table
 from mgtui.correction.bilinear import DEFAULT_HEIGHT_BAND_MM, fit_bilinear
+from mgtui.errors import MgtuiError
 from mgtui.runtime import Profile, load_profile
 from mgtui.storage.points_csv import read_points_csv
 from mgtui.storage.profile_writer import bilinear_model_table, write_profile
@@ -20,6 +21,8 @@ METHODS = {"bilinear": "bilinear interpolation over the gathered grid (thesis §
 def export_profile(source: str | Path, out: str | Path, method: str = "bilinear", name: str | None = None,
                    plane: int | None = None, height_band_mm: float = DEFAULT_HEIGHT_BAND_MM) -> Profile:
     source = Path(source)
+    if not source.exists():
+        raise MgtuiError(f"{source}: no session directory or points CSV here", "check the path")
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
     gathered: dict = {"source": str(source)}

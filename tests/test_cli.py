@@ -1,0 +1,98 @@
+"""The CLI as a technician uses it: results on stdout, one-line reasons and non-zero exits on failure."""
+
+import numpy as np
+import pytest
+
+from mgtui.cli import main
+
+
+@pytest.fixture
+def gathered(tmp_path):
+    sdir = tmp_path / "s"
+    assert main(["gather", "--sim", "--session", str(sdir), "--cols", "6", "--rows", "4", "--repeatability"]) == 0
+    return sdir
+
+
+def test_gather_fit_apply_report(capsys, gathered, tmp_path):
+    out = capsys.readouterr()
+    assert "gathered 24 points" in out.out and "repeatability pass: 24 points" in out.out
+    assert "gathering:" in out.err                                    # progress goes to stderr
+    prof = tmp_path / "p.toml"
+    assert main(["fit", str(gathered), "--method", "bilinear", "-o", str(prof)]) == 0
+    assert "6 × 4 dots at 15.000 × 15.000 mm" in capsys.readouterr().out
+    from mgtui.runtime import load_profile
+
+    p = load_profile(prof)
+    inside = p.model.frame.to_base(np.array([20.0, 10.0, 0.0]))
+    assert main(["apply", str(prof), ",".join(str(v) for v in inside)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("desired_x") and len(lines) == 2
+    assert np.allclose([float(v) for v in lines[1].split(",")[3:]], p.correct(*inside), atol=1e-3)
+    assert main(["report", str(gathered)]) == 0
+    report = capsys.readouterr().out
+    assert "Position errors" in report and "Repeatability" in report and "Average" in report
+
+
+def test_apply_with_a_csv_and_frames(gathered, tmp_path, capsys):
+    prof = tmp_path / "p.toml"
+    main(["fit", str(gathered), "-o", str(prof)])
+    from mgtui.runtime import load_profile
+
+    p = load_profile(prof)
+    o = p.correct(*p.model.frame.to_base(np.array([5.0, 5.0, 0.0])))
+    x = p.correct(*p.model.frame.to_base(np.array([60.0, 6.0, 0.0])))
+    csv = tmp_path / "pts.csv"
+    csv.write_text("x,y,z\n0,0,0\n10,10,0\n")
+    capsys.readouterr()
+    assert main(["apply", str(prof), "--csv", str(csv), "--frame", ",".join(map(str, o)), ",".join(map(str, x))]) == 0
+    rows = capsys.readouterr().out.splitlines()[1:]
+    assert len(rows) == 2 and np.allclose([float(v) for v in rows[0].split(",")[3:]], o, atol=1e-3)
+    assert main(["apply", str(prof), "0,0,0", "--translated", ",".join(map(str, o))]) == 0
+
+
+@pytest.mark.parametrize("argv, reason", [
+    (["apply", "{prof}", "0,0,0"], "beyond the edge of the mapped area"),
+    (["apply", "{prof}"], "no points given"),
+    (["fit", "{tmp}/nowhere", "-o", "{tmp}/x.toml"], "no session directory or points CSV here"),
+    (["report", "{tmp}/nowhere"], "no session here"),
+    (["apply", "{tmp}/missing.toml", "1,2,3"], "cannot be read"),
+    (["test", "--sim", "--session", "{tmp}/nowhere", "--profile", "{prof}"], "no session here"),
+])
+def test_failures_exit_non_zero_with_one_line(gathered, tmp_path, capsys, argv, reason):
+    prof = tmp_path / "p.toml"
+    main(["fit", str(gathered), "-o", str(prof)])
+    capsys.readouterr()
+    argv = [a.format(prof=prof, tmp=tmp_path) for a in argv]
+    assert main(argv) == 1
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and err.startswith("mgtui: error:") and reason in err
+
+
+def test_a_fault_stops_with_the_alarm_and_the_same_command_resumes(tmp_path, capsys):
+    sdir = tmp_path / "s"
+    base = ["gather", "--sim", "--session", str(sdir), "--cols", "6", "--rows", "4"]
+    assert main(base + ["--fault", "alarm@30"]) == 1
+    assert "alarm 112: collision detected" in capsys.readouterr().err
+    assert main(base) == 0
+    assert "gathered 24 points" in capsys.readouterr().out
+    assert main(base + ["--seed", "5"]) == 1
+    assert "not 5" in capsys.readouterr().err
+
+
+def test_test_run_on_a_slid_board_prints_the_thesis_tables(gathered, tmp_path, capsys):
+    prof = tmp_path / "p.toml"
+    main(["fit", str(gathered), "-o", str(prof)])
+    capsys.readouterr()
+    assert main(["test", "--sim", "--session", str(gathered), "--profile", str(prof), "--shift", "4.2,3.1"]) == 0
+    out = capsys.readouterr().out
+    assert "Uncorrected" in out and "Corrected" in out and "outside the mapped area" in out
+
+
+def test_points_export(gathered, tmp_path, capsys):
+    assert main(["points", str(gathered), "-o", str(tmp_path / "p.csv")]) == 0
+    assert (tmp_path / "p.csv").read_text().startswith("desired_x,desired_y,desired_z,commanded_x")
+
+
+def test_the_app_needs_a_robot(capsys):
+    assert main([]) == 1
+    assert "mgtui --sim" in capsys.readouterr().err

@@ -1,6 +1,6 @@
 """Accuracy of the whole pipeline on the simulator, against the simulator's ground truth.
 
-    python bench/accuracy.py --json [--seed N]
+    python bench/accuracy.py --json [--seeds N ...]   (default: robots 0–9)
 
 Gathers the 26 × 11 board, returns to every point (repeatability), fits the bilinear
 profile, moves the board and runs the test uncorrected and corrected:
@@ -31,9 +31,13 @@ from mgtui.procedures.sim_workflow import frame_guesses, sim_gather, sim_manifes
 from mgtui.procedures.test_run import test_run
 from mgtui.storage.session import Session
 
+THESIS = {  # Tables 5.1, 5.7 and 5.8: corrected mean, repeatability mean (mm)
+    "translated": {"corrected_mean": 0.153, "repeatability_mean": 0.066, "ratio": 2.32},
+    "rotated": {"corrected_mean": 0.111, "repeatability_mean": 0.066, "ratio": 1.68},
+}
 SCENARIOS = {
-    "translated": {"shift_mm": (7.3, 4.1), "frame_dots": ((0, 0), None), "counter": "fixed offset"},
-    "rotated": {"shift_mm": (6.2, 5.4), "frame_dots": ((0, 0), (0, 9)), "counter": "iterative"},
+    "translated": {"shift_mm": (7.3, 4.1), "frame_dots": ((0, 0), None), "counter": "fixed offset"},  # §4.6.1
+    "rotated": {"shift_mm": (6.2, 5.4), "frame_dots": ((0, 0), (0, 9)), "counter": "iterative"},  # §4.6.2
 }
 
 
@@ -104,6 +108,8 @@ def summarise(runs: list[dict]) -> dict:
             agg[k] = round(float(np.max([p[k] for p in per])), 4)
         agg["corrected_over_repeatability"] = round(agg["corrected_mean"] / agg["repeatability_mean"], 3)
         agg["counter_correction"] = per[0]["counter_correction"]
+        agg["moves_per_landing"] = 2  # the approach point, then the target (unidirectional approach)
+        agg["thesis"] = THESIS[name]
         agg["per_seed"] = {str(r["seed"]): {"corrected_mean": r[name]["corrected_mean"],
                                              "repeatability_mean": r[name]["repeatability_mean"],
                                              "ratio": r[name]["corrected_over_repeatability"]} for r in runs}

@@ -57,3 +57,17 @@ def test_manifest_problems_are_named(tmp_path):
     m.write_text("not = [toml")
     with pytest.raises(FileFormatError, match="not valid TOML"):
         Session.open(tmp_path / "s")
+
+
+def test_bad_gathering_settings_are_named(tmp_path):
+    from mgtui.procedures.settings import GatherSettings
+
+    s = Session.create(tmp_path / "s", GatherSettings().to_manifest())
+    s.close()
+    m = tmp_path / "s" / MANIFEST
+    m.write_text(m.read_text().replace("threshold_mm = 0.02", 'threshold_mm = "small"'))
+    with pytest.raises(FileFormatError, match="gather.threshold_mm: expected a number"):
+        GatherSettings.from_manifest(Session.open(tmp_path / "s").manifest)
+    m.write_text(m.read_text().replace('threshold_mm = "small"\n', ""))
+    with pytest.raises(FileFormatError, match="gather.threshold_mm: missing"):
+        GatherSettings.from_manifest(Session.open(tmp_path / "s").manifest)

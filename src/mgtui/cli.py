@@ -224,7 +224,7 @@ def cmd_apply(args) -> int:
     else:
         out = profile.correct_many(np.array(pts), extrapolate=args.extrapolate)
     print("desired_x,desired_y,desired_z,command_x,command_y,command_z")
-    for p, c in zip(pts, out):
+    for p, c in zip(pts, out, strict=True):
         print(",".join(f"{v:.4f}" for v in (*p, *c)))
     return 0
 
@@ -267,7 +267,7 @@ def cmd_points(args) -> int:
     with Session.open(args.session) as session:
         points = gathered_points(session)
     write_points_csv(args.output, points)
-    print(f"wrote {len(points)} points to {args.output}")
+    print(f"wrote {points.count} points to {args.output}")
     return 0
 
 

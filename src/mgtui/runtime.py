@@ -75,8 +75,12 @@ class Profile:
         where the board really lies. Right for any rotation and translation.
         """
         taught = two_point_frame(origin_mm, x_point_mm)
-        o, xp = self.landing(np.array([origin_mm, x_point_mm], dtype=float), extrapolate=extrapolate,
-                             scheme=inverse)
+        try:
+            o, xp = self.landing(np.array([origin_mm, x_point_mm], dtype=float), extrapolate=extrapolate,
+                                 scheme=inverse)
+        except OutsideMappedArea as exc:
+            raise OutsideMappedArea(f"a taught frame point is outside the mapped area: {exc.what}",
+                                    "teach both frame points on the gathered area, or pass extrapolate=True") from None
         return FrameCorrection(self, taught, two_point_frame(o, xp), np.zeros(3), extrapolate)
 
     def translated_frame(self, origin_mm, *, extrapolate: bool = False) -> "FrameCorrection":

@@ -22,9 +22,10 @@ class GatheredPoints(NamedTuple):
     """(N,) line numbers in the file the points came from, for error messages."""
 
     @property
+    def count(self) -> int:
+        return len(self.desired_mm)
+
+    @property
     def corrections_mm(self) -> np.ndarray:
         """commanded − desired: what the correction adds to a desired point."""
         return self.commanded_mm - self.desired_mm
-
-    def __len__(self) -> int:  # type: ignore[override]
-        return len(self.desired_mm)

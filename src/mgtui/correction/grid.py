@@ -57,7 +57,7 @@ def infer_grid(desired_mm: np.ndarray, lines: np.ndarray | None = None,
     along = np.abs(vec @ np.array([c, s]))
     across = np.abs(vec @ np.array([-s, c]))
     pitch = []
-    for axis, lengths in enumerate((along, across)):
+    for lengths in (along, across):
         steps = lengths[lengths > 0.5 * np.linalg.norm(vec, axis=1)]
         if len(steps) == 0:
             steps = np.linalg.norm(vec, axis=1)

@@ -95,6 +95,18 @@ class Centred(NamedTuple):
     converged: bool
 
 
+def iteration_journal(session, phase: str, dot, **extra) -> Callable[[Iteration], None]:
+    """An `on_iteration` callback that journals each landing the moment it is measured."""
+    count = [0]
+
+    def record(it: Iteration) -> None:
+        count[0] += 1
+        session.append({"type": "iteration", "phase": phase, "dot": list(dot), **extra, "n": count[0],
+                        "commanded_mm": list(it.commanded_mm), "displacement_mm": list(it.displacement_mm)})
+
+    return record
+
+
 def centre_on_dot(robot: Robot, probe: DotProbe, start_mm, r_deg: float, settings: CentringSettings,
                   height_ref_mm: float | None, cancel: threading.Event | None = None,
                   on_iteration: Callable[[Iteration], None] | None = None,

@@ -33,7 +33,7 @@ def export_profile(source: str | Path, out: str | Path, method: str = "bilinear"
             points = gathered_points(session)
             m = session.manifest
             g = m["gather"]
-            gathered |= {"robot": m["robot"]["name"], "date": m["created"], "points": len(points),
+            gathered |= {"robot": m["robot"]["name"], "date": m["created"], "points": points.count,
                          "grid": {"cols": g["cols"], "rows": g["rows"], "pitch_mm": g["pitch_mm"]},
                          "tool": {"x_mm": g["tool_x_mm"], "y_mm": g["tool_y_mm"], "z_mm": g["tool_z_mm"]},
                          "threshold_mm": g["threshold_mm"]}
@@ -50,7 +50,7 @@ def export_profile(source: str | Path, out: str | Path, method: str = "bilinear"
                 raise ValueError(f"{source} has no 'plane' column to choose plane {plane} from")
             keep = points.plane == plane
             points = type(points)(*(a[keep] if a is not None else None for a in points))
-        gathered |= {"robot": "unknown (points CSV)", "points": len(points)}
+        gathered |= {"robot": "unknown (points CSV)", "points": points.count}
         first, second = points.desired_mm[0], points.desired_mm[1]
         frames["train"] = {"origin_mm": first.tolist(), "x_point_mm": second.tolist(),
                            "angle_deg": two_point_frame(first, second, min_separation_mm=0.0).angle_deg}

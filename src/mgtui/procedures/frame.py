@@ -9,7 +9,7 @@ import numpy as np
 from mgtui.core.frames import UserFrame, two_point_frame
 from mgtui.core.kinematics import Pose
 from mgtui.devices.protocols import DotProbe, Robot
-from mgtui.procedures.common import CentringSettings, ProgressFn, centre_on_dot, no_progress, Progress
+from mgtui.procedures.common import CentringSettings, Progress, ProgressFn, centre_on_dot, iteration_journal, no_progress
 from mgtui.storage.session import Session
 
 RETREAT_MM = 30.0
@@ -59,10 +59,8 @@ def _centre_averaged(robot, probe, session, phase, dot, guess: Pose, height_ref,
             up = estimates[-1] + np.array([0.0, 0.0, RETREAT_MM])
             robot.move_to(Pose(float(up[0]), float(up[1]), float(up[2]), guess.r_deg))
         c = centre_on_dot(robot, probe, estimates[-1] if estimates else start, guess.r_deg, settings,
-                          height_ref, cancel, max_first_offset_mm=float("inf") if k == 0 else settings.max_step_mm)
-        for n, it in enumerate(c.iterations, start=1):
-            session.append({"type": "iteration", "phase": f"{phase}:frame", "dot": list(dot), "approach": k,
-                            "n": n, "commanded_mm": list(it.commanded_mm), "displacement_mm": list(it.displacement_mm)})
+                          height_ref, cancel, iteration_journal(session, f"{phase}:frame", dot, approach=k),
+                          max_first_offset_mm=float("inf") if k == 0 else settings.max_step_mm)
         estimates.append(np.array(c.commanded_mm))
         heights.append(c.height_mm)
         progress(Progress(steps[0] + k + 1, steps[1], f"frame dot {tuple(dot)}: approach {k + 1} "

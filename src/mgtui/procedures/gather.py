@@ -9,7 +9,7 @@ import numpy as np
 
 from mgtui.core import kinematics as kin
 from mgtui.devices.protocols import DotProbe, Robot
-from mgtui.procedures.common import Eta, ProgressFn, centre_on_dot, check_cancel, no_progress
+from mgtui.procedures.common import Eta, ProgressFn, centre_on_dot, check_cancel, iteration_journal, no_progress
 from mgtui.procedures.frame import frame_from_record, frame_record
 from mgtui.procedures.settings import GatherSettings
 from mgtui.errors import ProcedureError
@@ -58,10 +58,8 @@ def gather_grid(robot: Robot, probe: DotProbe, session: Session, cancel: threadi
         desired = frame.to_base(np.array([dot[0] * s.pitch_mm, dot[1] * s.pitch_mm, 0.0]))
         start = desired + _predicted_correction(done, dot)
         c = centre_on_dot(robot, probe, start, rec["r_deg"], centring, rec["height_ref_mm"], cancel,
+                          on_iteration=iteration_journal(session, PHASE, dot),
                           max_first_offset_mm=s.pitch_mm / 3.0)
-        for n, it in enumerate(c.iterations, start=1):
-            session.append({"type": "iteration", "phase": PHASE, "dot": list(dot), "n": n,
-                            "commanded_mm": list(it.commanded_mm), "displacement_mm": list(it.displacement_mm)})
         joints = kin.inverse(np.array([*c.commanded_mm, rec["r_deg"]]), tool=tool, limits=None)
         session.append({
             "type": "point", "phase": PHASE, "dot": list(dot), "desired_mm": desired.tolist(),

@@ -10,7 +10,6 @@ import threading
 import traceback
 from pathlib import Path
 
-from textual import work
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.containers import Horizontal
@@ -157,7 +156,7 @@ class MgtuiApp(App):
             rows[name] = [(f"{name} {label}", *(f"{getattr(getattr(t, c), stat):.3f}" for c in ("total", "x", "y", "z")))
                           for stat, label in (("mean", "avg"), ("std", "std"), ("max", "max"))]
         self.post_message(SessionReady(gathering_summary(s), len(pts), total))
-        self.post_message(Tables(gathering_summary(s), rows))
+        self.post_message(Tables(rows))
 
     # --- message handlers (event loop) --------------------------------------------------
     def on_session_ready(self, m: SessionReady) -> None:

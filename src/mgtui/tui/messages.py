@@ -35,9 +35,8 @@ class LogLine(Message):
 class Tables(Message):
     """Result tables: title → rows of (label, total, x, y, z)."""
 
-    def __init__(self, summary: str, tables: dict[str, list[tuple[str, ...]]]) -> None:
+    def __init__(self, tables: dict[str, list[tuple[str, ...]]]) -> None:
         super().__init__()
-        self.summary = summary
         self.tables = tables
 
 

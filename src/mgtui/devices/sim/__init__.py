@@ -26,12 +26,12 @@ class SimCell:
         self._rng = rng
 
     @classmethod
-    def create(cls, seed: int = 0, spec: BoardSpec = BoardSpec(), faults: SimFaults | None = None,
+    def create(cls, seed: int = 0, spec: BoardSpec | None = None, faults: SimFaults | None = None,
                run: int = 0, seconds_per_move: float = 0.0) -> "SimCell":
         """Same `seed`: same robot and board placement; `run` varies only the random noise."""
         robot = SimRobot(RobotErrorModel.from_seed(seed), np.random.default_rng([seed, 2, run]), faults,
                          name=f"simulated MG400 (seed {seed})", seconds_per_move=seconds_per_move)
-        board = SimBoard.placed(spec, np.random.default_rng([seed, 3]))
+        board = SimBoard.placed(spec or BoardSpec(), np.random.default_rng([seed, 3]))
         probe = SimProbe(robot, board, np.random.default_rng([seed, 4, run]))
         return cls(robot, board, probe, np.random.default_rng([seed, 5, run]))
 

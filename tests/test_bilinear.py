@@ -3,7 +3,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mgtui.core.bilinear import BilinearGrid
+from mgtui.core.grid_map import GridMap
 from mgtui.core.frames import UserFrame
 from mgtui.core.inverse import invert
 from mgtui.runtime import OutsideMappedArea
@@ -11,10 +11,28 @@ from mgtui.runtime import OutsideMappedArea
 FRAME = UserFrame((300.0, -100.0, -20.0), 90.0)
 
 
-def grid_of(fn, rows=4, cols=6, pitch=(15.0, 10.0), frame=FRAME, band=5.0) -> BilinearGrid:
+def grid_of(fn, rows=4, cols=6, pitch=(15.0, 10.0), frame=FRAME, band=5.0) -> GridMap:
     j, i = np.mgrid[0:rows, 0:cols]
     values = fn(i * pitch[0], j * pitch[1])
-    return BilinearGrid(frame, pitch, values, band)
+    return GridMap(frame, pitch, (0.0,), values[None], band)
+
+
+def trilinear_field(u, v, w):
+    return np.stack([0.1 + 0.01 * u - 0.02 * w + 0.001 * u * v * w / 10, -0.3 + 0.004 * v * w, 2.0 - 0.01 * w], -1)
+
+
+def test_a_trilinear_field_is_interpolated_exactly_between_uneven_planes():
+    heights = (0.0, 4.0, 20.0)
+    k, j, i = np.mgrid[0:3, 0:4, 0:6]
+    values = trilinear_field(i * 15.0, j * 10.0, np.take(heights, k))
+    g = GridMap(FRAME, (15.0, 10.0), heights, values, 1.0)
+    rng = np.random.default_rng(2)
+    local = np.stack([rng.uniform(0, 75, 200), rng.uniform(0, 30, 200), rng.uniform(0, 20, 200)], 1)
+    p = FRAME.to_base(local)
+    assert np.allclose(g.evaluate(p), trilinear_field(*local.T), atol=1e-9)
+    assert np.allclose([g.evaluate_one(*q) for q in p], g.evaluate(p), atol=1e-12)
+    with pytest.raises(OutsideMappedArea, match="above or below the heights"):
+        g.evaluate(FRAME.to_base(np.array([10.0, 10.0, 21.5])))
 
 
 def bilinear_field(u, v):
@@ -46,7 +64,7 @@ def test_outside_points_are_refused_unless_extrapolation_is_asked_for():
         g.evaluate_one(*beyond)
     assert np.allclose(g.evaluate(beyond, extrapolate=True)[0], bilinear_field(np.array(80.0), np.array(10.0)))
     too_high = FRAME.to_base(np.array([10.0, 10.0, 6.0]))
-    with pytest.raises(OutsideMappedArea, match="height band"):
+    with pytest.raises(OutsideMappedArea, match="above or below the heights"):
         g.evaluate_one(*too_high)
 
 

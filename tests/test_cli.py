@@ -19,7 +19,7 @@ def test_gather_fit_apply_report(capsys, gathered, tmp_path):
     assert "gathering:" in out.err                                    # progress goes to stderr
     prof = tmp_path / "p.toml"
     assert main(["fit", str(gathered), "--method", "bilinear", "-o", str(prof)]) == 0
-    assert "6 × 4 dots at 15.000 × 15.000 mm" in capsys.readouterr().out
+    assert "bilinear from 24 points, mapped area 75 × 45 mm" in capsys.readouterr().out
     from mgtui.runtime import load_profile
 
     p = load_profile(prof)
@@ -96,3 +96,22 @@ def test_points_export(gathered, tmp_path, capsys):
 def test_the_app_needs_a_robot(capsys):
     assert main([]) == 1
     assert "mgtui --sim" in capsys.readouterr().err
+
+
+def test_fit_help_lists_every_method(capsys):
+    with pytest.raises(SystemExit):
+        main(["fit", "--help"])
+    out = capsys.readouterr().out
+    for m in ("bilinear", "trilinear", "nn-cartesian", "nn-joint", "hybrid", "auto"):
+        assert f"  {m} " in out
+
+
+def test_compare_prints_every_method_side_by_side(capsys, tmp_path):
+    sdir = tmp_path / "s"
+    assert main(["gather", "--sim", "--session", str(sdir), "--cols", "7", "--rows", "5", "--planes", "0,10"]) == 0
+    capsys.readouterr()
+    assert main(["compare", str(sdir)]) == 0
+    out = capsys.readouterr().out
+    header = [line for line in out.splitlines() if line.startswith("Error (mm)")][0]
+    assert all(m in header for m in ("trilinear", "nn-cartesian", "nn-joint", "hybrid"))
+    assert "Fit (s)" in out and "Total Average" in out

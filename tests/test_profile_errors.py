@@ -34,7 +34,7 @@ def expect(path, field, match=""):
 def test_valid_profile_loads(full_profile):
     _, path, _, _ = full_profile
     p = load_profile(path)
-    assert p.method == "bilinear" and p.model.shape == (11, 26)
+    assert p.method == "bilinear" and p.model.shape == (11, 26) and p.model.plane_z_mm == (0.0,)
     assert p.meta["gathered"]["points"] == 286
 
 
@@ -47,13 +47,16 @@ def test_tampered_value_is_caught_by_the_checksum(tmp_path, doc):
     (lambda d: d["model"].pop("pitch_mm"), "model.pitch_mm", "missing"),
     (lambda d: d["model"].__setitem__("pitch_mm", [15.0]), "model.pitch_mm", "expected 2 finite numbers"),
     (lambda d: d["model"].__setitem__("pitch_mm", [15.0, -1.0]), "model.pitch_mm", "positive"),
-    (lambda d: d["model"].__setitem__("shape", [11]), "model.shape", "rows, cols"),
-    (lambda d: d["model"].__setitem__("shape", [11, 25]), "model.corrections_mm", "expected 275 rows"),
+    (lambda d: d["model"].__setitem__("shape", [11, 26]), "model.shape", "[planes, rows, cols]"),
+    (lambda d: d["model"].__setitem__("shape", [1, 11, 25]), "model.corrections_mm", "expected 275 rows"),
+    (lambda d: d["model"].__setitem__("shape", [2, 11, 26]), "model.shape", "bilinear map cannot have 2"),
     (lambda d: d["model"]["corrections_mm"].__setitem__(3, [0.1, "x", 0.2]), "model.corrections_mm[3]", "finite"),
     (lambda d: d["model"]["corrections_mm"].__setitem__(4, [0.1, float("nan"), 0.2]), "model.corrections_mm[4]", "finite"),
     (lambda d: d["model"].__setitem__("grid_angle_deg", "ninety"), "model.grid_angle_deg", "expected number"),
-    (lambda d: d["model"].__setitem__("height_band_mm", 0), "model.height_band_mm", "positive"),
-    (lambda d: d["model"].__setitem__("kind", "spline"), "model.kind", "does not match"),
+    (lambda d: d["model"].__setitem__("height_band_mm", -1), "model.height_band_mm", "negative"),
+    (lambda d: d["model"].__setitem__("kind", "spline"), "model.kind", "unknown model kind"),
+    (lambda d: d["model"].__setitem__("kind", "trilinear"), "model.shape", "trilinear map cannot have 1"),
+    (lambda d: d["gathered"].pop("tool_mm"), "gathered.tool_mm", "missing"),
     (lambda d: d["profile"].__setitem__("method", "magic"), "profile.method", "unknown method"),
     (lambda d: d["profile"].__setitem__("schema", 99), "profile.schema", "schema 1"),
     (lambda d: d["profile"].__setitem__("format", "other"), "profile.format", "expected"),

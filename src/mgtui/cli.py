@@ -43,8 +43,16 @@ def _fault(text: str):
     return kind, int(n)
 
 
+def _floats(text: str) -> tuple[float, ...]:
+    try:
+        return tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of numbers") from None
+
+
 def build_parser() -> argparse.ArgumentParser:
-    from mgtui.procedures.export import METHODS
+    from mgtui.correction.methods import METHODS
+    from mgtui.procedures.export import AUTO
 
     ap = argparse.ArgumentParser(prog="mgtui", description="Measure and compensate the absolute positioning "
                                  "error of a Dobot MG400 with a flange camera and a circle-grid board.")
@@ -62,19 +70,31 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--pitch", type=float, default=15.0, help="dot pitch in mm")
     g.add_argument("--threshold", type=float, default=0.02, help="re-centre until under this, mm")
     g.add_argument("--max-moves", type=int, default=6, help="landings per dot at most")
+    g.add_argument("--planes", type=_floats, default=(0.0,), metavar="DZ,DZ,...",
+                   help="heights above the taught plane to gather at, mm (e.g. 0,10,20; default 0)")
     g.add_argument("--repeatability", action="store_true", help="then return to every point (thesis §4.4.2)")
     g.add_argument("--fault", type=_fault, help="simulate a fault: alarm@N or link@N")
     g.add_argument("--seconds-per-move", type=float, default=0.0,
                    help="pace the simulated arm like a real one (default: instant)")
 
+    method_help = "".join(f"\n  {k:<13} {v.description}" for k, v in METHODS.items())
+    method_help += f"\n  {AUTO:<13} the best of these by `mgtui compare`, with the reason kept in the profile"
     f = sub.add_parser("fit", help="fit a correction and export a profile",
-                       description="Methods: " + "; ".join(f"{k}: {v}" for k, v in METHODS.items()))
+                       formatter_class=argparse.RawDescriptionHelpFormatter,
+                       description="Fit a correction to a session or a points CSV.\n\nmethods:" + method_help)
     f.add_argument("source", type=Path, help="a session directory or a points CSV")
-    f.add_argument("--method", choices=sorted(METHODS), default="bilinear")
+    f.add_argument("--method", choices=[*METHODS, AUTO], default="bilinear", metavar="METHOD",
+                   help="one of the methods below (default bilinear)")
     f.add_argument("-o", "--output", type=Path, required=True, help="profile file to write (.toml)")
-    f.add_argument("--plane", type=int, help="with a CSV that has a plane column: the plane to fit")
-    f.add_argument("--height-band", type=float, default=25.0,
-                   help="mm above/below the gathered plane still accepted (default 25)")
+    _source_options(f)
+    f.add_argument("--height-band", type=float, default=None,
+                   help="mm beyond the gathered planes still accepted (default 25 for one plane, 2 for several)")
+
+    c = sub.add_parser("compare", help="cross-validate every method on held-out points")
+    c.add_argument("source", type=Path, help="a session directory or a points CSV")
+    c.add_argument("--stride", type=int, default=2, help="train on every Nth row and column (default 2)")
+    c.add_argument("--study", action="store_true", help="also thin the grid out: error against points used")
+    _source_options(c)
 
     a = sub.add_parser("apply", help="correct points with a profile")
     a.add_argument("profile", type=Path)
@@ -103,6 +123,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("session", type=Path)
     p.add_argument("-o", "--output", type=Path, required=True)
     return ap
+
+
+def _source_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--plane", type=int, help="fit only this plane (a session's plane number or a CSV's label)")
+    p.add_argument("--tool", type=_point, metavar="X,Y,Z", help="for a CSV: the TCP the points were measured with")
+    p.add_argument("--r", type=float, dest="r_deg", help="for a CSV: the tool orientation kept, degrees")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -154,7 +180,7 @@ def cmd_gather(args) -> int:
     from mgtui.procedures.sim_workflow import sim_gather
 
     settings = GatherSettings(cols=args.cols, rows=args.rows, pitch_mm=args.pitch,
-                              threshold_mm=args.threshold, max_moves=args.max_moves)
+                              threshold_mm=args.threshold, max_moves=args.max_moves, planes_dz_mm=args.planes)
     session, cell = _open_sim_session(args, settings)
     cancel = threading.Event()
     with session:
@@ -192,14 +218,40 @@ def cmd_test(args) -> int:
     return 0
 
 
+def _tool(args):
+    from mgtui.core.kinematics import Tool
+
+    return Tool(*args.tool) if args.tool else None
+
+
 def cmd_fit(args) -> int:
     from mgtui.procedures.export import export_profile
 
     profile = export_profile(args.source, args.output, args.method, plane=args.plane,
-                             height_band_mm=args.height_band)
-    g = profile.meta["gathered"]["grid_found"]
-    print(f"wrote {args.output}: {profile.method}, {g['cols']} × {g['rows']} dots at "
-          f"{g['pitch_mm'][0]:.3f} × {g['pitch_mm'][1]:.3f} mm")
+                             height_band_mm=args.height_band, tool=_tool(args), r_deg=args.r_deg)
+    print(f"wrote {args.output}: {profile_summary(profile)}")
+    if "selection" in profile.meta:
+        print(profile.meta["selection"]["report"])
+    return 0
+
+
+def profile_summary(profile) -> str:
+    a = profile.meta["gathered"]["mapped_area"]
+    z = a["z_range_mm"]
+    return (f"{profile.method} from {profile.meta['gathered']['points']} points, mapped area "
+            f"{a['extent_mm'][0]:g} × {a['extent_mm'][1]:g} mm, {z[0]:+g}…{z[1]:+g} mm in height")
+
+
+def cmd_compare(args) -> int:
+    from mgtui.correction.compare import subsample_study
+    from mgtui.procedures.export import compare, load_source
+
+    print(compare(args.source, args.plane, _tool(args), args.r_deg, args.stride))
+    if args.study:
+        src = load_source(args.source, args.plane, _tool(args), args.r_deg)
+        print("\nmean held-out error (mm) against the points trained on:")
+        for method, rows in subsample_study(src.points, src.ctx).items():
+            print(f"  {method:<13}" + "  ".join(f"{n:>4} pts {e:.3f}" for n, e in rows))
     return 0
 
 
@@ -271,5 +323,5 @@ def cmd_points(args) -> int:
     return 0
 
 
-COMMANDS = {"gather": cmd_gather, "fit": cmd_fit, "apply": cmd_apply, "report": cmd_report,
-            "test": cmd_test, "points": cmd_points}
+COMMANDS = {"gather": cmd_gather, "fit": cmd_fit, "compare": cmd_compare, "apply": cmd_apply,
+            "report": cmd_report, "test": cmd_test, "points": cmd_points}

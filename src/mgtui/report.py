@@ -14,9 +14,11 @@ def gathering_summary(session: Session) -> str:
     m = session.manifest
     g = m["gather"]
     pts = session.records("point", phase="train")
-    total = g["cols"] * g["rows"]
+    planes = g["planes_dz_mm"]
+    total = g["cols"] * g["rows"] * len(planes)
+    on = f" on {len(planes)} planes ({', '.join(f'{d:+g}' for d in planes)} mm)" if len(planes) > 1 else ""
     lines = [f"session {session.name}: {m['robot']['name']}, created {m['created']}",
-             f"gathered {len(pts)} of {total} dots ({g['cols']} × {g['rows']} at {g['pitch_mm']:g} mm), "
+             f"gathered {len(pts)} of {total} dots ({g['cols']} × {g['rows']} at {g['pitch_mm']:g} mm{on}), "
              f"threshold {g['threshold_mm']:g} mm"]
     if pts:
         moves = [p["moves"] for p in pts]

@@ -19,22 +19,42 @@ from pathlib import Path
 
 import numpy as np
 
-from mgtui.core.bilinear import BilinearGrid
 from mgtui.core.frames import UserFrame, two_point_frame
+from mgtui.core.grid_map import GridMap
+from mgtui.core.kinematics import Tool, tool_shift_mm
 from mgtui.core.inverse import invert
 from mgtui.errors import OutsideMappedArea
 from mgtui.storage.profile_format import read_profile
 
 __all__ = ["FrameCorrection", "OutsideMappedArea", "Profile", "load_profile"]
 
-class Profile:
-    """A correction profile: the model plus what was gathered to make it."""
+CARTESIAN_KINDS = ("bilinear", "trilinear", "nn-cartesian")
 
-    def __init__(self, meta: dict, model: BilinearGrid, path: Path | None = None) -> None:
+class Profile:
+    """A correction profile: the model plus what was gathered to make it.
+
+    Joint-space and hybrid models need the tool and its orientation; they default to the
+    ones the points were gathered with — `with_tool` gives the profile for another tool.
+    """
+
+    def __init__(self, meta: dict, model, path: Path | None = None, tool: Tool | None = None,
+                 r_deg: float | None = None) -> None:
         self.meta = meta
         """The profile file's tables (profile, gathered, frames, statistics, ...)."""
         self.model = model
         self.path = path
+        gathered_tool = Tool(*meta["gathered"]["tool_mm"])
+        self.tool = tool or gathered_tool
+        self.r_deg = float(meta["gathered"]["r_deg"] if r_deg is None else r_deg)
+        self._grid = model if isinstance(model, GridMap) else None
+        cartesian = model.kind in CARTESIAN_KINDS
+        self._shift = tool_shift_mm(gathered_tool, self.tool, self.r_deg) if cartesian else np.zeros(3)
+        """Cartesian maps describe the gathering tool's TCP; another tool's point is looked up
+        where the gathering tool's TCP would be for the same flange pose (thesis §3.1)."""
+
+    def with_tool(self, x_mm: float, y_mm: float, z_mm: float, r_deg: float | None = None) -> "Profile":
+        """The same correction for another tool (offset from the flange, mm) and orientation."""
+        return Profile(self.meta, self.model, self.path, Tool(x_mm, y_mm, z_mm), self.r_deg if r_deg is None else r_deg)
 
     @property
     def name(self) -> str:
@@ -46,13 +66,17 @@ class Profile:
 
     def correct(self, x: float, y: float, z: float, *, extrapolate: bool = False) -> tuple[float, float, float]:
         """Desired TCP position (base frame, mm) → coordinates to send."""
-        e = self.model.evaluate_one(float(x), float(y), float(z), extrapolate)
+        if self._grid is None:
+            c = self.correct_many([[x, y, z]], extrapolate=extrapolate)[0]
+            return (float(c[0]), float(c[1]), float(c[2]))
+        s = self._shift
+        e = self._grid.evaluate_one(float(x) + s[0], float(y) + s[1], float(z) + s[2], extrapolate)
         return (x + e[0], y + e[1], z + e[2])
 
     def correct_many(self, points, *, extrapolate: bool = False) -> np.ndarray:
         """(N, 3) desired positions → (N, 3) commands."""
         p = np.asarray(points, dtype=float).reshape(-1, 3)
-        return p + self.model.evaluate(p, extrapolate)
+        return p + self.model.evaluate(p + self._shift, extrapolate, self.tool, self.r_deg)
 
     def landing(self, commands, *, extrapolate: bool = False, scheme: str = "fixed-point") -> np.ndarray:
         """Inverse of `correct_many`: where in the map's terms each command really lands."""

@@ -92,6 +92,13 @@ class Unreachable(MgtuiError, ValueError):
     """A pose the arm cannot reach (too far, too close, or outside the joint limits)."""
 
 
+def tool_shift_mm(tool_from: Tool, tool_to: Tool, r_deg: float) -> np.ndarray:
+    """Base-frame vector from where `tool_to`'s TCP is to where `tool_from`'s would be, same flange pose."""
+    r = np.radians(r_deg)
+    dx, dy = tool_from.x_mm - tool_to.x_mm, tool_from.y_mm - tool_to.y_mm
+    return np.array([np.cos(r) * dx - np.sin(r) * dy, np.sin(r) * dx + np.cos(r) * dy, tool_from.z_mm - tool_to.z_mm])
+
+
 def forward(joints_deg, geometry: Geometry = NOMINAL, tool: Tool = FLANGE) -> np.ndarray:
     """Joints (..., 4) in degrees → TCP pose (..., 4): x, y, z in mm and r in degrees."""
     q = np.radians(np.asarray(joints_deg, dtype=float))

@@ -1,30 +1,44 @@
-"""Fit a correction to a session or a points CSV and export it as a profile."""
+"""Fit a correction to a session or a points CSV and export it as a profile; compare methods."""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
+from mgtui.core.dataset import GatheredPoints
 from mgtui.core.frames import two_point_frame
+from mgtui.core.kinematics import Tool
 from mgtui.core.stats import error_table
-from mgtui.correction.bilinear import DEFAULT_HEIGHT_BAND_MM, fit_bilinear
+from mgtui.correction.compare import best, cross_validate, format_scores
+from mgtui.correction.methods import METHODS, FitContext, fit
 from mgtui.errors import MgtuiError
 from mgtui.runtime import Profile, load_profile
 from mgtui.storage.points_csv import read_points_csv
-from mgtui.storage.profile_writer import bilinear_model_table, write_profile
+from mgtui.storage.profile_writer import write_profile
 from mgtui.storage.session import Session, gathered_points
 
-METHODS = {"bilinear": "bilinear interpolation over the gathered grid (thesis §4.5.1)"}
+AUTO = "auto"
+AUTO_STRIDE = 2
 
 
-def export_profile(source: str | Path, out: str | Path, method: str = "bilinear", name: str | None = None,
-                   plane: int | None = None, height_band_mm: float = DEFAULT_HEIGHT_BAND_MM) -> Profile:
+class Source(NamedTuple):
+    """Gathered points with everything a profile records about where they came from."""
+
+    points: GatheredPoints
+    ctx: FitContext
+    gathered: dict
+    frames: dict
+    statistics: dict
+
+
+def load_source(source: str | Path, plane: int | None = None, tool: Tool | None = None,
+                r_deg: float | None = None, band_mm: float | None = None) -> Source:
+    """A session directory, or a points CSV (whose tool and orientation must be given if not the flange's)."""
     source = Path(source)
     if not source.exists():
         raise MgtuiError(f"{source}: no session directory or points CSV here", "check the path")
-    if method not in METHODS:
-        raise ValueError(f"unknown method {method!r}; choose one of {', '.join(METHODS)}")
     gathered: dict = {"source": str(source)}
     frames: dict = {}
     statistics: dict = {}
@@ -33,9 +47,11 @@ def export_profile(source: str | Path, out: str | Path, method: str = "bilinear"
             points = gathered_points(session)
             m = session.manifest
             g = m["gather"]
-            gathered |= {"robot": m["robot"]["name"], "date": m["created"], "points": points.count,
-                         "grid": {"cols": g["cols"], "rows": g["rows"], "pitch_mm": g["pitch_mm"]},
-                         "tool": {"x_mm": g["tool_x_mm"], "y_mm": g["tool_y_mm"], "z_mm": g["tool_z_mm"]},
+            tool = Tool(g["tool_x_mm"], g["tool_y_mm"], g["tool_z_mm"])
+            r_deg = g["r_deg"]
+            gathered |= {"robot": m["robot"]["name"], "date": m["created"],
+                         "grid": {"cols": g["cols"], "rows": g["rows"], "pitch_mm": g["pitch_mm"],
+                                  "planes_dz_mm": g["planes_dz_mm"]},
                          "threshold_mm": g["threshold_mm"]}
             frame = session.records("frame", phase="train")[-1]
             frames["train"] = {"origin_mm": frame["origin_mm"], "x_point_mm": frame["x_point_mm"],
@@ -45,21 +61,48 @@ def export_profile(source: str | Path, out: str | Path, method: str = "bilinear"
                 statistics["repeatability"] = error_table([r["displacement_mm"] for r in repeats]).as_dict()
     else:
         points = read_points_csv(source)
-        if plane is not None:
-            if points.plane is None:
-                raise ValueError(f"{source} has no 'plane' column to choose plane {plane} from")
-            keep = points.plane == plane
-            points = type(points)(*(a[keep] if a is not None else None for a in points))
-        gathered |= {"robot": "unknown (points CSV)", "points": points.count}
+        tool = tool or Tool()
+        r_deg = 0.0 if r_deg is None else r_deg
+        gathered |= {"robot": "unknown (points CSV)"}
         first, second = points.desired_mm[0], points.desired_mm[1]
         frames["train"] = {"origin_mm": first.tolist(), "x_point_mm": second.tolist(),
                            "angle_deg": two_point_frame(first, second, min_separation_mm=0.0).angle_deg}
-    grid = fit_bilinear(points, height_band_mm, frames["train"]["angle_deg"])
+    if plane is not None:
+        if points.plane is None or plane not in points.plane:
+            raise MgtuiError(f"{source} has no plane {plane}", "choose one of the planes it has")
+        keep = points.plane == plane
+        points = GatheredPoints(*(a[keep] if a is not None else None for a in points))
+    gathered |= {"points": points.count, "tool_mm": [tool.x_mm, tool.y_mm, tool.z_mm], "r_deg": float(r_deg)}
     statistics["position_error"] = error_table(points.corrections_mm).as_dict()
     statistics["largest_correction_mm"] = float(np.max(np.linalg.norm(points.corrections_mm, axis=1)))
-    rows, cols = grid.shape
-    gathered["grid_found"] = {"rows": rows, "cols": cols, "pitch_mm": list(grid.pitch_mm)}
-    gathered["plane_z_mm"] = float(grid.frame.origin_mm[2])
-    frames["grid"] = {"origin_mm": list(grid.frame.origin_mm), "angle_deg": grid.frame.angle_deg}
-    write_profile(out, name or Path(out).stem, method, bilinear_model_table(grid), gathered, frames, statistics)
+    ctx = FitContext(tool, float(r_deg), frames["train"]["angle_deg"], band_mm)
+    return Source(points, ctx, gathered, frames, statistics)
+
+
+def export_profile(source: str | Path, out: str | Path, method: str = "bilinear", name: str | None = None,
+                   plane: int | None = None, height_band_mm: float | None = None, tool: Tool | None = None,
+                   r_deg: float | None = None) -> Profile:
+    src = load_source(source, plane, tool, r_deg, height_band_mm)
+    if method != AUTO and method not in METHODS:
+        raise MgtuiError(f"unknown method {method!r}", f"choose one of {', '.join([*METHODS, AUTO])}")
+    selection = None
+    if method == AUTO:
+        scores = cross_validate(src.points, src.ctx, stride=AUTO_STRIDE)
+        method = best(scores).method
+        selection = {"chosen": method, "by": f"lowest mean held-out error, training on every {AUTO_STRIDE}th "
+                     "row and column and testing on the points in between",
+                     "held_out_mean_mm": {s.method: s.table.total.mean for s in scores if s.table is not None},
+                     "report": format_scores(scores, AUTO_STRIDE)}
+    fitted = fit(method, src.points, src.ctx)
+    area = fitted.model.area
+    gathered = {**src.gathered, "mapped_area": {"origin_mm": list(area.frame.origin_mm), "angle_deg": area.frame.angle_deg,
+                                                 "extent_mm": list(area.extent_mm), "z_range_mm": list(area.z_range_mm)}}
+    statistics = {**src.statistics, "fit": {"seconds": fitted.seconds, **fitted.notes}}
+    write_profile(out, name or Path(out).stem, method, fitted.model, gathered, src.frames, statistics, selection)
     return load_profile(out)
+
+
+def compare(source: str | Path, plane: int | None = None, tool: Tool | None = None, r_deg: float | None = None,
+            stride: int = 2) -> str:
+    src = load_source(source, plane, tool, r_deg)
+    return format_scores(cross_validate(src.points, src.ctx, stride=stride), stride)

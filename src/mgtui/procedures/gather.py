@@ -45,39 +45,43 @@ def gather_grid(robot: Robot, probe: DotProbe, session: Session, cancel: threadi
     frame = frame_from_record(rec)
     tool = s.tool
     robot.set_tool(tool)
-    done = {tuple(p["dot"]): np.array(p["commanded_mm"]) - np.array(p["desired_mm"])
+    done = {(p["plane"], *p["dot"]): np.array(p["commanded_mm"]) - np.array(p["desired_mm"])
             for p in session.records("point", phase=PHASE)}
-    order = serpentine(s.cols, s.rows)
+    order = [(k, *dot) for k in range(len(s.planes_dz_mm)) for dot in serpentine(s.cols, s.rows)]
     eta = Eta(len(order), len(done))
     centring = s.centring
     moves, failed = [], 0
-    for dot in order:
-        if dot in done:
+    for key in order:
+        if key in done:
             continue
         check_cancel(cancel)
-        desired = frame.to_base(np.array([dot[0] * s.pitch_mm, dot[1] * s.pitch_mm, 0.0]))
-        start = desired + _predicted_correction(done, dot)
-        c = centre_on_dot(robot, probe, start, rec["r_deg"], centring, rec["height_ref_mm"], cancel,
-                          on_iteration=iteration_journal(session, PHASE, dot),
+        plane, dot = key[0], key[1:]
+        dz = s.planes_dz_mm[plane]
+        desired = frame.to_base(np.array([dot[0] * s.pitch_mm, dot[1] * s.pitch_mm, dz]))
+        start = desired + _predicted_correction(done, key)
+        c = centre_on_dot(robot, probe, start, rec["r_deg"], centring, rec["height_ref_mm"] + dz, cancel,
+                          on_iteration=iteration_journal(session, PHASE, dot, plane=plane),
                           max_first_offset_mm=s.pitch_mm / 3.0)
         joints = kin.inverse(np.array([*c.commanded_mm, rec["r_deg"]]), tool=tool, limits=None)
         session.append({
-            "type": "point", "phase": PHASE, "dot": list(dot), "desired_mm": desired.tolist(),
+            "type": "point", "phase": PHASE, "plane": plane, "dot": list(dot), "desired_mm": desired.tolist(),
             "commanded_mm": list(c.commanded_mm), "last_sent_mm": list(c.last_sent_mm),
             "residual_mm": list(c.residual_mm), "joints_deg": joints.tolist(),
             "moves": len(c.iterations), "converged": c.converged,
         })
-        done[dot] = np.array(c.commanded_mm) - desired
+        done[key] = np.array(c.commanded_mm) - desired
         moves.append(len(c.iterations))
         failed += not c.converged
-        progress(eta.report(len(done), f"dot {dot}: {len(c.iterations)} landings, residual "
+        where = f"plane {plane} dot {dot}" if len(s.planes_dz_mm) > 1 else f"dot {dot}"
+        progress(eta.report(len(done), f"{where}: {len(c.iterations)} landings, residual "
                             f"{np.linalg.norm(c.residual_mm):.3f} mm{'' if c.converged else ' (not converged)'}"))
     return GatherSummary(len(done), len(moves), float(np.mean(moves)) if moves else 0.0, failed)
 
 
-def _predicted_correction(done: dict, dot: tuple[int, int]) -> np.ndarray:
-    """The correction of the nearest gathered dot: a first move within a fraction of a mm."""
+def _predicted_correction(done: dict, key: tuple[int, int, int]) -> np.ndarray:
+    """The correction of the nearest gathered dot (same plane first): a first move within a
+    fraction of a millimetre."""
     if not done:
         return np.zeros(3)
-    nearest = min(done, key=lambda d: (d[0] - dot[0]) ** 2 + (d[1] - dot[1]) ** 2)
+    nearest = min(done, key=lambda d: 1000 * abs(d[0] - key[0]) + (d[1] - key[1]) ** 2 + (d[2] - key[2]) ** 2)
     return done[nearest]

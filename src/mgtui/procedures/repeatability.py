@@ -22,18 +22,18 @@ def repeatability_pass(robot: Robot, probe: DotProbe, session: Session, pass_no:
         raise ProcedureError("nothing gathered yet to return to", "gather the grid first")
     settings = GatherSettings.from_manifest(session.manifest)
     robot.set_tool(settings.tool)
-    done = {tuple(r["dot"]) for r in session.records("repeat", phase=PHASE, **{"pass": pass_no})}
+    done = {(r["plane"], *r["dot"]) for r in session.records("repeat", phase=PHASE, **{"pass": pass_no})}
     eta = Eta(len(points), len(done))
     for p in points:
-        dot = tuple(p["dot"])
-        if dot in done:
+        key = (p["plane"], *p["dot"])
+        if key in done:
             continue
         check_cancel(cancel)
         land(robot, *p["commanded_mm"], rec["r_deg"], settings.approach_mm)
         m = probe.measure()
-        d = [m.dx_mm, m.dy_mm, rec["height_ref_mm"] - m.height_mm]
-        session.append({"type": "repeat", "phase": PHASE, "pass": pass_no, "dot": list(dot),
+        d = [m.dx_mm, m.dy_mm, rec["height_ref_mm"] + settings.planes_dz_mm[p["plane"]] - m.height_mm]
+        session.append({"type": "repeat", "phase": PHASE, "pass": pass_no, "plane": p["plane"], "dot": p["dot"],
                         "commanded_mm": p["commanded_mm"], "displacement_mm": d})
-        done.add(dot)
-        progress(eta.report(len(done), f"return to dot {dot}: {sum(v * v for v in d) ** 0.5:.3f} mm"))
+        done.add(key)
+        progress(eta.report(len(done), f"return to dot {tuple(p['dot'])}: {sum(v * v for v in d) ** 0.5:.3f} mm"))
     return len(done)

@@ -28,6 +28,8 @@ class GatherSettings:
     """Height the frame is taught at (the simulated technician jogs there)."""
     r_deg: float = 0.0
     """Tool orientation kept over the whole board (thesis: constant)."""
+    planes_dz_mm: tuple[float, ...] = (0.0,)
+    """Heights above the taught plane to gather the grid at (thesis §5.12 used several)."""
 
     @property
     def centring(self) -> CentringSettings:
@@ -38,7 +40,7 @@ class GatherSettings:
         return Tool(self.tool_x_mm, self.tool_y_mm, self.tool_z_mm)
 
     def to_manifest(self) -> dict:
-        return {"gather": asdict(self)}
+        return {"gather": {**asdict(self), "planes_dz_mm": list(self.planes_dz_mm)}}
 
     @classmethod
     def from_manifest(cls, manifest: dict) -> "GatherSettings":
@@ -49,9 +51,19 @@ class GatherSettings:
         for name, f in cls.__dataclass_fields__.items():
             if name not in section:
                 raise FileFormatError("manifest.toml", f"gather.{name}", "missing")
-            kind = int if f.type == "int" else float
             v = section[name]
+            if name == "planes_dz_mm":
+                if not isinstance(v, list) or not v or not all(_is_number(d) for d in v) or len(set(v)) != len(v):
+                    raise FileFormatError("manifest.toml", "gather.planes_dz_mm",
+                                          f"expected a list of distinct heights in mm, found {v!r}")
+                values[name] = tuple(float(d) for d in v)
+                continue
+            kind = int if f.type == "int" else float
             if isinstance(v, bool) or not isinstance(v, (int, float)) or (kind is int and not isinstance(v, int)):
                 raise FileFormatError("manifest.toml", f"gather.{name}", f"expected a number, found {v!r}")
             values[name] = kind(v)
         return cls(**values)
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)

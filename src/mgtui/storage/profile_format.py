@@ -11,13 +11,11 @@ from pathlib import Path
 
 import numpy as np
 
-from mgtui.core.bilinear import BilinearGrid
-from mgtui.core.frames import UserFrame
 from mgtui.errors import FileFormatError
+from mgtui.storage.model_tables import KINDS, model_from
 
 FORMAT = "mgtui-profile"
 SCHEMA = 1
-METHODS = ("bilinear",)
 
 
 def checksum(doc: dict) -> str:
@@ -28,7 +26,7 @@ def checksum(doc: dict) -> str:
     return "sha256:" + hashlib.sha256(blob.encode()).hexdigest()
 
 
-def read_profile(path: str | Path) -> tuple[dict, BilinearGrid]:
+def read_profile(path: str | Path) -> tuple[dict, object]:
     """Parse, verify and decode a profile; every problem names the file and the field."""
     path = Path(path)
     try:
@@ -51,30 +49,16 @@ def read_profile(path: str | Path) -> tuple[dict, BilinearGrid]:
         raise FileFormatError(path, "profile.checksum", "does not match the content: the file was edited or damaged",
                               "re-export the profile with `mgtui fit`; never edit a profile by hand")
     method = f.get("profile.method", str)
-    if method not in METHODS:
-        raise FileFormatError(path, "profile.method", f"unknown method {method!r} (this mgtui knows {', '.join(METHODS)})")
+    if method not in KINDS:
+        raise FileFormatError(path, "profile.method", f"unknown method {method!r} (this mgtui knows {', '.join(KINDS)})")
     f.floats("frames.train.origin_mm", 3)
     f.number("frames.train.angle_deg")
-    return doc, _bilinear(f)
-
-
-def _bilinear(f: "_Fields") -> BilinearGrid:
-    if f.get("model.kind", str) != "bilinear":
-        raise FileFormatError(f.path, "model.kind", "does not match profile.method 'bilinear'")
-    origin = f.floats("model.grid_origin_mm", 3)
-    angle = f.number("model.grid_angle_deg")
-    pitch = f.floats("model.pitch_mm", 2)
-    if min(pitch) <= 0:
-        raise FileFormatError(f.path, "model.pitch_mm", f"must be positive, found {pitch}")
-    shape = f.get("model.shape", list)
-    if len(shape) != 2 or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 2 for v in shape):
-        raise FileFormatError(f.path, "model.shape", f"expected [rows, cols] with each ≥ 2, found {shape!r}")
-    rows, cols = shape
-    values = f.matrix("model.corrections_mm", rows * cols, 3)
-    band = f.number("model.height_band_mm")
-    if band <= 0:
-        raise FileFormatError(f.path, "model.height_band_mm", f"must be positive, found {band}")
-    return BilinearGrid(UserFrame(tuple(origin), angle), tuple(pitch), values.reshape(rows, cols, 3), band)
+    f.floats("gathered.tool_mm", 3)
+    f.number("gathered.r_deg")
+    model = model_from(f)
+    if model.kind != method:
+        raise FileFormatError(path, "model.kind", f"{model.kind!r} does not match profile.method {method!r}")
+    return doc, model
 
 
 class _Fields:
@@ -87,9 +71,15 @@ class _Fields:
     def get(self, key: str, kind: type):
         node = self.doc
         for part in key.split("."):
-            if not isinstance(node, dict) or part not in node:
+            name, _, index = part.partition("[")
+            if not isinstance(node, dict) or name not in node:
                 raise FileFormatError(self.path, key, "missing")
-            node = node[part]
+            node = node[name]
+            if index:
+                k = int(index.rstrip("]"))
+                if not isinstance(node, list) or k >= len(node):
+                    raise FileFormatError(self.path, key, "missing")
+                node = node[k]
         if kind is int and isinstance(node, bool) or not isinstance(node, kind):
             wanted = "number" if isinstance(kind, tuple) else kind.__name__
             raise FileFormatError(self.path, key, f"expected {wanted}, found {type(node).__name__} {node!r}")

@@ -149,4 +149,5 @@ def gathered_points(session: Session, phase: str = "train") -> GatheredPoints:
         desired_mm=np.array([p["desired_mm"] for p in pts], dtype=float),
         commanded_mm=np.array([p["commanded_mm"] for p in pts], dtype=float),
         joints_deg=np.array([p["joints_deg"] for p in pts], dtype=float),
+        plane=np.array([p["plane"] for p in pts], dtype=int),
     )

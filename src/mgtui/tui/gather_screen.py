@@ -17,6 +17,7 @@ from textual.screen import Screen
 from textual.widgets import DataTable, Footer, Header, Label, ProgressBar, RichLog, Static
 from textual.worker import Worker, WorkerState
 
+from mgtui.cli import profile_summary
 from mgtui.cli_progress import format_eta
 from mgtui.core.stats import error_table
 from mgtui.devices.sim import SimFaults
@@ -139,13 +140,12 @@ class GatherScreen(Screen):
         out = self.profiles_dir / f"{self.session.name}.toml"
         profile = export_profile(self.session.path, out)
         self.exported = out
-        g = profile.meta["gathered"]["grid_found"]
-        self.post_message(WorkFinished(f"profile written: {out} ({profile.method}, {g['cols']} × {g['rows']} dots)"))
+        self.post_message(WorkFinished(f"profile written: {out} ({profile_summary(profile)})"))
 
     def _post_tables(self) -> None:
         s = self.session
         g = s.manifest["gather"]
-        total = g["cols"] * g["rows"]
+        total = g["cols"] * g["rows"] * len(g["planes_dz_mm"])
         pts = s.records("point", phase="train")
         tables = {}
         if pts:

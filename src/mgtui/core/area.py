@@ -1,0 +1,58 @@
+"""The mapped area: where a correction was measured, and the refusal of everything else."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from mgtui.core.frames import UserFrame
+from mgtui.errors import OutsideMappedArea
+
+EDGE_TOL_MM = 1e-6
+
+
+class MappedArea(NamedTuple):
+    """A box in the grid frame: x in [0, wx], y in [0, wy], z in [z_lo, z_hi] (mm)."""
+
+    frame: UserFrame
+    """Grid frame: origin at node (0, 0), at the height the z range counts from."""
+    extent_mm: tuple[float, float]
+    z_range_mm: tuple[float, float]
+    """Heights above the frame origin still inside the map."""
+
+    def to_grid(self, p_base_mm: np.ndarray) -> np.ndarray:
+        T = self.frame.T_frame_base
+        return np.asarray(p_base_mm, dtype=float).reshape(-1, 3) @ T[:3, :3].T + T[:3, 3]
+
+    def outside(self, g: np.ndarray) -> np.ndarray:
+        """Mask of grid-frame points (N, 3) outside the box."""
+        wx, wy = self.extent_mm
+        lo, hi = self.z_range_mm
+        t = EDGE_TOL_MM
+        return ((g[:, 0] < -t) | (g[:, 0] > wx + t) | (g[:, 1] < -t) | (g[:, 1] > wy + t)
+                | (g[:, 2] < lo - t) | (g[:, 2] > hi + t))
+
+    def check(self, p_base_mm: np.ndarray, g: np.ndarray | None = None) -> np.ndarray:
+        """Grid-frame coordinates of the points; raise OutsideMappedArea for the first outside."""
+        p = np.asarray(p_base_mm, dtype=float).reshape(-1, 3)
+        g = self.to_grid(p) if g is None else g
+        bad = self.outside(g)
+        if bad.any():
+            k = int(np.argmax(bad))
+            raise self.error(p[k], g[k])
+        return g
+
+    def error(self, p_base: np.ndarray, g: np.ndarray) -> OutsideMappedArea:
+        wx, wy = self.extent_mm
+        lo, hi = self.z_range_mm
+        over = max(-g[0], g[0] - wx, -g[1], g[1] - wy, 0.0)
+        if over > EDGE_TOL_MM:
+            where = f"{over:.2f} mm beyond the edge of"
+        else:
+            where = f"{max(lo - g[2], g[2] - hi):.2f} mm above or below the heights of"
+        return OutsideMappedArea(
+            f"point ({p_base[0]:.3f}, {p_base[1]:.3f}, {p_base[2]:.3f}) mm is {where} the mapped area "
+            f"({wx:g} × {wy:g} mm, {lo:+g}…{hi:+g} mm in height)",
+            "keep points on the gathered board area, or ask for extrapolate=True explicitly",
+        )

@@ -1,0 +1,104 @@
+"""Honest comparison: fit every method on a subsample of the grid, score it on the points left out.
+
+Hold-out: the nodes on every `stride`-th row and column train; every other node inside
+their area tests (all planes). The score is how far each method's predicted command lands
+from the command that was measured to work — never a point it was trained on.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from mgtui.core.dataset import GatheredPoints
+from mgtui.core.stats import ErrorTable, error_table
+from mgtui.correction.grid_fit import PlanarLayout
+from mgtui.correction.methods import FitContext, applicable, fit
+from mgtui.errors import MgtuiError
+
+
+class Score(NamedTuple):
+    method: str
+    table: ErrorTable | None
+    fit_s: float
+    train_points: int
+    problem: str | None = None
+    """Why the method could not be scored, if it could not."""
+
+
+def split(layout: PlanarLayout, stride: int) -> tuple[np.ndarray, np.ndarray]:
+    """Masks of the training and the held-out points for one stride."""
+    rows, cols = layout.shape
+    col, row = layout.index[:, 2], layout.index[:, 1]
+    top_c = (cols - 1) // stride * stride
+    top_r = (rows - 1) // stride * stride
+    train = (col % stride == 0) & (row % stride == 0)
+    test = ~train & (col <= top_c) & (row <= top_r)
+    if top_c < stride or top_r < stride:
+        raise MgtuiError(f"a {cols} × {rows} grid is too small to hold out every {stride}th point",
+                         "use a smaller stride, or gather a larger grid")
+    return train, test
+
+
+def subset(points: GatheredPoints, mask: np.ndarray) -> GatheredPoints:
+    return GatheredPoints(*(a[mask] if a is not None else None for a in points))
+
+
+def cross_validate(points: GatheredPoints, ctx: FitContext, methods: list[str] | None = None,
+                   stride: int = 2) -> list[Score]:
+    layout = PlanarLayout(points, ctx.axis_hint_deg)
+    methods = methods or applicable(layout)
+    train, test = split(layout, stride)
+    train_pts, test_pts = subset(points, train), subset(points, test)
+    scores = []
+    for m in methods:
+        try:
+            fitted = fit(m, train_pts, ctx)
+            predicted = test_pts.desired_mm + fitted.model.evaluate(test_pts.desired_mm, False, ctx.tool, ctx.r_deg)
+            scores.append(Score(m, error_table(predicted - test_pts.commanded_mm), fitted.seconds, train_pts.count))
+        except MgtuiError as exc:
+            scores.append(Score(m, None, 0.0, train_pts.count, exc.what))
+    return scores
+
+
+def best(scores: list[Score]) -> Score:
+    ok = [s for s in scores if s.table is not None]
+    if not ok:
+        raise MgtuiError("no method could be scored on these points", "; ".join(f"{s.method}: {s.problem}" for s in scores))
+    return min(ok, key=lambda s: s.table.total.mean)
+
+
+def subsample_study(points: GatheredPoints, ctx: FitContext, methods: list[str] | None = None,
+                    strides: tuple[int, ...] = (2, 3, 4, 5)) -> dict[str, list[tuple[int, float]]]:
+    """For each method, (training points, mean held-out error in mm) as the grid thins out."""
+    out: dict[str, list[tuple[int, float]]] = {}
+    for stride in strides:
+        try:
+            scores = cross_validate(points, ctx, methods, stride)
+        except MgtuiError:
+            break
+        for s in scores:
+            if s.table is not None:
+                out.setdefault(s.method, []).append((s.train_points, s.table.total.mean))
+    return out
+
+
+def format_scores(scores: list[Score], stride: int) -> str:
+    """The thesis table side by side per method: mean/std/max per axis and total, and fit time."""
+    ok = [s for s in scores if s.table is not None]
+    lines = [f"trained on the {ok[0].train_points} points whose row and column are multiples of {stride}, "
+             f"tested on the rest" if ok else "no method could be scored"]
+    if ok:
+        width = max(12, *(len(s.method) + 1 for s in ok))
+        lines.append(f"{'Error (mm)':<12}" + "".join(f"{s.method:>{width}}" for s in ok))
+        for axis in ("total", "x", "y", "z"):
+            for stat, label in (("mean", "Average"), ("std", "Std"), ("max", "Max")):
+                lines.append(f"{axis.capitalize() + ' ' + label:<12}"
+                             + "".join(f"{getattr(getattr(s.table, axis), stat):>{width}.3f}" for s in ok))
+        lines.append(f"{'Fit (s)':<12}" + "".join(f"{s.fit_s:>{width}.2f}" for s in ok))
+        lines.append(f"{'Test points':<12}" + "".join(f"{s.table.n:>{width}d}" for s in ok))
+    for s in scores:
+        if s.table is None:
+            lines.append(f"{s.method}: not scored — {s.problem}")
+    return "\n".join(lines)

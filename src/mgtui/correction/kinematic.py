@@ -1,0 +1,90 @@
+"""Identify the arm's kinematic parameters from gathered points (least squares, Levenberg–Marquardt).
+
+Unknowns: J2 and J3 zero offsets, the three link lengths that move the TCP (L1x, L2, L3),
+a gravity sag term, and the map frame's placement (rotation about z, which also absorbs
+the J1 zero, and translation, which absorbs L1z). J1/J4 zeros are not separable from the
+map frame when the tool orientation is constant, so they are not identified.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from mgtui.core import kinematics as kin
+from mgtui.core.dataset import GatheredPoints
+from mgtui.core.hybrid import Hybrid, KinematicParams
+from mgtui.correction.grid_fit import PlanarLayout, fit_grid
+from mgtui.errors import MgtuiError
+
+NAMES = ("j2_offset_deg", "j3_offset_deg", "l1x_mm", "l2_mm", "l3_mm", "sag_mm",
+         "map_rotation_deg", "tx_mm", "ty_mm", "tz_mm")
+STEPS = np.array([1e-4, 1e-4, 1e-3, 1e-3, 1e-3, 1e-3, 1e-5, 1e-3, 1e-3, 1e-3])
+
+
+class Identified(NamedTuple):
+    params: KinematicParams
+    rms_mm: float
+    """Root-mean-square of what the kinematic model leaves, over the gathered points."""
+    iterations: int
+    std_errors: dict[str, float]
+    """1σ uncertainty of each parameter from the fit; large values mean the data cannot tell
+    the parameters apart (one plane cannot separate the J2 zero from the link lengths well)."""
+
+
+def params_from(theta: np.ndarray) -> KinematicParams:
+    n = kin.NOMINAL
+    return KinematicParams(
+        float(theta[0]), float(theta[1]),
+        kin.Geometry(n.l1x_mm + theta[2], n.l1z_mm, n.l2_mm + theta[3], n.l3_mm + theta[4]),
+        float(theta[5]), float(theta[6]), (float(theta[7]), float(theta[8]), float(theta[9])),
+    )
+
+
+def identify(points: GatheredPoints, tool: kin.Tool, r_deg: float, max_iter: int = 40) -> Identified:
+    if points.count < 6:
+        raise MgtuiError(f"{points.count} points cannot identify 10 kinematic parameters",
+                         "gather at least a 3 × 2 grid")
+
+    def residual(theta: np.ndarray) -> np.ndarray:
+        return (params_from(theta).landed(points.commanded_mm, tool, r_deg) - points.desired_mm).ravel()
+
+    theta = np.zeros(len(NAMES))
+    r = residual(theta)
+    cost = float(r @ r)
+    lam = 1e-3
+    n = 0
+    for n in range(1, max_iter + 1):
+        J = np.empty((len(r), len(theta)))
+        for k, h in enumerate(STEPS):
+            e = np.zeros_like(theta)
+            e[k] = h
+            J[:, k] = (residual(theta + e) - residual(theta - e)) / (2 * h)
+        A = J.T @ J
+        g = J.T @ r
+        while True:
+            step = np.linalg.solve(A + lam * np.diag(np.diag(A) + 1e-12), -g)
+            r_new = residual(theta + step)
+            cost_new = float(r_new @ r_new)
+            if cost_new < cost:
+                theta, r, lam = theta + step, r_new, max(lam / 3, 1e-9)
+                break
+            lam *= 4
+            if lam > 1e8:
+                break
+        if lam > 1e8 or abs(cost - cost_new) < 1e-12 * max(cost, 1e-12):
+            cost = min(cost, cost_new)
+            break
+        cost = cost_new
+    dof = max(len(r) - len(theta), 1)
+    cov = np.linalg.pinv(J.T @ J) * (cost / dof)
+    std = {name: float(np.sqrt(max(cov[k, k], 0.0))) for k, name in enumerate(NAMES)}
+    return Identified(params_from(theta), float(np.sqrt(cost / points.count)), n, std)
+
+
+def fit_hybrid(points: GatheredPoints, layout: PlanarLayout, tool: kin.Tool, r_deg: float,
+               band_mm: float) -> tuple[Hybrid, Identified]:
+    ident = identify(points, tool, r_deg)
+    kinematic = ident.params.command_for(points.desired_mm, tool, r_deg)
+    return Hybrid(ident.params, fit_grid(points, layout, band_mm, points.commanded_mm - kinematic)), ident

@@ -1,0 +1,135 @@
+"""Every correction model: fit, profile round trip, numpy runtime vs torch, frames, refusal outside."""
+
+import numpy as np
+import pytest
+
+from mgtui.core import kinematics as kin
+from mgtui.correction.methods import METHODS
+from mgtui.correction.nn_train import torch_forward
+from mgtui.devices.sim import SimCell
+from mgtui.procedures.export import export_profile, load_source
+from mgtui.procedures.settings import GatherSettings
+from mgtui.procedures.sim_workflow import sim_gather, sim_manifest
+from mgtui.runtime import OutsideMappedArea, load_profile
+from mgtui.storage.session import Session
+
+PLANES = GatherSettings(cols=7, rows=5, frame_approaches=2, planes_dz_mm=(0.0, 10.0, 20.0))
+
+
+@pytest.fixture(scope="module")
+def planes_session(tmp_path_factory):
+    d = tmp_path_factory.mktemp("planes") / "s"
+    with Session.create(d, sim_manifest(2, PLANES)) as s:
+        sim_gather(SimCell.create(2), s)
+    return d
+
+
+@pytest.fixture(scope="module")
+def profiles(planes_session, tmp_path_factory):
+    out = tmp_path_factory.mktemp("profiles")
+    return {m: export_profile(planes_session, out / f"{m}.toml", m) for m in METHODS if m != "bilinear"}
+
+
+def inside_points(profile, n=40, seed=0):
+    a = profile.model.area
+    rng = np.random.default_rng(seed)
+    (wx, wy), (lo, hi) = a.extent_mm, a.z_range_mm
+    local = np.stack([rng.uniform(0, wx, n), rng.uniform(0, wy, n), rng.uniform(lo + 2, hi - 2, n)], 1)
+    return a.frame.to_base(local)
+
+
+def test_multi_plane_gathering_records_each_plane(planes_session):
+    with Session.open(planes_session) as s:
+        pts = s.records("point", phase="train")
+        assert sorted({p["plane"] for p in pts}) == [0, 1, 2] and len(pts) == 7 * 5 * 3
+        by_plane = {k: np.mean([p["desired_mm"][2] for p in pts if p["plane"] == k]) for k in range(3)}
+        assert by_plane[1] - by_plane[0] == pytest.approx(10.0) and by_plane[2] - by_plane[0] == pytest.approx(20.0)
+
+
+@pytest.mark.parametrize("method", ["trilinear", "nn-cartesian", "nn-joint", "hybrid"])
+def test_every_model_corrects_the_gathered_points(profiles, planes_session, method):
+    src = load_source(planes_session)
+    p = profiles[method]
+    predicted = p.correct_many(src.points.desired_mm)
+    miss = np.linalg.norm(predicted - src.points.commanded_mm, axis=1)
+    assert miss.mean() < 0.06                      # within repeatability of what was measured
+    assert np.linalg.norm(src.points.corrections_mm, axis=1).mean() > 0.5
+
+
+@pytest.mark.parametrize("method", ["trilinear", "nn-cartesian", "nn-joint", "hybrid"])
+def test_profile_round_trip_frames_and_refusal(profiles, method):
+    p = profiles[method]
+    again = load_profile(p.path)
+    pts = inside_points(p)
+    assert np.allclose(again.correct_many(pts), p.correct_many(pts), atol=1e-12)
+    assert np.allclose([again.correct(*q) for q in pts[:5]], again.correct_many(pts[:5]), atol=1e-9)
+    a = p.model.area
+    origin = p.correct(*a.frame.to_base(np.array([10.0, 10.0, 5.0])))
+    x_point = p.correct(*a.frame.to_base(np.array([80.0, 12.0, 5.0])))
+    for frame in (p.frame(origin, x_point), p.translated_frame(origin)):
+        assert np.allclose(frame.correct(0.0, 0.0, 0.0), origin, atol=1e-4)
+    outside = a.frame.to_base(np.array([a.extent_mm[0] + 3.0, 10.0, 5.0]))
+    with pytest.raises(OutsideMappedArea):
+        p.correct(*outside)
+    assert np.all(np.isfinite(p.correct(*outside, extrapolate=True)))
+
+
+def test_numpy_runtime_agrees_with_torch(profiles):
+    cart, joint = profiles["nn-cartesian"], profiles["nn-joint"]
+    pts = inside_points(cart)
+    g = cart.model.area.to_grid(pts)
+    via_torch = pts + torch_forward(cart.model.net, g)
+    assert np.max(np.abs(cart.correct_many(pts) - via_torch)) < 1e-6
+    q = kin.inverse(np.column_stack([pts, np.zeros(len(pts))]), tool=joint.tool, limits=None)
+    dq = torch_forward(joint.model.net, q[:, :3])
+    q2 = q.copy()
+    q2[:, :3] += dq
+    q2[:, 3] -= dq[:, 0]
+    via_torch = kin.forward(q2, tool=joint.tool)[:, :3]
+    assert np.max(np.abs(joint.correct_many(pts) - via_torch)) < 1e-6
+
+
+def test_hybrid_identifies_the_simulated_arm_from_three_planes(tmp_path, full_profile):
+    from mgtui.correction.kinematic import identify
+
+    d = tmp_path / "three"
+    with Session.create(d, sim_manifest(0, GatherSettings(frame_approaches=2, planes_dz_mm=(0.0, 10.0, 20.0)))) as s:
+        sim_gather(SimCell.create(0), s)
+    src = load_source(d)
+    ident = identify(src.points, src.ctx.tool, src.ctx.r_deg)
+    truth = SimCell.create(0).robot.model
+    k = ident.params
+    assert k.j2_offset_deg == pytest.approx(truth.joint_offsets_deg[1], abs=0.03)
+    assert k.j3_offset_deg == pytest.approx(truth.joint_offsets_deg[2], abs=0.03)
+    assert k.geometry.l2_mm == pytest.approx(truth.geometry.l2_mm, abs=0.2)
+    assert ident.rms_mm < 0.08                      # what is left is scatter, backlash and noise
+    one_plane = load_source(full_profile[0])
+    loose = identify(one_plane.points, one_plane.ctx.tool, one_plane.ctx.r_deg)
+    assert loose.std_errors["j2_offset_deg"] > 2 * ident.std_errors["j2_offset_deg"]   # and it says so
+
+
+def test_another_tool_moves_cartesian_lookups_to_the_flange_equivalent(profiles):
+    p = profiles["trilinear"]
+    pts = inside_points(p, seed=3)[:1]
+    shifted = p.with_tool(p.tool.x_mm - 5.0, p.tool.y_mm, p.tool.z_mm)
+    # the new tool's tip 5 mm closer along base x (r = 0): look up the map 5 mm further on
+    expected = pts + p.model.evaluate(pts + np.array([5.0, 0.0, 0.0]))
+    assert np.allclose(shifted.correct_many(pts), expected, atol=1e-12)
+
+
+def test_bilinear_refuses_several_planes_and_trilinear_one(planes_session, tmp_path, small_session):
+    from mgtui.errors import MgtuiError
+
+    with pytest.raises(MgtuiError, match="span 3 planes"):
+        export_profile(planes_session, tmp_path / "b.toml", "bilinear")
+    assert export_profile(planes_session, tmp_path / "b.toml", "bilinear", plane=1).model.kind == "bilinear"
+    with pytest.raises(MgtuiError, match="two or more planes"):
+        export_profile(small_session[0].path, tmp_path / "t.toml", "trilinear")
+
+
+def test_auto_picks_by_cross_validation_and_says_why(planes_session, tmp_path):
+    p = export_profile(planes_session, tmp_path / "auto.toml", "auto")
+    sel = p.meta["selection"]
+    assert p.method == sel["chosen"] == min(sel["held_out_mean_mm"], key=sel["held_out_mean_mm"].get)
+    assert "held out" in sel["by"] or "testing on the points in between" in sel["by"]
+    assert set(sel["held_out_mean_mm"]) == {"trilinear", "nn-cartesian", "nn-joint", "hybrid"}

@@ -1,6 +1,5 @@
 """The whole path on the simulator: gather, fit, slide the board, test — judged by ground truth."""
 
-
 from mgtui.core.stats import error_table
 from mgtui.devices.sim import SimCell
 from mgtui.devices.sim.truth import TruthJournal

@@ -7,10 +7,13 @@
     slid = profile.translated_frame(taught_origin)         # the board slid, axes unchanged
     x, y, z = pallet.correct(30.0, 15.0, 0.0)               # pallet coords → base command
 
+    pointer = profile.with_tool(40.0, -15.0, -30.0)        # the same correction for another tool
+
 All coordinates are millimetres; `correct` takes desired TCP positions in the robot base
 frame (or, on a frame, in that frame) and returns base-frame coordinates to send with
-User 0 and the profile's tool. Points outside the mapped area raise `OutsideMappedArea`
-(a ValueError) unless `extrapolate=True` is passed.
+User 0 and the profile's tool. Every model (bilinear, trilinear, nn-cartesian, nn-joint,
+hybrid) is evaluated here with numpy alone. Points outside the mapped area raise
+`OutsideMappedArea` (a ValueError) unless `extrapolate=True` is passed.
 """
 
 from __future__ import annotations

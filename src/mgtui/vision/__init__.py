@@ -1,0 +1,1 @@
+"""Synthetic board images and sub-pixel dot detection (pixels live only here)."""

@@ -23,6 +23,8 @@ LOW_CONTRAST = "low contrast"
 AMBIGUOUS = "two dots near the centre"
 
 MIN_CONTRAST = 0.3
+COARSE_MAX_DARKNESS = 0.6
+"""A blob counts as a dot only if it is this much darker than the frame's median level."""
 REFINEMENTS = 2
 """Passes with the narrow band after the first, wide one (which gets within ~0.05 px)."""
 RING_SLACK_PX = 4.0
@@ -69,12 +71,15 @@ def find_blobs(img: np.ndarray) -> list[_Blob]:
     small = cv2.resize(img, (W // s, H // s), interpolation=cv2.INTER_AREA) if s > 1 else img
     small8 = cv2.normalize(small, None, 0, 255, cv2.NORM_MINMAX).astype(np.uint8)
     _, mask = cv2.threshold(small8, 0, 255, cv2.THRESH_BINARY_INV + cv2.THRESH_OTSU)
-    n, _, stats, cents = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    n, labels, stats, cents = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    level = float(np.median(small8))
     blobs = []
     for k in range(1, n):
         x, y, w, h, area = stats[k]
         if area < 12:
             continue
+        if float(np.mean(small8[labels == k])) > COARSE_MAX_DARKNESS * level:
+            continue  # a dim corner or a shadow, not a printed dot
         border = x == 0 or y == 0 or x + w >= small.shape[1] or y + h >= small.shape[0]
         blobs.append(_Blob(float(cents[k][0] * s + (s - 1) / 2), float(cents[k][1] * s + (s - 1) / 2),
                            float(np.sqrt(area / np.pi) * s), bool(border)))

@@ -1,0 +1,127 @@
+"""Dot detection on synthetic 2592 × 1944 frames against the renderer's truth.
+
+    python bench/vision.py --json [--frames 50]
+
+Frames: the camera 100 mm ± 3 mm above the board, 0–3 mm off a dot, blur σ 1–2.5 px,
+noise 1–3 %, a light gradient and ring-light falloff, linear 8-bit response, fixed seed.
+z errors compare each frame against a reference frame taken centred at 100 mm, for three
+ways to the distance (core/optics.py). Quality: frames with no dot, a half dot at the
+border, and two dots equally near the centre must never yield a position.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+import numpy as np
+
+from mgtui.core.camera import CameraModel
+from mgtui.core.optics import distance_from_radius, distance_from_spacing, distance_thin_lens, px_per_mm_from_grid
+from mgtui.vision.detect import detect_all, detect_nearest
+from mgtui.vision.render import Dot, Look, render
+
+PITCH_MM = 15.0
+DOT_RADIUS_MM = 3.0
+Z_REF_MM = 100.0
+RADIUS_RANGE_PX = (100.0, 300.0)
+NORMAL = np.array([0.0, 0.0, 1.0])
+
+
+def board(offset_xy_mm, z_mm, span: int = 2) -> list[Dot]:
+    ox, oy = offset_xy_mm
+    return [Dot(c, r, np.array([ox + c * PITCH_MM, oy + r * PITCH_MM, z_mm]), DOT_RADIUS_MM)
+            for c in range(-span, span + 1) for r in range(-span, span + 1)]
+
+
+def look(rng) -> Look:
+    return Look(blur_px=float(rng.uniform(1.0, 2.5)), noise=float(rng.uniform(0.01, 0.03)),
+                gradient=float(rng.uniform(0.05, 0.15)), gradient_deg=float(rng.uniform(0, 360)),
+                falloff=float(rng.uniform(0.05, 0.25)))
+
+
+def spacing_of(dets) -> float:
+    return px_per_mm_from_grid(np.array([[d.dot.u_px, d.dot.v_px] for d in dets]), PITCH_MM)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--frames", type=int, default=50)
+    args = ap.parse_args()
+    cam = CameraModel()
+    rng = np.random.default_rng(7)
+    ref_img, ref_truth = render(cam, board((0.0, 0.0), Z_REF_MM), NORMAL, Look(), rng)
+    ref = detect_nearest(ref_img, RADIUS_RANGE_PX)
+    ref_all = [d for d in detect_all(ref_img, RADIUS_RANGE_PX) if d.ok]
+    ref_spacing = spacing_of(ref_all)
+    ref_thin = distance_thin_lens(ref.dot.radius_px, DOT_RADIUS_MM, cam.pixel_um, cam.focal_mm)
+    centre_err, radius_err, z_err = [], [], {"radius": [], "spacing": [], "thin_lens": []}
+    ms_nearest, ms_all, failures = [], [], []
+    for _ in range(args.frames):
+        dz = float(rng.uniform(-3.0, 3.0))
+        off = rng.uniform(-3.0, 3.0, 2)
+        img, truth = render(cam, board(off, Z_REF_MM + dz), NORMAL, look(rng), rng)
+        t0 = time.perf_counter()
+        det = detect_nearest(img, RADIUS_RANGE_PX)
+        t1 = time.perf_counter()
+        dets = [d for d in detect_all(img, RADIUS_RANGE_PX) if d.ok]
+        t2 = time.perf_counter()
+        ms_nearest.append((t1 - t0) * 1000)
+        ms_all.append((t2 - t1) * 1000)
+        if not det.ok:
+            failures.append(det.verdict)
+            continue
+        t = min(truth, key=lambda d: np.hypot(d.centre_px[0] - det.dot.u_px, d.centre_px[1] - det.dot.v_px))
+        centre_err.append(float(np.hypot(det.dot.u_px - t.centre_px[0], det.dot.v_px - t.centre_px[1])))
+        radius_err.append(abs(det.dot.radius_px - t.radius_px))
+        true_z = Z_REF_MM + dz
+        z_err["radius"].append(abs(distance_from_radius(det.dot.radius_px, ref.dot.radius_px, Z_REF_MM) - true_z))
+        z_err["thin_lens"].append(abs(distance_thin_lens(det.dot.radius_px, DOT_RADIUS_MM, cam.pixel_um, cam.focal_mm)
+                                      - ref_thin + Z_REF_MM - true_z))
+        if len(dets) >= 2:
+            z_err["spacing"].append(abs(distance_from_spacing(spacing_of(dets), ref_spacing, Z_REF_MM) - true_z))
+    quality = quality_frames(cam, rng)
+    z_means = {k: float(np.mean(v)) for k, v in z_err.items() if v}
+    best = min(z_means, key=z_means.get)
+    doc = {
+        "frames": args.frames, "frame_px": [cam.width_px, cam.height_px], "failed_frames": failures,
+        "centre_err_px_mean": round(float(np.mean(centre_err)), 5), "centre_err_px_max": round(float(np.max(centre_err)), 4),
+        "radius_err_px_mean": round(float(np.mean(radius_err)), 5), "radius_err_px_max": round(float(np.max(radius_err)), 4),
+        "z_err_mm_mean": round(z_means[best], 5), "z_method": best,
+        "z_err_mm_mean_by_method": {k: round(v, 5) for k, v in z_means.items()},
+        "ms_per_frame": round(float(np.median(ms_nearest)), 1),
+        "ms_per_frame_all_dots": round(float(np.median(ms_all)), 1),
+        "quality": quality,
+        "tcp_err_mm": None, "tilt_err_deg": None,
+    }
+    print(json.dumps(doc, indent=None if args.json else 2))
+    return 0
+
+
+def quality_frames(cam: CameraModel, rng) -> dict:
+    """Frames that must not give a position, and how many did."""
+    cases = {
+        "no dot": lambda: [],
+        "half dot at the border": lambda: [Dot(0, 0, np.array([cam.width_px / 2 * 0.0161 + rng.uniform(-0.5, 0.5),
+                                                                rng.uniform(-5, 5), Z_REF_MM]), DOT_RADIUS_MM)],
+        "two dots near the centre": lambda: [Dot(0, 0, np.array([-7.5 + rng.uniform(-0.2, 0.2), 0.0, Z_REF_MM]),
+                                                 DOT_RADIUS_MM),
+                                             Dot(1, 0, np.array([7.5 + rng.uniform(-0.2, 0.2), 0.0, Z_REF_MM]),
+                                                 DOT_RADIUS_MM)],
+    }
+    out = {}
+    for name, make in cases.items():
+        verdicts = []
+        for _ in range(5):
+            img, _ = render(cam, make(), NORMAL, look(rng), rng)
+            verdicts.append(detect_nearest(img, RADIUS_RANGE_PX).verdict)
+        out[name] = {"frames": len(verdicts), "positions_returned": verdicts.count("ok"),
+                     "verdicts": sorted(set(verdicts))}
+    return out
+
+
+if __name__ == "__main__":
+    sys.exit(main())

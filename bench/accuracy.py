@@ -27,7 +27,7 @@ from mgtui.devices.sim.truth import TruthJournal
 from mgtui.procedures.export import export_profile
 from mgtui.procedures.repeatability import repeatability_pass
 from mgtui.procedures.settings import GatherSettings
-from mgtui.procedures.sim_workflow import frame_guesses, sim_gather, sim_manifest
+from mgtui.procedures.sim_workflow import frame_guesses, sim_gather, sim_manifest, sim_probe
 from mgtui.procedures.test_run import test_run
 from mgtui.storage.session import Session
 
@@ -46,15 +46,15 @@ def stats(errors) -> dict:
     return {"mean": round(t.total.mean, 4), "max": round(t.total.max, 4), "table": t.as_dict()}
 
 
-def run(seed: int, workdir: Path) -> dict:
-    settings = GatherSettings()
+def run(seed: int, workdir: Path, camera_binning: int = 0) -> dict:
+    settings = GatherSettings(camera_binning=camera_binning)
     cell = SimCell.create(seed)
     session = Session.create(workdir / "session", sim_manifest(seed, settings))
     journal = TruthJournal(session, cell)
     t0 = time.monotonic()
     sim_gather(cell, journal)
     gather_s = time.monotonic() - t0
-    repeatability_pass(cell.robot, cell.probe, journal)
+    repeatability_pass(cell.robot, sim_probe(cell, session, settings, cell.robot.pose()), journal)
     repeat_truth = [e for r, e in journal.truth if r["type"] == "repeat"]
     moves = [p["moves"] for p in session.records("point", phase="train")]
     profile = export_profile(workdir / "session", workdir / "profile.toml")
@@ -64,8 +64,9 @@ def run(seed: int, workdir: Path) -> dict:
         cell.board = base_board
         cell.move_board(sc["shift_mm"])
         guesses = frame_guesses(cell, settings, sc["frame_dots"])
+        probe = sim_probe(cell, session, settings, guesses[0])
         journal.truth.clear()
-        test_run(cell.robot, cell.probe, journal, f"test:{name}", profile, guesses, sc["frame_dots"])
+        test_run(cell.robot, probe, journal, f"test:{name}", profile, guesses, sc["frame_dots"])
         by_method = {m: [e for r, e in journal.truth if r["method"] == m] for m in ("uncorrected", "corrected")}
         unc, cor, rep = stats(by_method["uncorrected"]), stats(by_method["corrected"]), stats(repeat_truth)
         skipped = len([r for r in session.records("test", phase=f"test:{name}") if "skipped" in r])
@@ -122,12 +123,15 @@ def main() -> int:
     ap.add_argument("--json", action="store_true", help="print one JSON line instead of indented JSON")
     ap.add_argument("--seeds", type=int, nargs="+", default=list(range(10)),
                     help="simulated robots to run (each seed is one robot and board placement)")
+    ap.add_argument("--camera-binning", type=int, default=0,
+                    help="measure with rendered images and the detector, this binning (0: direct probe)")
     args = ap.parse_args()
     runs = []
     for seed in args.seeds:
         with tempfile.TemporaryDirectory() as tmp:
-            runs.append(run(seed, Path(tmp)))
-    doc = {"seeds": args.seeds, "points": runs[0]["points"],
+            runs.append(run(seed, Path(tmp), args.camera_binning))
+    doc = {"seeds": args.seeds, "measurement": f"camera, {args.camera_binning}×{args.camera_binning} binning"
+           if args.camera_binning else "direct probe", "points": runs[0]["points"],
            "gather_s_mean": round(float(np.mean([r["gather_s"] for r in runs])), 2),
            "scenarios": summarise(runs), "inverse_schemes": runs[0]["inverse_schemes"]}
     print(json.dumps(doc, indent=None if args.json else 2))

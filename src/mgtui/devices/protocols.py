@@ -16,6 +16,8 @@ class DotMeasurement(NamedTuple):
     """Dot centre minus TCP along base y."""
     height_mm: float
     """TCP height above the board surface at the dot."""
+    method: str = "direct"
+    """How the height was measured (a camera: "spacing" of the dots in view, or "radius")."""
 
 
 class Robot(Protocol):

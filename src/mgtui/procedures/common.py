@@ -91,6 +91,7 @@ class Centred(NamedTuple):
     last_sent_mm: tuple[float, float, float]
     residual_mm: tuple[float, float, float]
     height_mm: float
+    height_method: str
     iterations: list[Iteration]
     converged: bool
 
@@ -138,6 +139,6 @@ def centre_on_dot(robot: Robot, probe: DotProbe, start_mm, r_deg: float, setting
         if size < settings.threshold_mm or move == settings.max_moves:
             best = cmd + d
             return Centred(tuple(float(v) for v in best), it.commanded_mm, it.displacement_mm,
-                           float(m.height_mm), iterations, size < settings.threshold_mm)
+                           float(m.height_mm), m.method, iterations, size < settings.threshold_mm)
         cmd = cmd + d
     raise AssertionError("unreachable")

@@ -67,7 +67,7 @@ def gather_grid(robot: Robot, probe: DotProbe, session: Session, cancel: threadi
             "type": "point", "phase": PHASE, "plane": plane, "dot": list(dot), "desired_mm": desired.tolist(),
             "commanded_mm": list(c.commanded_mm), "last_sent_mm": list(c.last_sent_mm),
             "residual_mm": list(c.residual_mm), "joints_deg": joints.tolist(),
-            "moves": len(c.iterations), "converged": c.converged,
+            "moves": len(c.iterations), "converged": c.converged, "height_method": c.height_method,
         })
         done[key] = np.array(c.commanded_mm) - desired
         moves.append(len(c.iterations))

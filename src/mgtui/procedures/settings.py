@@ -30,6 +30,9 @@ class GatherSettings:
     """Tool orientation kept over the whole board (thesis: constant)."""
     planes_dz_mm: tuple[float, ...] = (0.0,)
     """Heights above the taught plane to gather the grid at (thesis §5.12 used several)."""
+    camera_binning: int = 0
+    """Simulator: 0 measures with the direct probe; n ≥ 1 renders images with n × n binning
+    and measures them with the detector (1: the full 2592 × 1944 sensor)."""
 
     @property
     def centring(self) -> CentringSettings:
@@ -58,7 +61,7 @@ class GatherSettings:
                                           f"expected a list of distinct heights in mm, found {v!r}")
                 values[name] = tuple(float(d) for d in v)
                 continue
-            kind = int if f.type == "int" else float
+            kind = int if f.type in ("int", int) else float
             if isinstance(v, bool) or not isinstance(v, (int, float)) or (kind is int and not isinstance(v, int)):
                 raise FileFormatError("manifest.toml", f"gather.{name}", f"expected a number, found {v!r}")
             values[name] = kind(v)

@@ -5,7 +5,11 @@ from __future__ import annotations
 import threading
 from pathlib import Path
 
+from mgtui.core.camera import CameraModel, Mount
+from mgtui.core.kinematics import Pose
+from mgtui.devices.camera import SimCamera
 from mgtui.devices.sim import SimCell, SimFaults
+from mgtui.procedures.camera_probe import AxisMapping, CameraProbe
 from mgtui.errors import MgtuiError
 from mgtui.procedures.common import ProgressFn, no_progress
 from mgtui.procedures.frame import frame_record, teach_frame
@@ -57,13 +61,34 @@ def train_dots(settings: GatherSettings):
     return ((0, 0), (settings.cols - 1, 0))
 
 
+def sim_probe(cell: SimCell, session: Session, settings: GatherSettings, pose: Pose):
+    """The direct probe, or a simulated camera with the detector; the camera's axis mapping
+    is measured once over the first dot and kept in the session."""
+    if not settings.camera_binning:
+        return cell.probe
+    model = CameraModel().binned(settings.camera_binning)
+    mount = Mount((settings.tool_x_mm, settings.tool_y_mm, settings.tool_z_mm))
+    probe = CameraProbe(SimCamera(cell, model, mount),
+                        settings.pitch_mm, cell.board.spec.dot_diameter_mm / 2)
+    kept = session.records("axes")
+    if kept:
+        probe.mapping = AxisMapping.from_dict(kept[-1]["mapping"])
+    else:
+        mapping = probe.calibrate_axes(cell.robot, pose)
+        session.append({"type": "axes", "camera": probe.name, "mapping": mapping.to_dict()})
+    return probe
+
+
 def sim_gather(cell: SimCell, session: Session, cancel: threading.Event | None = None,
                progress: ProgressFn = no_progress) -> GatherSummary:
     """Teach the board frame if the session has none yet, then gather (or resume) the grid."""
     s = GatherSettings.from_manifest(session.manifest)
     if frame_record(session, PHASE) is None:
         origin, x_point = frame_guesses(cell, s, train_dots(s))
-        teach_frame(cell.robot, cell.probe, session, PHASE, origin, x_point, train_dots(s),
-                    s.centring, s.frame_approaches,
-                    cancel, progress)
-    return gather_grid(cell.robot, cell.probe, session, cancel, progress)
+        probe = sim_probe(cell, session, s, origin)
+        teach_frame(cell.robot, probe, session, PHASE, origin, x_point, train_dots(s),
+                    s.centring, s.frame_approaches, cancel, progress)
+    else:
+        rec = frame_record(session, PHASE)
+        probe = sim_probe(cell, session, s, Pose(*rec["origin_mm"], rec["r_deg"]))
+    return gather_grid(cell.robot, probe, session, cancel, progress)

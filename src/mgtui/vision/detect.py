@@ -23,7 +23,7 @@ LOW_CONTRAST = "low contrast"
 AMBIGUOUS = "two dots near the centre"
 
 MIN_CONTRAST = 0.3
-COARSE_MAX_DARKNESS = 0.6
+COARSE_MAX_DARKNESS = 0.5
 """A blob counts as a dot only if it is this much darker than the frame's median level."""
 REFINEMENTS = 2
 """Passes with the narrow band after the first, wide one (which gets within ~0.05 px)."""
@@ -56,6 +56,8 @@ class _Blob(NamedTuple):
     v: float
     r: float
     touches_border: bool
+    roundness: float
+    """Minor over major axis of the coarse blob."""
 
 
 def _linear(img: np.ndarray, gamma: float) -> np.ndarray:
@@ -81,8 +83,11 @@ def find_blobs(img: np.ndarray) -> list[_Blob]:
         if float(np.mean(small8[labels == k])) > COARSE_MAX_DARKNESS * level:
             continue  # a dim corner or a shadow, not a printed dot
         border = x == 0 or y == 0 or x + w >= small.shape[1] or y + h >= small.shape[0]
+        m = cv2.moments((labels[y:y + h, x:x + w] == k).astype(np.uint8), binaryImage=True)
+        ev = np.linalg.eigvalsh(np.array([[m["mu20"], m["mu11"]], [m["mu11"], m["mu02"]]]))
+        roundness = float(np.sqrt(max(ev[0], 0.0) / ev[1])) if ev[1] > 0 else 0.0
         blobs.append(_Blob(float(cents[k][0] * s + (s - 1) / 2), float(cents[k][1] * s + (s - 1) / 2),
-                           float(np.sqrt(area / np.pi) * s), bool(border)))
+                           float(np.sqrt(area / np.pi) * s), bool(border), roundness))
     return blobs
 
 
@@ -90,6 +95,8 @@ def measure(img: np.ndarray, blob: _Blob, radius_range_px: tuple[float, float], 
     """Refine one blob to sub-pixel centre and radius, or say why not."""
     if blob.touches_border:
         return Detection(CUT, detail=f"blob at ({blob.u:.0f}, {blob.v:.0f}) px touches the border")
+    if blob.roundness < MIN_ROUNDNESS:
+        return Detection(NOT_ROUND, detail=f"blob axis ratio {blob.roundness:.2f} below {MIN_ROUNDNESS}")
     H, W = img.shape
     u, v, r = blob.u, blob.v, blob.r
     band = 0.05 * r + 8.0

@@ -95,15 +95,22 @@ class SimRobot:
         self.faults.link_drop_after_moves = None
 
     # --- hidden truth (simulator only; procedures never call these) -----------------
-    def true_tcp_mm(self) -> np.ndarray:
-        """Where the TCP really is, in the base frame."""
+    def true_flange(self) -> tuple[np.ndarray, float]:
+        """Where the flange really is (base frame, mm) and its true orientation r (degrees)."""
         m = self.model
         q = self._q_cmd + np.array(m.joint_offsets_deg)
         q[:3] += 0.5 * np.array(m.backlash_deg) * self._backlash_side
-        p = kin.forward(q, geometry=m.geometry, tool=self._tool)[:3]
-        flange = kin.forward(q, geometry=m.geometry)[:2]
-        reach = float(np.hypot(*flange))
-        return p + m.sag_offset_mm(reach) + m.scatter_sigma_mm(reach) * self._scatter_unit
+        x, y, z, r = kin.forward(q, geometry=m.geometry)
+        reach = float(np.hypot(x, y))
+        p = np.array([x, y, z]) + m.sag_offset_mm(reach) + m.scatter_sigma_mm(reach) * self._scatter_unit
+        return p, float(r)
+
+    def true_tcp_mm(self) -> np.ndarray:
+        """Where the TCP of the active tool really is, in the base frame."""
+        p, r = self.true_flange()
+        t = self._tool
+        c, s = np.cos(np.radians(r)), np.sin(np.radians(r))
+        return p + np.array([c * t.x_mm - s * t.y_mm, s * t.x_mm + c * t.y_mm, t.z_mm])
 
     # --- internals ----------------------------------------------------------------------
     def _check_link(self) -> None:

@@ -1,0 +1,102 @@
+"""Measurement from images (thesis §4.3): where the dot under the camera is, in millimetres.
+
+x/y: the detected dot's offset from the image centre, turned into base-frame millimetres:
+the image axes' directions come from two small known moves (instead of lining axes up by
+hand, thesis §4.3.2), the scale from the board itself in every frame (the dots' spacing, or
+the dot's radius) — the robot's own moves are off by its error gradient, the board is not. Height: the camera's distance to the board
+from the spacing of the dots in view (pinhole, absolute), or from the one dot's radius
+when it is alone in view; the method used is part of every measurement.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from mgtui.core.kinematics import Pose
+from mgtui.core.optics import px_per_mm_from_grid
+from mgtui.devices.camera import Camera
+from mgtui.devices.protocols import DotMeasurement, Robot
+from mgtui.errors import NoDotInView, ProcedureError
+from mgtui.vision.detect import detect_all, detect_nearest
+
+AXIS_STEP_MM = 1.0
+
+
+class AxisMapping(NamedTuple):
+    """The image axes in the base frame: an orthogonal 2 × 2 matrix (a reflection included)."""
+
+    image_from_base: tuple[tuple[float, float], tuple[float, float]]
+    """Direction in the image a dot moves when the camera moves along base x (column 0) and y."""
+
+    def to_dict(self) -> dict:
+        return {"image_from_base": [list(r) for r in self.image_from_base]}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "AxisMapping":
+        return cls(tuple(tuple(float(v) for v in r) for r in d["image_from_base"]))
+
+
+class CameraProbe:
+    """A `DotProbe` made of a camera and the detector."""
+
+    def __init__(self, camera: Camera, pitch_mm: float, dot_radius_mm: float,
+                 radius_range_px: tuple[float, float] | None = None, gamma: float = 1.0) -> None:
+        self.camera = camera
+        self.name = camera.name
+        self.pitch_mm = pitch_mm
+        self.dot_radius_mm = dot_radius_mm
+        m = camera.model
+        nominal = m.f_px * dot_radius_mm / m.focus_distance_mm
+        self.radius_range_px = radius_range_px or (0.6 * nominal, 1.6 * nominal)
+        self.gamma = gamma
+        self.mapping: AxisMapping | None = None
+        self.last_method = ""
+        """How the last height was measured: "spacing" or "radius"."""
+
+    def locate(self) -> tuple[np.ndarray, float]:
+        """Pixel offset of the nearest dot from the image centre, and the scale (px per mm)."""
+        img = self.camera.grab()
+        det = detect_nearest(img, self.radius_range_px, self.gamma)
+        if not det.ok:
+            raise NoDotInView(f"{self.name}: {det.verdict}" + (f" ({det.detail})" if det.detail else ""),
+                              "jog the camera over a dot of the board, check the light and the focus")
+        m = self.camera.model
+        others = [d for d in detect_all(img, self.radius_range_px, self.gamma) if d.ok]
+        if len(others) >= 2:
+            scale = px_per_mm_from_grid(np.array([[d.dot.u_px, d.dot.v_px] for d in others]), self.pitch_mm)
+            self.last_method = "spacing"
+        else:
+            scale = det.dot.radius_px / self.dot_radius_mm
+            self.last_method = "radius"
+        cx, cy = m.centre_px
+        return np.array([det.dot.u_px - cx, det.dot.v_px - cy]), scale
+
+    def calibrate_axes(self, robot: Robot, pose: Pose) -> AxisMapping:
+        """Two small known moves from `pose` (over a dot): how image motion maps to base x/y."""
+        robot.move_to(pose)
+        p0, _ = self.locate()
+        cols = []
+        for dx, dy in ((AXIS_STEP_MM, 0.0), (0.0, AXIS_STEP_MM)):
+            robot.move_to(Pose(pose.x_mm + dx, pose.y_mm + dy, pose.z_mm, pose.r_deg))
+            p, _ = self.locate()
+            cols.append((p - p0) / AXIS_STEP_MM)
+        robot.move_to(pose)
+        A = np.column_stack(cols)                      # px of dot motion per mm of camera motion
+        if abs(np.linalg.det(A)) < 1e-6:
+            raise ProcedureError(f"{self.name}: the dot did not move with the robot",
+                                 "check that the camera is fixed to the flange and sees the board")
+        U, _, Vt = np.linalg.svd(A)
+        Q = U @ Vt                                     # the nearest pure rotation (or reflection)
+        self.mapping = AxisMapping(tuple(tuple(float(v) for v in r) for r in Q))
+        return self.mapping
+
+    def measure(self) -> DotMeasurement:
+        if self.mapping is None:
+            raise ProcedureError(f"{self.name}: the image axes are not mapped to the robot's yet",
+                                 "run the axis calibration (two small known moves over a dot) first")
+        offset_px, px_per_mm = self.locate()
+        # the camera must move by m to centre the dot: offset + s·Q·m = 0
+        d = -np.array(self.mapping.image_from_base).T @ offset_px / px_per_mm
+        return DotMeasurement(float(d[0]), float(d[1]), self.camera.model.f_px / px_per_mm, self.last_method)

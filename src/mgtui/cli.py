@@ -59,6 +59,9 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--sim", action="store_true", help="open the terminal app on the built-in simulator")
     ap.add_argument("--seed", type=int, default=0, help="simulated robot (with --sim; default 0)")
     ap.add_argument("--session", type=Path, help="session directory to open or resume (with --sim)")
+    ap.add_argument("--camera", type=int, default=0, metavar="BINNING",
+                    help="with --sim: measure from rendered camera images at this binning (e.g. 2); "
+                         "default 0, a direct probe")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
 
     g = sub.add_parser("gather", help="teach the board frame and gather the grid (or resume a session)")
@@ -73,6 +76,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--planes", type=_floats, default=(0.0,), metavar="DZ,DZ,...",
                    help="heights above the taught plane to gather at, mm (e.g. 0,10,20; default 0)")
     g.add_argument("--repeatability", action="store_true", help="then return to every point (thesis §4.4.2)")
+    g.add_argument("--camera", type=int, default=0, metavar="BINNING",
+                   help="measure from rendered camera images at this binning (1: the full 2592 × 1944 "
+                        "sensor, 2 or 4 for speed); default 0, a direct probe")
     g.add_argument("--fault", type=_fault, help="simulate a fault: alarm@N or link@N")
     g.add_argument("--seconds-per-move", type=float, default=0.0,
                    help="pace the simulated arm like a real one (default: instant)")
@@ -157,7 +163,7 @@ def _tui(args) -> int:
     from mgtui.tui.app import MgtuiApp
 
     session = args.session or Path("sessions") / datetime.now().strftime("sim-%Y%m%d-%H%M%S")
-    MgtuiApp(session_dir=session, seed=args.seed).run(mouse=False)
+    MgtuiApp(session_dir=session, seed=args.seed, camera_binning=args.camera).run(mouse=False)
     return 0
 
 
@@ -177,10 +183,11 @@ def cmd_gather(args) -> int:
     from mgtui.cli_progress import StderrProgress
     from mgtui.procedures.repeatability import repeatability_pass
     from mgtui.procedures.settings import GatherSettings
-    from mgtui.procedures.sim_workflow import sim_gather
+    from mgtui.procedures.sim_workflow import sim_gather, sim_probe
 
     settings = GatherSettings(cols=args.cols, rows=args.rows, pitch_mm=args.pitch,
-                              threshold_mm=args.threshold, max_moves=args.max_moves, planes_dz_mm=args.planes)
+                              threshold_mm=args.threshold, max_moves=args.max_moves, planes_dz_mm=args.planes,
+                              camera_binning=args.camera)
     session, cell = _open_sim_session(args, settings)
     cancel = threading.Event()
     with session:
@@ -188,7 +195,8 @@ def cmd_gather(args) -> int:
         print(f"gathered {summary.points} points into {session.path} ({summary.gathered_now} this run, "
               f"{summary.moves_mean:.2f} landings per point, {summary.not_converged} not converged)")
         if args.repeatability:
-            n = repeatability_pass(cell.robot, cell.probe, session, cancel=cancel,
+            probe = sim_probe(cell, session, settings, cell.robot.pose())
+            n = repeatability_pass(cell.robot, probe, session, cancel=cancel,
                                    progress=StderrProgress("repeatability"))
             print(f"repeatability pass: {n} points")
     return 0
@@ -198,7 +206,7 @@ def cmd_test(args) -> int:
     from mgtui.cli_progress import StderrProgress
     from mgtui.procedures.frame import frame_record
     from mgtui.procedures.settings import GatherSettings
-    from mgtui.procedures.sim_workflow import frame_guesses
+    from mgtui.procedures.sim_workflow import frame_guesses, sim_probe
     from mgtui.procedures.test_run import test_run
     from mgtui.report import test_tables
     from mgtui.runtime import load_profile
@@ -212,8 +220,8 @@ def cmd_test(args) -> int:
         dots = ((0, 0), x_dot)
         phase = f"test:{args.name}"
         guesses = None if frame_record(session, phase) else frame_guesses(cell, settings, dots)
-        test_run(cell.robot, cell.probe, session, phase, profile, guesses, dots,
-                 progress=StderrProgress("test"))
+        probe = sim_probe(cell, session, settings, guesses[0] if guesses else cell.robot.pose())
+        test_run(cell.robot, probe, session, phase, profile, guesses, dots, progress=StderrProgress("test"))
         print(test_tables(session, phase))
     return 0
 

@@ -20,9 +20,10 @@ class MgtuiApp(App):
     BINDINGS = [Binding("ctrl+q", "quit", "Quit", priority=True)]
 
     def __init__(self, session_dir: Path, seed: int = 0, seconds_per_move: float = 0.01,
-                 profiles_dir: Path = Path("profiles"), faults: SimFaults | None = None) -> None:
+                 profiles_dir: Path = Path("profiles"), faults: SimFaults | None = None,
+                 camera_binning: int = 0) -> None:
         super().__init__()
-        self.gather = GatherScreen(session_dir, seed, seconds_per_move, profiles_dir, faults)
+        self.gather = GatherScreen(session_dir, seed, seconds_per_move, profiles_dir, faults, camera_binning)
 
     def on_mount(self) -> None:
         self.push_screen(self.gather)

@@ -26,7 +26,7 @@ from mgtui.procedures.common import Progress
 from mgtui.procedures.export import export_profile
 from mgtui.procedures.repeatability import repeatability_pass
 from mgtui.procedures.settings import GatherSettings
-from mgtui.procedures.sim_workflow import open_sim_session, sim_gather
+from mgtui.procedures.sim_workflow import open_sim_session, sim_gather, sim_probe
 from mgtui.report import gathering_summary
 from mgtui.tui.dialogs import ErrorDialog
 from mgtui.tui.messages import LogLine, SessionReady, Tables, WorkFailed, WorkFinished, WorkProgress
@@ -50,8 +50,10 @@ class GatherScreen(Screen):
     ]
 
     def __init__(self, session_dir: Path, seed: int = 0, seconds_per_move: float = 0.01,
-                 profiles_dir: Path = Path("profiles"), faults: SimFaults | None = None) -> None:
+                 profiles_dir: Path = Path("profiles"), faults: SimFaults | None = None,
+                 camera_binning: int = 0) -> None:
         super().__init__()
+        self.camera_binning = camera_binning
         self.session_dir = Path(session_dir)
         self.seed = seed
         self.seconds_per_move = seconds_per_move
@@ -123,7 +125,8 @@ class GatherScreen(Screen):
         self.post_message(LogLine(p.message))
 
     def _open_session(self) -> None:
-        self.session, self.cell = open_sim_session(self.session_dir, self.seed, GatherSettings(), "tui",
+        self.session, self.cell = open_sim_session(self.session_dir, self.seed,
+                                                   GatherSettings(camera_binning=self.camera_binning), "tui",
                                                    self.faults, self.seconds_per_move)
 
     def _gather(self) -> None:
@@ -132,8 +135,9 @@ class GatherScreen(Screen):
                                   f"{summary.moves_mean:.2f} landings per point)"))
 
     def _repeatability(self) -> None:
-        n = repeatability_pass(self.cell.robot, self.cell.probe, self.session, cancel=self._cancel,
-                               progress=self._progress)
+        settings = GatherSettings.from_manifest(self.session.manifest)
+        probe = sim_probe(self.cell, self.session, settings, self.cell.robot.pose())
+        n = repeatability_pass(self.cell.robot, probe, self.session, cancel=self._cancel, progress=self._progress)
         self.post_message(LogLine(f"repeatability pass: {n} points"))
 
     def _fit(self) -> None:

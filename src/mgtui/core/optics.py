@@ -11,8 +11,6 @@ Three ways to the distance, each relative to a reference frame taken at a known 
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 
@@ -45,12 +43,3 @@ def px_per_mm_from_grid(centres_px: np.ndarray, pitch_mm: float) -> float:
 
 def distance_from_spacing(px_per_mm: float, ref_px_per_mm: float, ref_distance_mm: float) -> float:
     return ref_distance_mm * ref_px_per_mm / px_per_mm
-
-
-def mm_per_px(radius_px: float, dot_radius_mm: float) -> float:
-    """Scale on the board from one dot's radius (thesis eqs. 4.9–4.10)."""
-    return dot_radius_mm / radius_px
-
-
-def angle_deg(v: np.ndarray) -> float:
-    return math.degrees(math.atan2(v[1], v[0]))

@@ -6,7 +6,8 @@ Frames: the camera 100 mm ± 3 mm above the board, 0–3 mm off a dot, blur σ 1
 noise 1–3 %, a light gradient and ring-light falloff, linear 8-bit response, fixed seed.
 z errors compare each frame against a reference frame taken centred at 100 mm, for three
 ways to the distance (core/optics.py). Quality: frames with no dot, a half dot at the
-border, and two dots equally near the centre must never yield a position.
+border, and two dots equally near the centre must never yield a position. TCP: multi-pose
+least squares on simulated robot 0 (core/tcp.py). The tilt estimate is not built yet (null).
 """
 
 from __future__ import annotations
@@ -18,7 +19,13 @@ import time
 
 import numpy as np
 
-from mgtui.core.camera import CameraModel
+from mgtui.core.camera import CameraModel, Mount
+from mgtui.core.kinematics import Pose, Tool
+from mgtui.devices.camera import SimCamera
+from mgtui.devices.sim import SimCell
+from mgtui.procedures.camera_probe import CameraProbe
+from mgtui.procedures.common import CentringSettings
+from mgtui.procedures.tcp import multi_pose_tcp
 from mgtui.core.optics import distance_from_radius, distance_from_spacing, distance_thin_lens, px_per_mm_from_grid
 from mgtui.vision.detect import detect_all, detect_nearest
 from mgtui.vision.render import Dot, Look, render
@@ -95,10 +102,28 @@ def main() -> int:
         "ms_per_frame": round(float(np.median(ms_nearest)), 1),
         "ms_per_frame_all_dots": round(float(np.median(ms_all)), 1),
         "quality": quality,
-        "tcp_err_mm": None, "tilt_err_deg": None,
+        **tcp_figures(),
+        "tilt_err_deg": None,
     }
     print(json.dumps(doc, indent=None if args.json else 2))
     return 0
+
+
+def tcp_figures() -> dict:
+    """Multi-pose TCP on simulated robot 0: 5 dots × 3 orientations, camera 0.75 mm off its nominal tool."""
+    cell = SimCell.create(0)
+    true = (60.2, 4.3)
+    guess = Tool(59.45, 4.905)
+    probe = CameraProbe(SimCamera(cell, CameraModel().binned(2), Mount((*true, 0.0))), PITCH_MM, DOT_RADIUS_MM)
+    cell.robot.set_tool(guess)
+    d = cell.board.dot_mm(5, 3)
+    probe.calibrate_axes(cell.robot, Pose(d[0], d[1], -20.0, 0.0))
+    dots = [tuple(cell.board.dot_mm(c, r)[:2]) for c, r in ((5, 3), (8, 3), (11, 3), (8, 6), (5, 6))]
+    res = multi_pose_tcp(cell.robot, probe, dots, -20.0, (-30.0, 0.0, 30.0), guess, CentringSettings())
+    t = res.fit.tool_xy_mm
+    return {"tcp_err_mm": round(float(np.hypot(t[0] - true[0], t[1] - true[1])), 4),
+            "tcp_two_pose_err_mm": round(float(np.hypot(res.two_pose_mm[0] - true[0], res.two_pose_mm[1] - true[1])), 4),
+            "tcp_condition": round(res.fit.condition, 1), "tcp_residual_mm_max": round(float(res.fit.residual_mm.max()), 4)}
 
 
 def quality_frames(cam: CameraModel, rng) -> dict:

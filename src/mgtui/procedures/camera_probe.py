@@ -29,13 +29,21 @@ class AxisMapping(NamedTuple):
 
     image_from_base: tuple[tuple[float, float], tuple[float, float]]
     """Direction in the image a dot moves when the camera moves along base x (column 0) and y."""
+    r_deg: float = 0.0
+    """The tool orientation it was measured at."""
+
+    def at(self, r_deg: float) -> "AxisMapping":
+        """The mapping after the flange turned to `r_deg` (the camera turns with it)."""
+        a = np.radians(self.r_deg - r_deg)
+        Q = np.array(self.image_from_base) @ np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+        return AxisMapping(tuple(tuple(float(v) for v in row) for row in Q), r_deg)
 
     def to_dict(self) -> dict:
-        return {"image_from_base": [list(r) for r in self.image_from_base]}
+        return {"image_from_base": [list(r) for r in self.image_from_base], "r_deg": self.r_deg}
 
     @classmethod
     def from_dict(cls, d: dict) -> "AxisMapping":
-        return cls(tuple(tuple(float(v) for v in r) for r in d["image_from_base"]))
+        return cls(tuple(tuple(float(v) for v in r) for r in d["image_from_base"]), float(d["r_deg"]))
 
 
 class CameraProbe:
@@ -89,7 +97,7 @@ class CameraProbe:
                                  "check that the camera is fixed to the flange and sees the board")
         U, _, Vt = np.linalg.svd(A)
         Q = U @ Vt                                     # the nearest pure rotation (or reflection)
-        self.mapping = AxisMapping(tuple(tuple(float(v) for v in r) for r in Q))
+        self.mapping = AxisMapping(tuple(tuple(float(v) for v in r) for r in Q), pose.r_deg)
         return self.mapping
 
     def measure(self) -> DotMeasurement:

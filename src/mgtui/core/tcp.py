@@ -1,0 +1,52 @@
+"""Tool centre point from poses centred on the same dots at several orientations (thesis §4.2.2).
+
+Each centred pose says: flange + Rz(r)·t = dot. With N dots × M orientations the system is
+redundant (2NM equations, 2 + 2N unknowns); it is solved by least squares (SVD). An
+uncalibrated arm misplaces the flange differently at each orientation, and that limits the
+answer (the residual per pose shows by how much).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+
+class TcpFit(NamedTuple):
+    tool_xy_mm: tuple[float, float]
+    dots_xy_mm: np.ndarray
+    """(N, 2) where each dot is, in the base frame."""
+    residual_mm: np.ndarray
+    """Per pose, how far the fit leaves it."""
+    condition: float
+    """Condition number of the least-squares system (large: orientations too alike)."""
+
+
+def _rz(deg: float) -> np.ndarray:
+    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
+    return np.array([[c, -s], [s, c]])
+
+
+def solve_tcp(flange_xy_mm, r_deg, dot_index) -> TcpFit:
+    F = np.asarray(flange_xy_mm, dtype=float).reshape(-1, 2)
+    r = np.asarray(r_deg, dtype=float).ravel()
+    idx = np.asarray(dot_index, dtype=int).ravel()
+    n_dots = int(idx.max()) + 1
+    A = np.zeros((2 * len(F), 2 + 2 * n_dots))
+    for k in range(len(F)):
+        A[2 * k:2 * k + 2, 0:2] = _rz(r[k])
+        A[2 * k:2 * k + 2, 2 + 2 * idx[k]:4 + 2 * idx[k]] = -np.eye(2)
+    b = -F.ravel()
+    x, *_ = np.linalg.lstsq(A, b, rcond=None)
+    s = np.linalg.svd(A, compute_uv=False)
+    res = (A @ x - b).reshape(-1, 2)
+    return TcpFit((float(x[0]), float(x[1])), x[2:].reshape(-1, 2), np.linalg.norm(res, axis=1), float(s[0] / s[-1]))
+
+
+def two_pose_tcp(flange_a_xy, r_a_deg: float, flange_b_xy, r_b_deg: float) -> tuple[float, float]:
+    """DobotStudio's method: one dot, two orientations — (Rz(a) − Rz(b))·t = F_b − F_a."""
+    M = _rz(r_a_deg) - _rz(r_b_deg)
+    t = np.linalg.solve(M, np.asarray(flange_b_xy, dtype=float) - np.asarray(flange_a_xy, dtype=float))
+    return float(t[0]), float(t[1])

@@ -1,0 +1,51 @@
+"""Multi-pose TCP (thesis §4.2.2): centre the camera on N dots at M orientations, solve for the tool."""
+
+from __future__ import annotations
+
+import threading
+from typing import NamedTuple
+
+import numpy as np
+
+from mgtui.core.kinematics import FLANGE, Tool
+from mgtui.core.tcp import TcpFit, solve_tcp, two_pose_tcp
+from mgtui.devices.protocols import Robot
+from mgtui.procedures.camera_probe import CameraProbe
+from mgtui.procedures.common import CentringSettings, Progress, ProgressFn, centre_on_dot, no_progress
+
+
+class TcpResult(NamedTuple):
+    fit: TcpFit
+    two_pose_mm: tuple[float, float]
+    """DobotStudio's two-pose answer from the first dot's first two orientations."""
+    poses: list[dict]
+
+
+def multi_pose_tcp(robot: Robot, probe: CameraProbe, dots_xy_mm: list[tuple[float, float]], z_mm: float,
+                   orientations_deg: tuple[float, ...], tool_guess: Tool, settings: CentringSettings,
+                   cancel: threading.Event | None = None, progress: ProgressFn = no_progress) -> TcpResult:
+    """`dots_xy_mm`: rough positions of the dots (a few mm is fine); `tool_guess` puts the camera near them."""
+    if probe.mapping is None:
+        raise ValueError("calibrate the camera's axes first")
+    base_mapping = probe.mapping
+    robot.set_tool(FLANGE)
+    poses, flange, rs, idx = [], [], [], []
+    total = len(dots_xy_mm) * len(orientations_deg)
+    try:
+        for i, (x, y) in enumerate(dots_xy_mm):
+            for r in orientations_deg:
+                probe.mapping = base_mapping.at(r)
+                c, s = np.cos(np.radians(r)), np.sin(np.radians(r))
+                start = (x - (c * tool_guess.x_mm - s * tool_guess.y_mm), y - (s * tool_guess.x_mm + c * tool_guess.y_mm), z_mm)
+                got = centre_on_dot(robot, probe, start, r, settings, None, cancel,
+                                    max_first_offset_mm=float("inf"))
+                poses.append({"dot": i, "r_deg": r, "flange_mm": list(got.commanded_mm), "residual_mm": list(got.residual_mm)})
+                flange.append(got.commanded_mm[:2])
+                rs.append(r)
+                idx.append(i)
+                progress(Progress(len(poses), total, f"dot {i} at r = {r:+g}°: {len(got.iterations)} landings"))
+    finally:
+        probe.mapping = base_mapping
+        robot.set_tool(tool_guess)
+    fit = solve_tcp(flange, rs, idx)
+    return TcpResult(fit, two_pose_tcp(flange[0], rs[0], flange[1], rs[1]), poses)

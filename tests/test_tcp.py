@@ -1,0 +1,54 @@
+import dataclasses
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from mgtui.core.camera import CameraModel, Mount
+from mgtui.core.kinematics import NOMINAL, Pose, Tool
+from mgtui.core.tcp import solve_tcp, two_pose_tcp
+from mgtui.devices.camera import SimCamera
+from mgtui.devices.sim import SimCell
+from mgtui.procedures.camera_probe import CameraProbe
+from mgtui.procedures.common import CentringSettings
+from mgtui.procedures.tcp import multi_pose_tcp
+
+
+def rz(deg):
+    c, s = np.cos(np.radians(deg)), np.sin(np.radians(deg))
+    return np.array([[c, -s], [s, c]])
+
+
+@settings(max_examples=50)
+@given(st.floats(-80, 80), st.floats(-80, 80))
+def test_least_squares_recovers_the_tool_from_exact_poses(tx, ty):
+    t = np.array([tx, ty])
+    dots = np.array([[300.0, 0.0], [320.0, 40.0], [280.0, -30.0]])
+    F, r, idx = [], [], []
+    for i, p in enumerate(dots):
+        for a in (-30.0, 0.0, 30.0):
+            F.append(p - rz(a) @ t)
+            r.append(a)
+            idx.append(i)
+    fit = solve_tcp(F, r, idx)
+    assert np.allclose(fit.tool_xy_mm, t, atol=1e-9) and np.allclose(fit.dots_xy_mm, dots, atol=1e-9)
+    assert fit.residual_mm.max() < 1e-9 and np.isfinite(fit.condition)
+    assert np.allclose(two_pose_tcp(F[0], r[0], F[1], r[1]), t, atol=1e-9)
+
+
+def test_multi_pose_tcp_on_a_perfect_arm_finds_the_camera():
+    cell = SimCell.create(0)
+    perfect = dataclasses.replace(cell.robot.model, joint_offsets_deg=(0, 0, 0, 0), geometry=NOMINAL, sag_mm=0.0,
+                                  backlash_deg=(0, 0, 0), scatter_mm=(0, 0, 0))
+    cell.robot.model = perfect
+    true = (60.2, 4.3)
+    probe = CameraProbe(SimCamera(cell, CameraModel().binned(4), Mount((*true, 0.0))), 15.0, 3.0)
+    guess = Tool(59.45, 4.905)
+    cell.robot.set_tool(guess)
+    d = cell.board.dot_mm(5, 3)
+    probe.calibrate_axes(cell.robot, Pose(d[0], d[1], -20.0, 0.0))
+    dots = [tuple(cell.board.dot_mm(c, r)[:2]) for c, r in ((5, 3), (9, 5))]
+    res = multi_pose_tcp(cell.robot, probe, dots, -20.0, (-30.0, 0.0, 30.0), guess, CentringSettings(threshold_mm=0.005))
+    assert res.fit.tool_xy_mm == pytest.approx(true, abs=0.02)
+    assert len(res.poses) == 6 and res.fit.residual_mm.max() < 0.02

@@ -7,7 +7,8 @@ noise 1–3 %, a light gradient and ring-light falloff, linear 8-bit response, f
 z errors compare each frame against a reference frame taken centred at 100 mm, for three
 ways to the distance (core/optics.py). Quality: frames with no dot, a half dot at the
 border, and two dots equally near the centre must never yield a position. TCP: multi-pose
-least squares on simulated robot 0 (core/tcp.py). The tilt estimate is not built yet (null).
+least squares on simulated robot 0 (core/tcp.py). Tilt: the orientation check from the
+pattern of four dots, against random mount tilts (procedures/orientation.py).
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from mgtui.devices.camera import SimCamera
 from mgtui.devices.sim import SimCell
 from mgtui.procedures.camera_probe import CameraProbe
 from mgtui.procedures.common import CentringSettings
+from mgtui.procedures.orientation import check_orientation
 from mgtui.procedures.tcp import multi_pose_tcp
 from mgtui.core.optics import distance_from_radius, distance_from_spacing, distance_thin_lens, px_per_mm_from_grid
 from mgtui.vision.detect import detect_all, detect_nearest
@@ -103,7 +105,7 @@ def main() -> int:
         "ms_per_frame_all_dots": round(float(np.median(ms_all)), 1),
         "quality": quality,
         **tcp_figures(),
-        "tilt_err_deg": None,
+        **tilt_figures(rng),
     }
     print(json.dumps(doc, indent=None if args.json else 2))
     return 0
@@ -124,6 +126,21 @@ def tcp_figures() -> dict:
     return {"tcp_err_mm": round(float(np.hypot(t[0] - true[0], t[1] - true[1])), 4),
             "tcp_two_pose_err_mm": round(float(np.hypot(res.two_pose_mm[0] - true[0], res.two_pose_mm[1] - true[1])), 4),
             "tcp_condition": round(res.fit.condition, 1), "tcp_residual_mm_max": round(float(res.fit.residual_mm.max()), 4)}
+
+
+def tilt_figures(rng, trials: int = 8) -> dict:
+    """Orientation check from the dot pattern with random mount tilts up to ±0.5° about each axis."""
+    errs = []
+    for _ in range(trials):
+        tx, ty = (float(v) for v in rng.uniform(-0.5, 0.5, 2))
+        cell = SimCell.create(0)
+        cell.robot.set_tool(Tool(59.45, 4.905))
+        probe = CameraProbe(SimCamera(cell, CameraModel(), Mount(tilt_x_deg=tx, tilt_y_deg=ty)), PITCH_MM, DOT_RADIUS_MM)
+        centre = (cell.board.dot_mm(5, 3) + cell.board.dot_mm(6, 4)) / 2
+        o = check_orientation(cell.robot, probe, Pose(centre[0], centre[1], -20.0, 0.0))
+        errs.append(max(abs(o.tilt_x_deg - tx), abs(o.tilt_y_deg - ty)))
+    return {"tilt_err_deg": round(float(np.mean(errs)), 4), "tilt_err_deg_max": round(float(np.max(errs)), 4),
+            "tilt_trials": trials}
 
 
 def quality_frames(cam: CameraModel, rng) -> dict:

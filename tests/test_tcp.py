@@ -52,3 +52,21 @@ def test_multi_pose_tcp_on_a_perfect_arm_finds_the_camera():
     res = multi_pose_tcp(cell.robot, probe, dots, -20.0, (-30.0, 0.0, 30.0), guess, CentringSettings(threshold_mm=0.005))
     assert res.fit.tool_xy_mm == pytest.approx(true, abs=0.02)
     assert len(res.poses) == 6 and res.fit.residual_mm.max() < 0.02
+    assert cell.robot.tool.x_mm == pytest.approx(true[0], abs=0.02)               # pushed to the robot
+
+
+def test_orientation_check_reads_the_mount_tilt_and_says_which_way():
+    from mgtui.procedures.orientation import check_orientation
+
+    cell = SimCell.create(0)
+    cell.robot.set_tool(Tool(59.45, 4.905))
+    probe = CameraProbe(SimCamera(cell, CameraModel(), Mount(tilt_x_deg=0.4, tilt_y_deg=-0.03)), 15.0, 3.0)
+    centre = (cell.board.dot_mm(5, 3) + cell.board.dot_mm(6, 4)) / 2
+    o = check_orientation(cell.robot, probe, Pose(centre[0], centre[1], -20.0, 0.0))
+    assert o.tilt_x_deg == pytest.approx(0.4, abs=0.06) and abs(o.tilt_y_deg) < 0.08
+    assert not o.ok and "about the flange's x axis" in o.advice
+    from mgtui.errors import ProcedureError
+
+    d = cell.board.dot_mm(5, 3)
+    with pytest.raises(ProcedureError, match="four"):
+        check_orientation(cell.robot, probe, Pose(d[0], d[1], -20.0, 0.0))

@@ -24,7 +24,11 @@ class TcpResult(NamedTuple):
 def multi_pose_tcp(robot: Robot, probe: CameraProbe, dots_xy_mm: list[tuple[float, float]], z_mm: float,
                    orientations_deg: tuple[float, ...], tool_guess: Tool, settings: CentringSettings,
                    cancel: threading.Event | None = None, progress: ProgressFn = no_progress) -> TcpResult:
-    """`dots_xy_mm`: rough positions of the dots (a few mm is fine); `tool_guess` puts the camera near them."""
+    """`dots_xy_mm`: rough positions of the dots (a few mm is fine); `tool_guess` puts the camera near them.
+
+    On success the robot's tool becomes the result (its z kept from the guess); on failure it
+    is left at the guess.
+    """
     if probe.mapping is None:
         raise ValueError("calibrate the camera's axes first")
     base_mapping = probe.mapping
@@ -48,4 +52,5 @@ def multi_pose_tcp(robot: Robot, probe: CameraProbe, dots_xy_mm: list[tuple[floa
         probe.mapping = base_mapping
         robot.set_tool(tool_guess)
     fit = solve_tcp(flange, rs, idx)
+    robot.set_tool(Tool(fit.tool_xy_mm[0], fit.tool_xy_mm[1], tool_guess.z_mm))
     return TcpResult(fit, two_pose_tcp(flange[0], rs[0], flange[1], rs[1]), poses)

@@ -84,6 +84,11 @@ class SimRobot:
     def close(self) -> None:
         self._link_up = False
 
+    @property
+    def tool(self) -> Tool:
+        """The active tool, as the controller holds it."""
+        return self._tool
+
     # --- operator actions -------------------------------------------------------------
     def clear_alarm(self) -> None:
         """What ClearError() does on the real controller."""

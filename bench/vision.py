@@ -7,7 +7,8 @@ noise 1–3 %, a light gradient and ring-light falloff, linear 8-bit response, f
 z errors compare each frame against a reference frame taken centred at 100 mm, for three
 ways to the distance (core/optics.py). Quality: frames with no dot, a half dot at the
 border, and two dots equally near the centre must never yield a position. TCP: multi-pose
-least squares on simulated robot 0 (core/tcp.py). Tilt: the orientation check from the
+least squares on simulated robot 0, on the same 5 dots at 3 orientations (the thesis's way)
+and on the grid (5 flange places × 3 orientations, the dots tied by the board's pitch). Tilt: the orientation check from the
 pattern of four dots, against random mount tilts (procedures/orientation.py).
 """
 
@@ -26,8 +27,8 @@ from mgtui.devices.camera import SimCamera
 from mgtui.devices.sim import SimCell
 from mgtui.procedures.camera_probe import CameraProbe
 from mgtui.procedures.common import CentringSettings
-from mgtui.procedures.orientation import check_orientation
-from mgtui.procedures.tcp import multi_pose_tcp
+from mgtui.procedures.orientation import check_orientation, check_orientation_two_heights
+from mgtui.procedures.tcp import grid_tcp, multi_pose_tcp
 from mgtui.core.optics import distance_from_radius, distance_from_spacing, distance_thin_lens, px_per_mm_from_grid
 from mgtui.vision.detect import detect_all, detect_nearest
 from mgtui.vision.render import Dot, Look, render
@@ -123,14 +124,22 @@ def tcp_figures() -> dict:
     dots = [tuple(cell.board.dot_mm(c, r)[:2]) for c, r in ((5, 3), (8, 3), (11, 3), (8, 6), (5, 6))]
     res = multi_pose_tcp(cell.robot, probe, dots, -20.0, (-30.0, 0.0, 30.0), guess, CentringSettings())
     t = res.fit.tool_xy_mm
-    return {"tcp_err_mm": round(float(np.hypot(t[0] - true[0], t[1] - true[1])), 4),
+    o, x = cell.board.dot_mm(0, 0), cell.board.dot_mm(25, 0)
+    angle = float(np.degrees(np.arctan2(x[1] - o[1], x[0] - o[0])))
+    places = [tuple(cell.board.dot_mm(c, r)[:2] - np.array([guess.x_mm, guess.y_mm]))
+              for c, r in ((6, 3), (10, 3), (14, 3), (10, 6), (6, 6))]
+    on_grid = grid_tcp(cell.robot, probe, o + np.array([1.0, -1.0, 0.0]), angle + 0.2, PITCH_MM, (26, 11), places,
+                       -20.0, (-30.0, 0.0, 30.0), guess, CentringSettings())
+    g = on_grid.fit.tool_xy_mm
+    return {"tcp_err_mm": round(float(np.hypot(g[0] - true[0], g[1] - true[1])), 4), "tcp_method": "grid",
+            "tcp_err_mm_same_dots": round(float(np.hypot(t[0] - true[0], t[1] - true[1])), 4),
             "tcp_two_pose_err_mm": round(float(np.hypot(res.two_pose_mm[0] - true[0], res.two_pose_mm[1] - true[1])), 4),
             "tcp_condition": round(res.fit.condition, 1), "tcp_residual_mm_max": round(float(res.fit.residual_mm.max()), 4)}
 
 
 def tilt_figures(rng, trials: int = 8) -> dict:
     """Orientation check from the dot pattern with random mount tilts up to ±0.5° about each axis."""
-    errs = []
+    errs, two = [], []
     for _ in range(trials):
         tx, ty = (float(v) for v in rng.uniform(-0.5, 0.5, 2))
         cell = SimCell.create(0)
@@ -139,7 +148,13 @@ def tilt_figures(rng, trials: int = 8) -> dict:
         centre = (cell.board.dot_mm(5, 3) + cell.board.dot_mm(6, 4)) / 2
         o = check_orientation(cell.robot, probe, Pose(centre[0], centre[1], -20.0, 0.0))
         errs.append(max(abs(o.tilt_x_deg - tx), abs(o.tilt_y_deg - ty)))
+        d = cell.board.dot_mm(5, 3)
+        over = Pose(d[0], d[1], -20.0, 0.0)
+        probe.calibrate_axes(cell.robot, over)
+        h = check_orientation_two_heights(cell.robot, probe, over)
+        two.append(max(abs(h.tilt_x_deg - tx), abs(h.tilt_y_deg - ty)))
     return {"tilt_err_deg": round(float(np.mean(errs)), 4), "tilt_err_deg_max": round(float(np.max(errs)), 4),
+            "tilt_method": "dot pattern", "tilt_err_deg_two_heights": round(float(np.mean(two)), 4),
             "tilt_trials": trials}
 
 

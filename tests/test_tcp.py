@@ -37,6 +37,24 @@ def test_least_squares_recovers_the_tool_from_exact_poses(tx, ty):
     assert np.allclose(two_pose_tcp(F[0], r[0], F[1], r[1]), t, atol=1e-9)
 
 
+def test_grid_solve_recovers_the_tool_the_board_angle_and_the_arm_offsets():
+    from mgtui.core.tcp import solve_tcp_on_grid
+
+    t, theta, pitch = np.array([59.0, 6.0]), 90.3, 15.0
+    offsets = [np.array([0.4, -0.2]), np.array([-0.3, 0.5])]          # the arm's error at each place
+    F, r, grp, grid = [], [], [], []
+    for j, place in enumerate((np.array([300.0, -50.0]), np.array([330.0, 20.0]))):
+        for a in (-30.0, 0.0, 30.0):
+            cam = place + rz(a) @ t
+            g = np.rint(rz(-theta) @ cam / pitch) * pitch
+            F.append(rz(theta) @ g - rz(a) @ t - offsets[j])
+            r.append(a)
+            grp.append(j)
+            grid.append(g)
+    fit = solve_tcp_on_grid(F, r, grp, grid, theta - 0.4)
+    assert np.allclose(fit.tool_xy_mm, t, atol=1e-6) and fit.residual_mm.max() < 1e-6
+
+
 def test_multi_pose_tcp_on_a_perfect_arm_finds_the_camera():
     cell = SimCell.create(0)
     perfect = dataclasses.replace(cell.robot.model, joint_offsets_deg=(0, 0, 0, 0), geometry=NOMINAL, sag_mm=0.0,
@@ -70,3 +88,18 @@ def test_orientation_check_reads_the_mount_tilt_and_says_which_way():
     d = cell.board.dot_mm(5, 3)
     with pytest.raises(ProcedureError, match="four"):
         check_orientation(cell.robot, probe, Pose(d[0], d[1], -20.0, 0.0))
+
+
+def test_two_heights_read_the_tilt_on_a_perfect_arm():
+    from mgtui.procedures.orientation import check_orientation_two_heights
+
+    cell = SimCell.create(0)
+    cell.robot.model = dataclasses.replace(cell.robot.model, joint_offsets_deg=(0, 0, 0, 0), geometry=NOMINAL,
+                                           sag_mm=0.0, backlash_deg=(0, 0, 0), scatter_mm=(0, 0, 0))
+    cell.robot.set_tool(Tool(59.45, 4.905))
+    probe = CameraProbe(SimCamera(cell, CameraModel().binned(4), Mount(tilt_x_deg=0.4, tilt_y_deg=-0.2)), 15.0, 3.0)
+    d = cell.board.dot_mm(5, 3)
+    over = Pose(d[0], d[1], -20.0, 0.0)
+    probe.calibrate_axes(cell.robot, over)
+    o = check_orientation_two_heights(cell.robot, probe, over)
+    assert o.tilt_x_deg == pytest.approx(0.4, abs=0.02) and o.tilt_y_deg == pytest.approx(-0.2, abs=0.02)

@@ -1,8 +1,12 @@
 """Camera orientation check (thesis §4.1): is the optical axis square to the board?
 
-From the dot pattern directly: over the middle of a grid cell four dots are in view and
-their perspective gives the mount's tilt about both flange axes (vision/tilt.py). The
-technician adjusts the mount and checks again until the tilt is under the threshold.
+Two ways, both reporting the mount's tilt about the flange's x and y axes:
+- from the dot pattern: over the middle of a grid cell four dots are in view and their
+  perspective gives the tilt directly (vision/tilt.py) — the default;
+- from two heights (thesis eq. 4.1): a tilted axis meets the board further off as the
+  camera rises; the arm's own error changes with height too, which this method cannot tell
+  from a tilt (about 0.1 mm over 10 mm on an uncalibrated MG400, i.e. tenths of a degree).
+The technician adjusts the mount and checks again until the tilt is under the threshold.
 """
 
 from __future__ import annotations
@@ -29,16 +33,7 @@ class Orientation(NamedTuple):
     advice: str
 
 
-def check_orientation(robot: Robot, probe: CameraProbe, over_cell_centre: Pose,
-                      threshold_deg: float = DEFAULT_THRESHOLD_DEG) -> Orientation:
-    robot.move_to(over_cell_centre)
-    dots = [d for d in detect_all(probe.camera.grab(), probe.radius_range_px, probe.gamma) if d.ok]
-    if len(dots) < 4:
-        raise ProcedureError(f"{probe.name}: {len(dots)} whole dots in view, the tilt needs four",
-                             "put the camera over the middle of a cell of the board, at the working height")
-    n = board_normal_in_camera(np.array([[d.dot.u_px, d.dot.v_px] for d in dots]), probe.pitch_mm,
-                               probe.camera.model, probe.dot_radius_mm)
-    tx, ty = mount_tilt_deg(n)
+def _verdict(tx: float, ty: float, threshold_deg: float) -> Orientation:
     ok = max(abs(tx), abs(ty)) <= threshold_deg
     if ok:
         advice = f"square to the board within {threshold_deg:g}°"
@@ -47,3 +42,31 @@ def check_orientation(robot: Robot, probe: CameraProbe, over_cell_centre: Pose,
                  for a, axis in ((tx, "x"), (ty, "y")) if abs(a) > threshold_deg]
         advice = "; ".join(parts) + ", then check again"
     return Orientation(tx, ty, ok, advice)
+
+
+def check_orientation_two_heights(robot: Robot, probe: CameraProbe, over_dot: Pose, rise_mm: float = 10.0,
+                                  threshold_deg: float = DEFAULT_THRESHOLD_DEG) -> Orientation:
+    """Thesis §4.1: the view's shift between two heights over one dot."""
+    robot.move_to(over_dot)
+    low = probe.measure()
+    robot.move_to(over_dot._replace(z_mm=over_dot.z_mm + rise_mm))
+    high = probe.measure()
+    robot.move_to(over_dot)
+    lean = -np.array([high.dx_mm - low.dx_mm, high.dy_mm - low.dy_mm]) / rise_mm   # optical axis, per mm down
+    c, s = np.cos(np.radians(-over_dot.r_deg)), np.sin(np.radians(-over_dot.r_deg))
+    fx, fy = c * lean[0] - s * lean[1], s * lean[0] + c * lean[1]                 # in flange axes
+    return _verdict(float(np.degrees(np.arcsin(np.clip(fy, -1, 1)))),
+                    float(np.degrees(-np.arcsin(np.clip(fx, -1, 1)))), threshold_deg)
+
+
+def check_orientation(robot: Robot, probe: CameraProbe, over_cell_centre: Pose,
+                      threshold_deg: float = DEFAULT_THRESHOLD_DEG) -> Orientation:
+    """From the perspective of the four dots around the image centre."""
+    robot.move_to(over_cell_centre)
+    dots = [d for d in detect_all(probe.camera.grab(), probe.radius_range_px, probe.gamma) if d.ok]
+    if len(dots) < 4:
+        raise ProcedureError(f"{probe.name}: {len(dots)} whole dots in view, the tilt needs four",
+                             "put the camera over the middle of a cell of the board, at the working height")
+    n = board_normal_in_camera(np.array([[d.dot.u_px, d.dot.v_px] for d in dots]), probe.pitch_mm,
+                               probe.camera.model, probe.dot_radius_mm)
+    return _verdict(*mount_tilt_deg(n), threshold_deg)

@@ -8,7 +8,7 @@ from typing import NamedTuple
 import numpy as np
 
 from mgtui.core.kinematics import FLANGE, Tool
-from mgtui.core.tcp import TcpFit, solve_tcp, two_pose_tcp
+from mgtui.core.tcp import TcpFit, solve_tcp, solve_tcp_on_grid, two_pose_tcp
 from mgtui.devices.protocols import Robot
 from mgtui.procedures.camera_probe import CameraProbe
 from mgtui.procedures.common import CentringSettings, Progress, ProgressFn, centre_on_dot, no_progress
@@ -54,3 +54,47 @@ def multi_pose_tcp(robot: Robot, probe: CameraProbe, dots_xy_mm: list[tuple[floa
     fit = solve_tcp(flange, rs, idx)
     robot.set_tool(Tool(fit.tool_xy_mm[0], fit.tool_xy_mm[1], tool_guess.z_mm))
     return TcpResult(fit, two_pose_tcp(flange[0], rs[0], flange[1], rs[1]), poses)
+
+
+def grid_tcp(robot: Robot, probe: CameraProbe, origin_mm, board_angle_deg: float, pitch_mm: float,
+             grid_shape: tuple[int, int], flange_xy_mm: list[tuple[float, float]], z_mm: float,
+             orientations_deg: tuple[float, ...], tool_guess: Tool, settings: CentringSettings,
+             cancel: threading.Event | None = None, progress: ProgressFn = no_progress) -> TcpResult:
+    """TCP with the arm's error kept out: at each flange place, turn the tool through
+    `orientations_deg` and centre on whichever dot the camera then lies over; the board's
+    known pitch ties the dots together (`solve_tcp_on_grid`). `origin_mm`/`board_angle_deg`:
+    a rough board frame (dot (0, 0) and the direction of its columns) from two jogged dots."""
+    if probe.mapping is None:
+        raise ValueError("calibrate the camera's axes first")
+    base_mapping = probe.mapping
+    cols, rows = grid_shape
+    a = np.radians(board_angle_deg)
+    Rb = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    o = np.asarray(origin_mm, dtype=float)[:2]
+    robot.set_tool(FLANGE)
+    poses, flange, rs, grp, grid = [], [], [], [], []
+    total = len(flange_xy_mm) * len(orientations_deg)
+    try:
+        for j, F in enumerate(flange_xy_mm):
+            for r in orientations_deg:
+                probe.mapping = base_mapping.at(r)
+                c, s = np.cos(np.radians(r)), np.sin(np.radians(r))
+                cam = np.asarray(F) + np.array([c * tool_guess.x_mm - s * tool_guess.y_mm,
+                                                s * tool_guess.x_mm + c * tool_guess.y_mm])
+                ij = np.clip(np.rint(Rb.T @ (cam - o) / pitch_mm), 0, [cols - 1, rows - 1])
+                dot = o + Rb @ (ij * pitch_mm)
+                start = (dot[0] - (cam[0] - F[0]), dot[1] - (cam[1] - F[1]), z_mm)
+                got = centre_on_dot(robot, probe, start, r, settings, None, cancel, max_first_offset_mm=float("inf"))
+                poses.append({"group": j, "r_deg": r, "dot": [int(v) for v in ij], "flange_mm": list(got.commanded_mm)})
+                flange.append(got.commanded_mm[:2])
+                rs.append(r)
+                grp.append(j)
+                grid.append(ij * pitch_mm)
+                progress(Progress(len(poses), total, f"place {j} at r = {r:+g}°: dot {tuple(int(v) for v in ij)}"))
+    finally:
+        probe.mapping = base_mapping
+        robot.set_tool(tool_guess)
+    fit = solve_tcp_on_grid(flange, rs, grp, grid, board_angle_deg)
+    robot.set_tool(Tool(fit.tool_xy_mm[0], fit.tool_xy_mm[1], tool_guess.z_mm))
+    first = [k for k in range(len(poses)) if poses[k]["group"] == 0][:2]
+    return TcpResult(fit, two_pose_tcp(flange[first[0]], rs[first[0]], flange[first[1]], rs[first[1]]), poses)

@@ -20,6 +20,12 @@ def rz_transform(theta_deg: float, t_mm: tuple[float, float, float] | np.ndarray
     )
 
 
+def rot2(theta_deg: float) -> np.ndarray:
+    """The 2 × 2 rotation by `theta_deg` in the xy plane."""
+    c, s = math.cos(math.radians(theta_deg)), math.sin(math.radians(theta_deg))
+    return np.array([[c, -s], [s, c]])
+
+
 def invert_rz(T: np.ndarray) -> np.ndarray:
     """Closed-form inverse of a z-rototranslation: R^T and −R^T·t (eqs. 4.28–4.30)."""
     R = T[:3, :3]

@@ -13,6 +13,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from mgtui.core.frames import rot2
+
 
 class TcpFit(NamedTuple):
     tool_xy_mm: tuple[float, float]
@@ -24,11 +26,6 @@ class TcpFit(NamedTuple):
     """Condition number of the least-squares system (large: orientations too alike)."""
 
 
-def _rz(deg: float) -> np.ndarray:
-    c, s = math.cos(math.radians(deg)), math.sin(math.radians(deg))
-    return np.array([[c, -s], [s, c]])
-
-
 def solve_tcp(flange_xy_mm, r_deg, dot_index) -> TcpFit:
     F = np.asarray(flange_xy_mm, dtype=float).reshape(-1, 2)
     r = np.asarray(r_deg, dtype=float).ravel()
@@ -36,7 +33,7 @@ def solve_tcp(flange_xy_mm, r_deg, dot_index) -> TcpFit:
     n_dots = int(idx.max()) + 1
     A = np.zeros((2 * len(F), 2 + 2 * n_dots))
     for k in range(len(F)):
-        A[2 * k:2 * k + 2, 0:2] = _rz(r[k])
+        A[2 * k:2 * k + 2, 0:2] = rot2(r[k])
         A[2 * k:2 * k + 2, 2 + 2 * idx[k]:4 + 2 * idx[k]] = -np.eye(2)
     b = -F.ravel()
     x, *_ = np.linalg.lstsq(A, b, rcond=None)
@@ -47,7 +44,7 @@ def solve_tcp(flange_xy_mm, r_deg, dot_index) -> TcpFit:
 
 def two_pose_tcp(flange_a_xy, r_a_deg: float, flange_b_xy, r_b_deg: float) -> tuple[float, float]:
     """DobotStudio's method: one dot, two orientations — (Rz(a) − Rz(b))·t = F_b − F_a."""
-    M = _rz(r_a_deg) - _rz(r_b_deg)
+    M = rot2(r_a_deg) - rot2(r_b_deg)
     t = np.linalg.solve(M, np.asarray(flange_b_xy, dtype=float) - np.asarray(flange_a_xy, dtype=float))
     return float(t[0]), float(t[1])
 
@@ -69,12 +66,12 @@ def solve_tcp_on_grid(flange_xy_mm, r_deg, group, grid_xy_mm, board_angle_deg: f
     theta = board_angle_deg
     J = np.array([[0.0, -1.0], [1.0, 0.0]])
     for _ in range(iterations):
-        Rb = _rz(theta)
+        Rb = rot2(theta)
         A = np.zeros((2 * len(F), 3 + 2 * n_groups))
         b = np.zeros(2 * len(F))
         for k in range(len(F)):
             rows = slice(2 * k, 2 * k + 2)
-            A[rows, 0:2] = _rz(r[k])
+            A[rows, 0:2] = rot2(r[k])
             A[rows, 2] = -(J @ Rb @ g[k]) * math.pi / 180.0
             A[rows, 3 + 2 * grp[k]:5 + 2 * grp[k]] = -np.eye(2)
             b[rows] = Rb @ g[k] - F[k]

@@ -14,6 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from mgtui.core.frames import rot2
 from mgtui.core.kinematics import Pose
 from mgtui.core.optics import px_per_mm_from_grid
 from mgtui.devices.camera import Camera
@@ -34,8 +35,7 @@ class AxisMapping(NamedTuple):
 
     def at(self, r_deg: float) -> "AxisMapping":
         """The mapping after the flange turned to `r_deg` (the camera turns with it)."""
-        a = np.radians(self.r_deg - r_deg)
-        Q = np.array(self.image_from_base) @ np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+        Q = np.array(self.image_from_base) @ rot2(self.r_deg - r_deg)
         return AxisMapping(tuple(tuple(float(v) for v in row) for row in Q), r_deg)
 
     def to_dict(self) -> dict:

@@ -15,6 +15,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from mgtui.core.frames import rot2
 from mgtui.core.kinematics import Pose
 from mgtui.devices.protocols import Robot
 from mgtui.errors import ProcedureError
@@ -53,8 +54,7 @@ def check_orientation_two_heights(robot: Robot, probe: CameraProbe, over_dot: Po
     high = probe.measure()
     robot.move_to(over_dot)
     lean = -np.array([high.dx_mm - low.dx_mm, high.dy_mm - low.dy_mm]) / rise_mm   # optical axis, per mm down
-    c, s = np.cos(np.radians(-over_dot.r_deg)), np.sin(np.radians(-over_dot.r_deg))
-    fx, fy = c * lean[0] - s * lean[1], s * lean[0] + c * lean[1]                 # in flange axes
+    fx, fy = rot2(-over_dot.r_deg) @ lean                                           # in flange axes
     return _verdict(float(np.degrees(np.arcsin(np.clip(fy, -1, 1)))),
                     float(np.degrees(-np.arcsin(np.clip(fx, -1, 1)))), threshold_deg)
 

@@ -7,6 +7,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from mgtui.core.frames import rot2
 from mgtui.core.kinematics import FLANGE, Tool
 from mgtui.core.tcp import TcpFit, solve_tcp, solve_tcp_on_grid, two_pose_tcp
 from mgtui.devices.protocols import Robot
@@ -39,8 +40,8 @@ def multi_pose_tcp(robot: Robot, probe: CameraProbe, dots_xy_mm: list[tuple[floa
         for i, (x, y) in enumerate(dots_xy_mm):
             for r in orientations_deg:
                 probe.mapping = base_mapping.at(r)
-                c, s = np.cos(np.radians(r)), np.sin(np.radians(r))
-                start = (x - (c * tool_guess.x_mm - s * tool_guess.y_mm), y - (s * tool_guess.x_mm + c * tool_guess.y_mm), z_mm)
+                off = rot2(r) @ (tool_guess.x_mm, tool_guess.y_mm)
+                start = (x - off[0], y - off[1], z_mm)
                 got = centre_on_dot(robot, probe, start, r, settings, None, cancel,
                                     max_first_offset_mm=float("inf"))
                 poses.append({"dot": i, "r_deg": r, "flange_mm": list(got.commanded_mm), "residual_mm": list(got.residual_mm)})
@@ -68,8 +69,7 @@ def grid_tcp(robot: Robot, probe: CameraProbe, origin_mm, board_angle_deg: float
         raise ValueError("calibrate the camera's axes first")
     base_mapping = probe.mapping
     cols, rows = grid_shape
-    a = np.radians(board_angle_deg)
-    Rb = np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
+    Rb = rot2(board_angle_deg)
     o = np.asarray(origin_mm, dtype=float)[:2]
     robot.set_tool(FLANGE)
     poses, flange, rs, grp, grid = [], [], [], [], []
@@ -78,9 +78,7 @@ def grid_tcp(robot: Robot, probe: CameraProbe, origin_mm, board_angle_deg: float
         for j, F in enumerate(flange_xy_mm):
             for r in orientations_deg:
                 probe.mapping = base_mapping.at(r)
-                c, s = np.cos(np.radians(r)), np.sin(np.radians(r))
-                cam = np.asarray(F) + np.array([c * tool_guess.x_mm - s * tool_guess.y_mm,
-                                                s * tool_guess.x_mm + c * tool_guess.y_mm])
+                cam = np.asarray(F) + rot2(r) @ (tool_guess.x_mm, tool_guess.y_mm)
                 ij = np.clip(np.rint(Rb.T @ (cam - o) / pitch_mm), 0, [cols - 1, rows - 1])
                 dot = o + Rb @ (ij * pitch_mm)
                 start = (dot[0] - (cam[0] - F[0]), dot[1] - (cam[1] - F[1]), z_mm)

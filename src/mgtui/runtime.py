@@ -54,6 +54,7 @@ class Profile:
         self._shift = tool_shift_mm(gathered_tool, self.tool, self.r_deg) if cartesian else np.zeros(3)
         """Cartesian maps describe the gathering tool's TCP; another tool's point is looked up
         where the gathering tool's TCP would be for the same flange pose (thesis §3.1)."""
+        self._shift_floats = tuple(float(v) for v in self._shift)
 
     def with_tool(self, x_mm: float, y_mm: float, z_mm: float, r_deg: float | None = None) -> "Profile":
         """The same correction for another tool (offset from the flange, mm) and orientation."""
@@ -72,7 +73,7 @@ class Profile:
         if self._grid is None:
             c = self.correct_many([[x, y, z]], extrapolate=extrapolate)[0]
             return (float(c[0]), float(c[1]), float(c[2]))
-        s = self._shift
+        s = self._shift_floats
         e = self._grid.evaluate_one(float(x) + s[0], float(y) + s[1], float(z) + s[2], extrapolate)
         return (x + e[0], y + e[1], z + e[2])
 

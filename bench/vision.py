@@ -94,6 +94,7 @@ def main() -> int:
         if len(dets) >= 2:
             z_err["spacing"].append(abs(distance_from_spacing(spacing_of(dets), ref_spacing, Z_REF_MM) - true_z))
     quality = quality_frames(cam, rng)
+    printed = printed_board(cam, rng, ref, ref_spacing)
     z_means = {k: float(np.mean(v)) for k, v in z_err.items() if v}
     best = min(z_means, key=z_means.get)
     doc = {
@@ -105,6 +106,7 @@ def main() -> int:
         "ms_per_frame": round(float(np.median(ms_nearest)), 1),
         "ms_per_frame_all_dots": round(float(np.median(ms_all)), 1),
         "quality": quality,
+        "printed_board_z_err_mm_mean": printed,
         **tcp_figures(),
         **tilt_figures(rng),
     }
@@ -135,6 +137,24 @@ def tcp_figures() -> dict:
             "tcp_err_mm_same_dots": round(float(np.hypot(t[0] - true[0], t[1] - true[1])), 4),
             "tcp_two_pose_err_mm": round(float(np.hypot(res.two_pose_mm[0] - true[0], res.two_pose_mm[1] - true[1])), 4),
             "tcp_condition": round(res.fit.condition, 1), "tcp_residual_mm_max": round(float(res.fit.residual_mm.max()), 4)}
+
+
+def printed_board(cam: CameraModel, rng, ref, ref_spacing: float, frames: int = 12) -> dict:
+    """A printed paper board: dot radii scattered by σ 0.03 mm (1 %). z error by method."""
+    errs = {"radius": [], "spacing": []}
+    for _ in range(frames):
+        dz = float(rng.uniform(-3.0, 3.0))
+        off = rng.uniform(-3.0, 3.0, 2)
+        dots = [d._replace(radius_mm=DOT_RADIUS_MM + 0.03 * float(rng.standard_normal()))
+                for d in board(off, Z_REF_MM + dz)]
+        img, _ = render(cam, dots, NORMAL, look(rng), rng)
+        det = detect_nearest(img, RADIUS_RANGE_PX)
+        dets = [d for d in detect_all(img, RADIUS_RANGE_PX) if d.ok]
+        if not det.ok or len(dets) < 2:
+            continue
+        errs["radius"].append(abs(distance_from_radius(det.dot.radius_px, ref.dot.radius_px, Z_REF_MM) - Z_REF_MM - dz))
+        errs["spacing"].append(abs(distance_from_spacing(spacing_of(dets), ref_spacing, Z_REF_MM) - Z_REF_MM - dz))
+    return {k: round(float(np.mean(v)), 4) for k, v in errs.items()}
 
 
 def tilt_figures(rng, trials: int = 8) -> dict:

@@ -90,3 +90,14 @@ def test_the_probe_sees_the_dot_under_the_camera_with_camera_like_noise():
     truth = dot - cell.robot.true_tcp_mm()
     assert abs(m.dx_mm - truth[0]) < 0.01 and abs(m.dy_mm - truth[1]) < 0.01
     assert m.height_mm == pytest.approx(-truth[2], abs=0.03)
+
+
+def test_a_printed_paper_board_has_scattered_dots_and_waves():
+    from mgtui.devices.sim import BoardSpec
+
+    paper = SimCell.create(0, spec=BoardSpec(radius_scatter_mm=0.03, warp_mm=0.4))
+    flat = SimCell.create(0)
+    assert np.std(paper.board.radii_mm) == pytest.approx(0.03, rel=0.3) and np.ptp(flat.board.radii_mm) == 0
+    heights = [paper.board.dot_mm(c, 0)[2] - flat.board.dot_mm(c, 0)[2] for c in range(26)]
+    assert max(heights) == pytest.approx(0.4, abs=0.05) and min(heights) == pytest.approx(-0.4, abs=0.05)
+    assert np.array_equal(paper.board.moved((3.0, 1.0)).radii_mm, paper.board.radii_mm)   # the same board, slid

@@ -49,7 +49,7 @@ class SimCamera:
         for c in range(max(0, c0 - 2), min(spec.cols, c0 + 3)):
             for rr in range(max(0, r0 - 2), min(spec.rows, r0 + 3)):
                 p_cam = R.T @ (board.dot_mm(c, rr) - t)
-                dots.append(Dot(c, rr, p_cam, spec.dot_diameter_mm / 2))
+                dots.append(Dot(c, rr, p_cam, float(board.radii_mm[c, rr])))
         img, _ = render(self.model, dots, n_cam, self.look, self._rng)
         return img
 

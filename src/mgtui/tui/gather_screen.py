@@ -76,7 +76,8 @@ class GatherScreen(Screen):
         yield Footer()
 
     def on_mount(self) -> None:
-        self.sub_title = f"simulated MG400 (seed {self.seed}) — {self.session_dir}"
+        probe = f"camera {self.camera_binning}×{self.camera_binning} binning" if self.camera_binning else "direct probe"
+        self.sub_title = f"simulated MG400 (seed {self.seed}), {probe} — {self.session_dir}"
         table = self.query_one("#results", DataTable)
         table.add_columns("Error (mm)", "Total", "X", "Y", "Z")
         self._start(self._open_session)

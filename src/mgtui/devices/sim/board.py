@@ -20,14 +20,21 @@ class BoardSpec:
     rows: int = 11
     pitch_mm: float = 15.0
     dot_diameter_mm: float = 6.0
+    radius_scatter_mm: float = 0.0
+    """Printing defects: σ of each dot's radius (a printed paper board; the LDPE board: 0)."""
+    warp_mm: float = 0.0
+    """A paper board not lying flat: amplitude of an undulation along the board's x (Fig. 5.10)."""
+    warp_period_mm: float = 70.0
 
 
 class SimBoard:
     """A board lying on the table at a pose the software never reads."""
 
-    def __init__(self, spec: BoardSpec, T_base_board: np.ndarray) -> None:
+    def __init__(self, spec: BoardSpec, T_base_board: np.ndarray, radii_mm: np.ndarray | None = None) -> None:
         self.spec = spec
         self.T_base_board = T_base_board
+        self.radii_mm = radii_mm if radii_mm is not None else np.full((spec.cols, spec.rows), spec.dot_diameter_mm / 2)
+        """Each dot's printed radius."""
 
     @classmethod
     def placed(cls, spec: BoardSpec, rng: np.random.Generator,
@@ -39,17 +46,20 @@ class SimBoard:
         """
         offset = np.array([*rng.uniform(-3.0, 3.0, 2), 0.0])
         angle = angle_deg + float(rng.uniform(-0.5, 0.5))
-        return cls(spec, rz_transform(angle, np.asarray(first_dot_mm) + offset))
+        radii = spec.dot_diameter_mm / 2 + spec.radius_scatter_mm * rng.standard_normal((spec.cols, spec.rows))
+        return cls(spec, rz_transform(angle, np.asarray(first_dot_mm) + offset), radii)
 
     def moved(self, shift_mm=(0.0, 0.0), rotate_deg: float = 0.0) -> "SimBoard":
         """The same board slid by `shift_mm` along its own axes and turned about its first dot."""
         T_shift = rz_transform(rotate_deg, (shift_mm[0], shift_mm[1], 0.0))
-        return SimBoard(self.spec, self.T_base_board @ T_shift)
+        return SimBoard(self.spec, self.T_base_board @ T_shift, self.radii_mm)
 
     def dot_mm(self, col: int, row: int) -> np.ndarray:
-        """True centre of dot (col, row) in the base frame."""
+        """True centre of dot (col, row) in the base frame (on the warped surface, if warped)."""
         s = self.spec
-        return apply(self.T_base_board, np.array([col * s.pitch_mm, row * s.pitch_mm, 0.0]))
+        x = col * s.pitch_mm
+        z = s.warp_mm * math.sin(2 * math.pi * x / s.warp_period_mm) if s.warp_mm else 0.0
+        return apply(self.T_base_board, np.array([x, row * s.pitch_mm, z]))
 
     def nearest_dot(self, p_base_mm: np.ndarray) -> tuple[int, int]:
         s = self.spec

@@ -30,10 +30,10 @@ from mgtui.devices.sim import SimCell
 from mgtui.devices.sim.truth import true_error_mm
 from mgtui.procedures.common import land
 from mgtui.procedures.export import export_profile, load_source
+from mgtui.procedures.frame import teach_frame
 from mgtui.procedures.repeatability import repeatability_pass
 from mgtui.procedures.settings import GatherSettings
 from mgtui.procedures.sim_workflow import frame_guesses, sim_gather, sim_manifest
-from mgtui.procedures.frame import teach_frame
 from mgtui.storage.points_csv import write_points_csv
 from mgtui.storage.session import Session
 

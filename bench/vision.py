@@ -23,13 +23,13 @@ import numpy as np
 
 from mgtui.core.camera import CameraModel, Mount
 from mgtui.core.kinematics import Pose, Tool
+from mgtui.core.optics import distance_from_radius, distance_from_spacing, distance_thin_lens, px_per_mm_from_grid
 from mgtui.devices.camera import SimCamera
 from mgtui.devices.sim import SimCell
 from mgtui.procedures.camera_probe import CameraProbe
 from mgtui.procedures.common import CentringSettings
 from mgtui.procedures.orientation import check_orientation, check_orientation_two_heights
 from mgtui.procedures.tcp import grid_tcp, multi_pose_tcp
-from mgtui.core.optics import distance_from_radius, distance_from_spacing, distance_thin_lens, px_per_mm_from_grid
 from mgtui.vision.detect import detect_all, detect_nearest
 from mgtui.vision.render import Dot, Look, render
 

@@ -3,8 +3,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from mgtui.core.grid_map import GridMap
 from mgtui.core.frames import UserFrame
+from mgtui.core.grid_map import GridMap
 from mgtui.core.inverse import invert
 from mgtui.runtime import OutsideMappedArea
 

@@ -7,6 +7,7 @@ import time
 
 import numpy as np
 import pytest
+from conftest import SMALL
 
 from mgtui.core.stats import error_table
 from mgtui.devices.sim import SimCell, SimFaults
@@ -14,8 +15,6 @@ from mgtui.errors import Cancelled, LinkLost, RobotAlarm
 from mgtui.procedures.repeatability import repeatability_pass
 from mgtui.procedures.sim_workflow import sim_gather, sim_manifest
 from mgtui.storage.session import Session
-
-from conftest import SMALL
 
 
 def dots(session):

@@ -24,14 +24,15 @@ import numpy as np
 
 from mgtui.core.frames import UserFrame, two_point_frame
 from mgtui.core.grid_map import GridMap
-from mgtui.core.kinematics import Tool, tool_shift_mm
 from mgtui.core.inverse import invert
+from mgtui.core.kinematics import Tool, tool_shift_mm
 from mgtui.errors import OutsideMappedArea
 from mgtui.storage.profile_format import read_profile
 
 __all__ = ["FrameCorrection", "OutsideMappedArea", "Profile", "load_profile"]
 
 CARTESIAN_KINDS = ("bilinear", "trilinear", "nn-cartesian")
+
 
 class Profile:
     """A correction profile: the model plus what was gathered to make it.

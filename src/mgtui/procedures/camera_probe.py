@@ -3,9 +3,10 @@
 x/y: the detected dot's offset from the image centre, turned into base-frame millimetres:
 the image axes' directions come from two small known moves (instead of lining axes up by
 hand, thesis §4.3.2), the scale from the board itself in every frame (the dots' spacing, or
-the dot's radius) — the robot's own moves are off by its error gradient, the board is not. Height: the camera's distance to the board
-from the spacing of the dots in view (pinhole, absolute), or from the one dot's radius
-when it is alone in view; the method used is part of every measurement.
+the dot's radius) — the robot's own moves are off by its error gradient, the board is not.
+Height: the camera's distance to the board from the spacing of the dots in view (pinhole,
+absolute), or from the one dot's radius when it is alone in view; the method used is part
+of every measurement.
 """
 
 from __future__ import annotations

@@ -9,10 +9,10 @@ import numpy as np
 
 from mgtui.core import kinematics as kin
 from mgtui.devices.protocols import DotProbe, Robot
+from mgtui.errors import ProcedureError
 from mgtui.procedures.common import Eta, ProgressFn, centre_on_dot, check_cancel, iteration_journal, no_progress
 from mgtui.procedures.frame import frame_from_record, frame_record
 from mgtui.procedures.settings import GatherSettings
-from mgtui.errors import ProcedureError
 from mgtui.storage.session import Session
 
 PHASE = "train"

@@ -5,8 +5,8 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 from mgtui.core.kinematics import Tool
-from mgtui.procedures.common import CentringSettings
 from mgtui.errors import FileFormatError
+from mgtui.procedures.common import CentringSettings
 
 
 @dataclass(frozen=True)

@@ -9,8 +9,8 @@ from mgtui.core.camera import CameraModel, Mount
 from mgtui.core.kinematics import Pose
 from mgtui.devices.camera import SimCamera
 from mgtui.devices.sim import SimCell, SimFaults
-from mgtui.procedures.camera_probe import AxisMapping, CameraProbe
 from mgtui.errors import MgtuiError
+from mgtui.procedures.camera_probe import AxisMapping, CameraProbe
 from mgtui.procedures.common import ProgressFn, no_progress
 from mgtui.procedures.frame import frame_record, teach_frame
 from mgtui.procedures.gather import PHASE, GatherSummary, gather_grid

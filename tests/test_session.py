@@ -71,3 +71,13 @@ def test_bad_gathering_settings_are_named(tmp_path):
     m.write_text(m.read_text().replace('threshold_mm = "small"\n', ""))
     with pytest.raises(FileFormatError, match="gather.threshold_mm: missing"):
         GatherSettings.from_manifest(Session.open(tmp_path / "s").manifest)
+
+
+def test_a_complete_but_damaged_last_line_is_an_error_not_a_silent_loss(tmp_path):
+    s = Session.create(tmp_path / "s", {})
+    s.append({"type": "point", "dot": [0, 0]})
+    s.close()
+    with open(tmp_path / "s" / JOURNAL, "a") as fh:
+        fh.write("{not json}\n")
+    with pytest.raises(FileFormatError, match="line 2"):
+        Session.open(tmp_path / "s")

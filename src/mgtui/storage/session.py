@@ -120,8 +120,8 @@ def _read_journal(path: Path) -> list[dict]:
             if not isinstance(rec, dict) or "type" not in rec:
                 raise ValueError("not a record")
         except (ValueError, UnicodeDecodeError) as exc:
-            if is_last or (number == len(lines) - 1 and not lines[-1]):
-                with open(path, "r+b") as fh:  # an interrupted append: it was never reported
+            if is_last:  # no newline yet: an interrupted append, which was never reported
+                with open(path, "r+b") as fh:
                     fh.truncate(good_bytes)
                 break
             raise FileFormatError(path, f"line {number}", f"unreadable record ({exc})",

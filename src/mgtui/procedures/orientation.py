@@ -60,13 +60,16 @@ def check_orientation_two_heights(robot: Robot, probe: CameraProbe, over_dot: Po
 
 
 def check_orientation(robot: Robot, probe: CameraProbe, over_cell_centre: Pose,
-                      threshold_deg: float = DEFAULT_THRESHOLD_DEG) -> Orientation:
-    """From the perspective of the four dots around the image centre."""
+                      threshold_deg: float = DEFAULT_THRESHOLD_DEG, frames: int = 3) -> Orientation:
+    """From the perspective of the four dots around the image centre, averaged over `frames`."""
     robot.move_to(over_cell_centre)
-    dots = [d for d in detect_all(probe.camera.grab(), probe.radius_range_px, probe.gamma) if d.ok]
-    if len(dots) < 4:
-        raise ProcedureError(f"{probe.name}: {len(dots)} whole dots in view, the tilt needs four",
-                             "put the camera over the middle of a cell of the board, at the working height")
-    n = board_normal_in_camera(np.array([[d.dot.u_px, d.dot.v_px] for d in dots]), probe.pitch_mm,
-                               probe.camera.model, probe.dot_radius_mm)
-    return _verdict(*mount_tilt_deg(n), threshold_deg)
+    normals = []
+    for _ in range(frames):
+        dots = [d for d in detect_all(probe.camera.grab(), probe.radius_range_px, probe.gamma) if d.ok]
+        if len(dots) < 4:
+            raise ProcedureError(f"{probe.name}: {len(dots)} whole dots in view, the tilt needs four",
+                                 "put the camera over the middle of a cell of the board, at the working height")
+        normals.append(board_normal_in_camera(np.array([[d.dot.u_px, d.dot.v_px] for d in dots]), probe.pitch_mm,
+                                              probe.camera.model, probe.dot_radius_mm))
+    n = np.mean(normals, axis=0)
+    return _verdict(*mount_tilt_deg(n / np.linalg.norm(n)), threshold_deg)

@@ -7,8 +7,9 @@ noise 1–3 %, a light gradient and ring-light falloff, linear 8-bit response, f
 z errors compare each frame against a reference frame taken centred at 100 mm, for three
 ways to the distance (core/optics.py). Quality: frames with no dot, a half dot at the
 border, and two dots equally near the centre must never yield a position. TCP: multi-pose
-least squares on simulated robot 0, on the same 5 dots at 3 orientations (the thesis's way)
-and on the grid (5 flange places × 3 orientations, the dots tied by the board's pitch). Tilt: the orientation check from the
+least squares on simulated robots 0–4 (means), on the same 5 dots at 3 orientations (the thesis's way)
+and on the grid (5 flange places × 3 orientations, the dots tied by the board's pitch and the
+angle of the board frame taught with the camera on two dots 375 mm apart). Tilt: the orientation check from the
 pattern of four dots, against random mount tilts (procedures/orientation.py).
 """
 
@@ -17,7 +18,9 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -28,6 +31,10 @@ from mgtui.devices.camera import SimCamera
 from mgtui.devices.sim import SimCell
 from mgtui.procedures.camera_probe import CameraProbe
 from mgtui.procedures.common import CentringSettings
+from mgtui.procedures.frame import teach_frame
+from mgtui.procedures.settings import GatherSettings
+from mgtui.procedures.sim_workflow import frame_guesses, sim_manifest, train_dots
+from mgtui.storage.session import Session
 from mgtui.procedures.orientation import check_orientation, check_orientation_two_heights
 from mgtui.procedures.tcp import grid_tcp, multi_pose_tcp
 from mgtui.vision.detect import detect_all, detect_nearest
@@ -107,16 +114,19 @@ def main() -> int:
         "ms_per_frame_all_dots": round(float(np.median(ms_all)), 1),
         "quality": quality,
         "printed_board_z_err_mm_mean": printed,
-        **tcp_figures(),
+        **tcp_over_robots(),
         **tilt_figures(rng),
     }
     print(json.dumps(doc, indent=None if args.json else 2))
     return 0
 
 
-def tcp_figures() -> dict:
-    """Multi-pose TCP on simulated robot 0: 5 dots × 3 orientations, camera 0.75 mm off its nominal tool."""
-    cell = SimCell.create(0)
+TCP_TURNS_DEG = (-30.0, 0.0, 30.0)
+
+
+def tcp_figures(seed: int = 0) -> dict:
+    """Multi-pose TCP on a simulated robot: 5 dots × 3 orientations, camera 0.75 mm off its nominal tool."""
+    cell = SimCell.create(seed)
     true = (60.2, 4.3)
     guess = Tool(59.45, 4.905)
     probe = CameraProbe(SimCamera(cell, CameraModel().binned(2), Mount((*true, 0.0))), PITCH_MM, DOT_RADIUS_MM)
@@ -126,12 +136,16 @@ def tcp_figures() -> dict:
     dots = [tuple(cell.board.dot_mm(c, r)[:2]) for c, r in ((5, 3), (8, 3), (11, 3), (8, 6), (5, 6))]
     res = multi_pose_tcp(cell.robot, probe, dots, -20.0, (-30.0, 0.0, 30.0), guess, CentringSettings())
     t = res.fit.tool_xy_mm
-    o, x = cell.board.dot_mm(0, 0), cell.board.dot_mm(25, 0)
-    angle = float(np.degrees(np.arctan2(x[1] - o[1], x[0] - o[0])))
+    settings = GatherSettings()
+    with tempfile.TemporaryDirectory() as tmp:
+        with Session.create(Path(tmp) / "s", sim_manifest(seed, settings)) as session:
+            jog = frame_guesses(cell, settings, train_dots(settings))
+            frame = teach_frame(cell.robot, probe, session, "train", jog[0], jog[1], train_dots(settings),
+                                settings.centring, settings.frame_approaches)
     places = [tuple(cell.board.dot_mm(c, r)[:2] - np.array([guess.x_mm, guess.y_mm]))
               for c, r in ((6, 3), (10, 3), (14, 3), (10, 6), (6, 6))]
-    on_grid = grid_tcp(cell.robot, probe, o + np.array([1.0, -1.0, 0.0]), angle + 0.2, PITCH_MM, (26, 11), places,
-                       -20.0, (-30.0, 0.0, 30.0), guess, CentringSettings())
+    on_grid = grid_tcp(cell.robot, probe, frame["origin_mm"], frame["angle_deg"], PITCH_MM, (26, 11), places,
+                       -20.0, TCP_TURNS_DEG, guess, CentringSettings())
     g = on_grid.fit.tool_xy_mm
     return {"tcp_err_mm": round(float(np.hypot(g[0] - true[0], g[1] - true[1])), 4), "tcp_method": "grid",
             "tcp_err_mm_same_dots": round(float(np.hypot(t[0] - true[0], t[1] - true[1])), 4),
@@ -155,6 +169,14 @@ def printed_board(cam: CameraModel, rng, ref, ref_spacing: float, frames: int = 
         errs["radius"].append(abs(distance_from_radius(det.dot.radius_px, ref.dot.radius_px, Z_REF_MM) - Z_REF_MM - dz))
         errs["spacing"].append(abs(distance_from_spacing(spacing_of(dets), ref_spacing, Z_REF_MM) - Z_REF_MM - dz))
     return {k: round(float(np.mean(v)), 4) for k, v in errs.items()}
+
+
+def tcp_over_robots(seeds=range(5)) -> dict:
+    runs = [tcp_figures(s) for s in seeds]
+    out = {k: round(float(np.mean([r[k] for r in runs])), 4) for k in runs[0] if isinstance(runs[0][k], float)}
+    out["tcp_method"] = runs[0]["tcp_method"]
+    out["tcp_err_mm_per_robot"] = [r["tcp_err_mm"] for r in runs]
+    return out
 
 
 def tilt_figures(rng, trials: int = 8) -> dict:

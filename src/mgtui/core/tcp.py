@@ -8,7 +8,6 @@ answer (the residual per pose shows by how much).
 
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numpy as np
@@ -49,34 +48,31 @@ def two_pose_tcp(flange_a_xy, r_a_deg: float, flange_b_xy, r_b_deg: float) -> tu
     return float(t[0]), float(t[1])
 
 
-def solve_tcp_on_grid(flange_xy_mm, r_deg, group, grid_xy_mm, board_angle_deg: float,
-                      iterations: int = 4) -> TcpFit:
-    """TCP from poses centred on different dots of a grid of known geometry.
+def solve_tcp_on_grid(flange_xy_mm, r_deg, group, grid_xy_mm, board_angle_deg: float) -> TcpFit:
+    """TCP from poses centred on different dots of a grid of known pitch and angle.
 
     The poses come in groups that keep the flange within a few mm of one place while the tool
     turns, so the arm's own error is the same within a group: one unknown offset per group
     takes it, and the tool is left clean. `grid_xy_mm`: each pose's dot in board coordinates.
-    Unknowns: the tool (2), the board's rotation (1), an offset per group (2 each).
+    The board's angle must come from elsewhere — a frame taught on two far dots: the few dots
+    of one group cannot tell a turn of the board from a turn of the tool (tried: solving for it
+    too left 0.28 mm on simulated robot 0, fixing it from the taught frame 0.03 mm).
+    Unknowns: the tool (2) and an offset per group (2 each).
     """
     F = np.asarray(flange_xy_mm, dtype=float).reshape(-1, 2)
     r = np.asarray(r_deg, dtype=float).ravel()
     grp = np.asarray(group, dtype=int).ravel()
     g = np.asarray(grid_xy_mm, dtype=float).reshape(-1, 2)
     n_groups = int(grp.max()) + 1
-    theta = board_angle_deg
-    J = np.array([[0.0, -1.0], [1.0, 0.0]])
-    for _ in range(iterations):
-        Rb = rot2(theta)
-        A = np.zeros((2 * len(F), 3 + 2 * n_groups))
-        b = np.zeros(2 * len(F))
-        for k in range(len(F)):
-            rows = slice(2 * k, 2 * k + 2)
-            A[rows, 0:2] = rot2(r[k])
-            A[rows, 2] = -(J @ Rb @ g[k]) * math.pi / 180.0
-            A[rows, 3 + 2 * grp[k]:5 + 2 * grp[k]] = -np.eye(2)
-            b[rows] = Rb @ g[k] - F[k]
-        x, *_ = np.linalg.lstsq(A, b, rcond=None)
-        theta += float(x[2])
+    Rb = rot2(board_angle_deg)
+    A = np.zeros((2 * len(F), 2 + 2 * n_groups))
+    b = np.zeros(2 * len(F))
+    for k in range(len(F)):
+        rows = slice(2 * k, 2 * k + 2)
+        A[rows, 0:2] = rot2(r[k])
+        A[rows, 2 + 2 * grp[k]:4 + 2 * grp[k]] = -np.eye(2)
+        b[rows] = Rb @ g[k] - F[k]
+    x, *_ = np.linalg.lstsq(A, b, rcond=None)
     s = np.linalg.svd(A, compute_uv=False)
     res = (A @ x - b).reshape(-1, 2)
-    return TcpFit((float(x[0]), float(x[1])), x[3:].reshape(-1, 2), np.linalg.norm(res, axis=1), float(s[0] / s[-1]))
+    return TcpFit((float(x[0]), float(x[1])), x[2:].reshape(-1, 2), np.linalg.norm(res, axis=1), float(s[0] / s[-1]))

@@ -63,8 +63,9 @@ def grid_tcp(robot: Robot, probe: CameraProbe, origin_mm, board_angle_deg: float
              cancel: threading.Event | None = None, progress: ProgressFn = no_progress) -> TcpResult:
     """TCP with the arm's error kept out: at each flange place, turn the tool through
     `orientations_deg` and centre on whichever dot the camera then lies over; the board's
-    known pitch ties the dots together (`solve_tcp_on_grid`). `origin_mm`/`board_angle_deg`:
-    a rough board frame (dot (0, 0) and the direction of its columns) from two jogged dots."""
+    known pitch ties the dots together (`solve_tcp_on_grid`). `origin_mm` (dot (0, 0), a few mm
+    is fine) and `board_angle_deg` (the direction of its columns, as exact as possible) come
+    from the board frame taught on two far dots (procedures/frame.py)."""
     if probe.mapping is None:
         raise ValueError("calibrate the camera's axes first")
     base_mapping = probe.mapping

@@ -32,11 +32,11 @@ from mgtui.devices.sim import SimCell
 from mgtui.procedures.camera_probe import CameraProbe
 from mgtui.procedures.common import CentringSettings
 from mgtui.procedures.frame import teach_frame
+from mgtui.procedures.orientation import check_orientation, check_orientation_two_heights
 from mgtui.procedures.settings import GatherSettings
 from mgtui.procedures.sim_workflow import frame_guesses, sim_manifest, train_dots
-from mgtui.storage.session import Session
-from mgtui.procedures.orientation import check_orientation, check_orientation_two_heights
 from mgtui.procedures.tcp import grid_tcp, multi_pose_tcp
+from mgtui.storage.session import Session
 from mgtui.vision.detect import detect_all, detect_nearest
 from mgtui.vision.render import Dot, Look, render
 

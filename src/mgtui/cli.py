@@ -234,6 +234,7 @@ def _tool(args):
 
 def cmd_fit(args) -> int:
     from mgtui.procedures.export import export_profile
+    from mgtui.report import profile_summary
 
     profile = export_profile(args.source, args.output, args.method, plane=args.plane,
                              height_band_mm=args.height_band, tool=_tool(args), r_deg=args.r_deg)
@@ -241,13 +242,6 @@ def cmd_fit(args) -> int:
     if "selection" in profile.meta:
         print(profile.meta["selection"]["report"])
     return 0
-
-
-def profile_summary(profile) -> str:
-    a = profile.meta["gathered"]["mapped_area"]
-    z = a["z_range_mm"]
-    return (f"{profile.method} from {profile.meta['gathered']['points']} points, mapped area "
-            f"{a['extent_mm'][0]:g} × {a['extent_mm'][1]:g} mm, {z[0]:+g}…{z[1]:+g} mm in height")
 
 
 def cmd_compare(args) -> int:

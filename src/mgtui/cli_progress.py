@@ -5,13 +5,7 @@ from __future__ import annotations
 import sys
 
 from mgtui.procedures.common import Progress
-
-
-def format_eta(seconds: float | None) -> str:
-    if seconds is None:
-        return "ETA --:--"
-    m, s = divmod(int(round(seconds)), 60)
-    return f"ETA {m:d}:{s:02d}"
+from mgtui.report import format_eta
 
 
 class StderrProgress:

@@ -1,10 +1,10 @@
-"""Thesis-style tables of a session, as text, for the CLI and the terminal app."""
+"""Thesis-style tables of a session and other summaries, for the CLI and the terminal app."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from mgtui.core.stats import error_table
+from mgtui.core.stats import ErrorTable, error_table
 from mgtui.storage.session import Session
 
 TEST_METHODS = ("uncorrected", "corrected")
@@ -27,19 +27,32 @@ def gathering_summary(session: Session) -> str:
     return "\n".join(lines)
 
 
-def position_error_table(session: Session) -> str | None:
+def position_errors(session: Session) -> ErrorTable | None:
+    """Command needed − desired over the gathered points (thesis Table 5.3)."""
     pts = session.records("point", phase="train")
     if not pts:
         return None
-    e = np.array([p["commanded_mm"] for p in pts]) - np.array([p["desired_mm"] for p in pts])
-    return error_table(e).format("Position (mm)")
+    return error_table(np.array([p["commanded_mm"] for p in pts]) - np.array([p["desired_mm"] for p in pts]))
 
 
-def repeatability_table(session: Session) -> str | None:
+def repeatability(session: Session) -> ErrorTable | None:
+    """The miss on returning to each gathered point (thesis Table 5.1)."""
     reps = session.records("repeat", phase="train")
-    if not reps:
-        return None
-    return error_table([r["displacement_mm"] for r in reps]).format("Repeat. (mm)")
+    return error_table([r["displacement_mm"] for r in reps]) if reps else None
+
+
+def format_eta(seconds: float | None) -> str:
+    if seconds is None:
+        return "ETA --:--"
+    m, s = divmod(int(round(seconds)), 60)
+    return f"ETA {m:d}:{s:02d}"
+
+
+def profile_summary(profile) -> str:
+    a = profile.meta["gathered"]["mapped_area"]
+    z = a["z_range_mm"]
+    return (f"{profile.method} from {profile.meta['gathered']['points']} points, mapped area "
+            f"{a['extent_mm'][0]:g} × {a['extent_mm'][1]:g} mm, {z[0]:+g}…{z[1]:+g} mm in height")
 
 
 def test_tables(session: Session, phase: str) -> str:
@@ -57,10 +70,11 @@ def test_tables(session: Session, phase: str) -> str:
 
 def session_report(session: Session) -> str:
     parts = [gathering_summary(session)]
-    for title, table in (("Position errors: command needed − desired (thesis Table 5.3)", position_error_table(session)),
-                         ("Repeatability: miss on returning to each point (thesis Table 5.1)", repeatability_table(session))):
+    for title, label, table in (
+            ("Position errors: command needed − desired (thesis Table 5.3)", "Position (mm)", position_errors(session)),
+            ("Repeatability: miss on returning to each point (thesis Table 5.1)", "Repeat. (mm)", repeatability(session))):
         if table:
-            parts += ["", title, table]
+            parts += ["", title, table.format(label)]
     for phase in sorted({r["phase"] for r in session.records("test")}):
         parts += ["", test_tables(session, phase)]
     return "\n".join(parts)

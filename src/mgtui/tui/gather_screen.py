@@ -17,9 +17,6 @@ from textual.screen import Screen
 from textual.widgets import DataTable, Footer, Header, Label, ProgressBar, RichLog, Static
 from textual.worker import Worker, WorkerState
 
-from mgtui.cli import profile_summary
-from mgtui.cli_progress import format_eta
-from mgtui.core.stats import error_table
 from mgtui.devices.sim import SimFaults
 from mgtui.errors import Cancelled, MgtuiError
 from mgtui.procedures.common import Progress
@@ -27,7 +24,7 @@ from mgtui.procedures.export import export_profile
 from mgtui.procedures.repeatability import repeatability_pass
 from mgtui.procedures.settings import GatherSettings
 from mgtui.procedures.sim_workflow import open_sim_session, sim_gather, sim_probe
-from mgtui.report import gathering_summary
+from mgtui.report import format_eta, gathering_summary, position_errors, profile_summary, repeatability
 from mgtui.tui.dialogs import ErrorDialog
 from mgtui.tui.messages import LogLine, SessionReady, Tables, WorkFailed, WorkFinished, WorkProgress
 
@@ -151,19 +148,12 @@ class GatherScreen(Screen):
         s = self.session
         g = s.manifest["gather"]
         total = g["cols"] * g["rows"] * len(g["planes_dz_mm"])
-        pts = s.records("point", phase="train")
-        tables = {}
-        if pts:
-            tables["Position"] = [tuple(p["commanded_mm"][k] - p["desired_mm"][k] for k in range(3)) for p in pts]
-        reps = s.records("repeat", phase="train")
-        if reps:
-            tables["Repeat."] = [tuple(r["displacement_mm"]) for r in reps]
         rows = {}
-        for name, errors in tables.items():
-            t = error_table(errors)
-            rows[name] = [(f"{name} {label}", *(f"{getattr(getattr(t, c), stat):.3f}" for c in ("total", "x", "y", "z")))
-                          for stat, label in (("mean", "avg"), ("std", "std"), ("max", "max"))]
-        self.post_message(SessionReady(gathering_summary(s), len(pts), total))
+        for name, t in (("Position", position_errors(s)), ("Repeat.", repeatability(s))):
+            if t is not None:
+                rows[name] = [(f"{name} {label}", *(f"{getattr(getattr(t, c), stat):.3f}" for c in ("total", "x", "y", "z")))
+                              for stat, label in (("mean", "avg"), ("std", "std"), ("max", "max"))]
+        self.post_message(SessionReady(gathering_summary(s), len(s.records("point", phase="train")), total))
         self.post_message(Tables(rows))
 
     # --- message handlers (event loop) --------------------------------------------------

@@ -25,17 +25,18 @@ from pathlib import Path
 import numpy as np
 
 from mgtui.core.camera import CameraModel, Mount
+from mgtui.core.frames import rot2
 from mgtui.core.kinematics import Pose, Tool
 from mgtui.core.optics import distance_from_radius, distance_from_spacing, distance_thin_lens, px_per_mm_from_grid
 from mgtui.devices.camera import SimCamera
 from mgtui.devices.sim import SimCell
 from mgtui.procedures.camera_probe import CameraProbe
 from mgtui.procedures.common import CentringSettings
-from mgtui.procedures.frame import teach_frame
+from mgtui.procedures.camera_setup import board_tcp
 from mgtui.procedures.orientation import check_orientation, check_orientation_two_heights
 from mgtui.procedures.settings import GatherSettings
 from mgtui.procedures.sim_workflow import frame_guesses, sim_manifest, train_dots
-from mgtui.procedures.tcp import grid_tcp, multi_pose_tcp
+from mgtui.procedures.tcp import multi_pose_tcp
 from mgtui.storage.session import Session
 from mgtui.vision.detect import detect_all, detect_nearest
 from mgtui.vision.render import Dot, Look, render
@@ -121,11 +122,8 @@ def main() -> int:
     return 0
 
 
-TCP_TURNS_DEG = (-30.0, 0.0, 30.0)
-
-
 def tcp_figures(seed: int = 0) -> dict:
-    """Multi-pose TCP on a simulated robot: 5 dots × 3 orientations, camera 0.75 mm off its nominal tool."""
+    """Multi-pose TCP on a simulated robot: 5 places × 3 orientations, camera 0.75 mm off its nominal tool."""
     cell = SimCell.create(seed)
     true = (60.2, 4.3)
     guess = Tool(59.45, 4.905)
@@ -139,18 +137,19 @@ def tcp_figures(seed: int = 0) -> dict:
     settings = GatherSettings()
     with tempfile.TemporaryDirectory() as tmp:
         with Session.create(Path(tmp) / "s", sim_manifest(seed, settings)) as session:
-            jog = frame_guesses(cell, settings, train_dots(settings))
-            frame = teach_frame(cell.robot, probe, session, "train", jog[0], jog[1], train_dots(settings),
-                                settings.centring, settings.frame_approaches)
-    places = [tuple(cell.board.dot_mm(c, r)[:2] - np.array([guess.x_mm, guess.y_mm]))
-              for c, r in ((6, 3), (10, 3), (14, 3), (10, 6), (6, 6))]
-    on_grid = grid_tcp(cell.robot, probe, frame["origin_mm"], frame["angle_deg"], PITCH_MM, (26, 11), places,
-                       -20.0, TCP_TURNS_DEG, guess, CentringSettings())
+            on_grid = board_tcp(cell.robot, probe, session, settings,
+                                frame_guesses(cell, settings, train_dots(settings)), guess)
     g = on_grid.fit.tool_xy_mm
-    return {"tcp_err_mm": round(float(np.hypot(g[0] - true[0], g[1] - true[1])), 4), "tcp_method": "grid",
-            "tcp_err_mm_same_dots": round(float(np.hypot(t[0] - true[0], t[1] - true[1])), 4),
-            "tcp_two_pose_err_mm": round(float(np.hypot(res.two_pose_mm[0] - true[0], res.two_pose_mm[1] - true[1])), 4),
-            "tcp_condition": round(res.fit.condition, 1), "tcp_residual_mm_max": round(float(res.fit.residual_mm.max()), 4)}
+    # A J4 zero offset turns the camera about the flange axis exactly as a turned mount would:
+    # nothing seen through the controller tells them apart, and the tool the controller needs
+    # is the mount offset turned by it. That is the target; the raw mount offset is reported too.
+    seen = rot2(cell.robot.model.joint_offsets_deg[3]) @ np.asarray(true)
+    return {"tcp_err_mm": round(float(np.hypot(*(np.asarray(g) - seen))), 4), "tcp_method": "grid",
+            "tcp_err_mm_vs_mount": round(float(np.hypot(g[0] - true[0], g[1] - true[1])), 4),
+            "tcp_err_mm_same_dots": round(float(np.hypot(*(np.asarray(t) - seen))), 4),
+            "tcp_two_pose_err_mm": round(float(np.hypot(*(np.asarray(res.two_pose_mm) - seen))), 4),
+            "tcp_condition": round(on_grid.fit.condition, 1),
+            "tcp_residual_mm_max": round(float(on_grid.fit.residual_mm.max()), 4)}
 
 
 def printed_board(cam: CameraModel, rng, ref, ref_spacing: float, frames: int = 12) -> dict:

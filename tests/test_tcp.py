@@ -103,3 +103,38 @@ def test_two_heights_read_the_tilt_on_a_perfect_arm():
     probe.calibrate_axes(cell.robot, over)
     o = check_orientation_two_heights(cell.robot, probe, over)
     assert o.tilt_x_deg == pytest.approx(0.4, abs=0.02) and o.tilt_y_deg == pytest.approx(-0.2, abs=0.02)
+
+
+@settings(max_examples=200)
+@given(st.floats(30, 90), st.floats(-20, 20), st.floats(-180, 180))
+def test_the_chosen_turns_land_the_camera_no_further_from_a_dot_than_thirty_degrees(tx, ty, board_deg):
+    from mgtui.core.frames import rot2
+    from mgtui.procedures.camera_setup import tcp_turns_deg
+
+    t = np.array([tx, ty])
+
+    def miss(r):
+        m = rot2(board_deg).T @ (rot2(r) @ t - t) / 15.0
+        return np.hypot(*(m - np.rint(m))) * 15.0
+
+    low, zero, high = tcp_turns_deg(Tool(tx, ty), board_deg, 15.0)
+    assert zero == 0.0 and low < -19.9 and high > 19.9
+    assert miss(low) <= miss(-30.0) + 0.1 and miss(high) <= miss(30.0) + 0.1
+
+
+def test_camera_commands_journal_the_tilt_and_set_the_measured_tool(tmp_path, capsys):
+    import json
+
+    from mgtui.cli import EXIT_ADJUST, main
+
+    s = tmp_path / "cam"
+    assert main(["camera", "orient", "--sim", "--session", str(s), "--binning", "1", "--tilt", "0.4,0"]) == EXIT_ADJUST
+    assert "about the flange's x axis" in capsys.readouterr().out
+    assert main(["camera", "tcp", "--sim", "--session", str(s), "--binning", "4", "--mount", "60.2,4.3,0"]) == 0
+    out = capsys.readouterr().out
+    records = [json.loads(line) for line in (s / "journal.jsonl").read_text().splitlines()]
+    orient = [r for r in records if r["type"] == "orientation"]
+    tcp = [r for r in records if r["type"] == "tcp"]
+    assert len(orient) == 1 and orient[0]["tilt_x_deg"] == pytest.approx(0.4, abs=0.06) and not orient[0]["ok"]
+    assert len(tcp) == 1 and tcp[0]["tool_mm"][:2] == pytest.approx([60.2, 4.3], abs=0.1)
+    assert len(tcp[0]["poses"]) == 15 and "condition number" in out and "two-pose" in out

@@ -15,6 +15,8 @@ from mgtui.errors import Cancelled, MgtuiError
 
 EXIT_FAILURE = 1
 EXIT_CANCELLED = 130
+EXIT_ADJUST = 2
+"""`camera orient`: the mount is over the tilt threshold; adjust it and run again."""
 
 
 def _point(text: str) -> tuple[float, float, float]:
@@ -124,6 +126,22 @@ def build_parser() -> argparse.ArgumentParser:
     t.add_argument("--x-dot", type=_pair, metavar="COL,ROW",
                    help="teach the test frame's x axis on this dot (iterative counter-correction); "
                         "without it only the origin is taught (fixed offset)")
+
+    cam = sub.add_parser("camera", help="square the camera to the board, then measure its TCP",
+                         description="Camera set-up on the simulator. `orient` reads the mount's tilt from the "
+                         "dot pattern and says which way to turn it (exit 2 while it is over the threshold); "
+                         "`tcp` teaches the board frame and measures the camera's TCP at five places and three "
+                         "turns, then sets it as the robot's tool. Both are journaled in the session.")
+    cam.add_argument("step", choices=("orient", "tcp"))
+    cam.add_argument("--sim", action="store_true", required=True, help="use the built-in simulator")
+    cam.add_argument("--seed", type=int, default=None, help="simulated robot for a new session (default 0)")
+    cam.add_argument("--session", type=Path, required=True, help="session directory (created, or resumed)")
+    cam.add_argument("--binning", type=int, default=2, help="camera binning (default 2)")
+    cam.add_argument("--mount", type=_point, default=(60.2, 4.3, 0.0), metavar="X,Y,Z",
+                     help="the simulated camera's true offset from the flange, mm (hidden from the procedure)")
+    cam.add_argument("--tilt", type=_pair, default=(0.0, 0.0), metavar="TX,TY",
+                     help="the simulated mount's tilt about the flange's x and y axes, degrees")
+    cam.add_argument("--threshold", type=float, default=0.05, help="orient: tilt accepted, degrees")
 
     p = sub.add_parser("points", help="export a session's points as CSV")
     p.add_argument("session", type=Path)
@@ -314,6 +332,41 @@ def cmd_report(args) -> int:
     return 0
 
 
+def cmd_camera(args) -> int:
+    from mgtui.cli_progress import StderrProgress
+    from mgtui.core.camera import CameraModel, Mount
+    from mgtui.core.kinematics import Pose
+    from mgtui.devices.camera import SimCamera
+    from mgtui.procedures.camera_probe import CameraProbe
+    from mgtui.procedures.camera_setup import board_tcp, orientation_check
+    from mgtui.procedures.settings import GatherSettings
+    from mgtui.procedures.sim_workflow import frame_guesses, train_dots
+    from mgtui.report import tcp_report
+
+    settings = GatherSettings(camera_binning=args.binning)
+    session, cell = _open_sim_session(args, settings)
+    with session:
+        settings = GatherSettings.from_manifest(session.manifest)
+        mount = Mount(args.mount, tilt_x_deg=args.tilt[0], tilt_y_deg=args.tilt[1])
+        probe = CameraProbe(SimCamera(cell, CameraModel().binned(args.binning), mount), settings.pitch_mm,
+                            cell.board.spec.dot_diameter_mm / 2)
+        origin, x_point = frame_guesses(cell, settings, train_dots(settings))
+        if args.step == "orient":
+            cell.robot.set_tool(settings.tool)
+            corner = cell.jog_over_dot(5, 3, settings.plane_z_mm)
+            diagonal = cell.jog_over_dot(6, 4, settings.plane_z_mm)
+            centre = Pose((corner.x_mm + diagonal.x_mm) / 2, (corner.y_mm + diagonal.y_mm) / 2,
+                          settings.plane_z_mm, 0.0)
+            o = orientation_check(cell.robot, probe, session, centre, args.threshold)
+            print(f"tilt about the flange's x axis {o.tilt_x_deg:+.3f}°, y axis {o.tilt_y_deg:+.3f}°: {o.advice}")
+            return 0 if o.ok else EXIT_ADJUST
+        probe.calibrate_axes(cell.robot, origin)
+        res = board_tcp(cell.robot, probe, session, settings, (origin, x_point), settings.tool,
+                        progress=StderrProgress("tcp"))
+        print(tcp_report(res, settings.tool))
+    return 0
+
+
 def cmd_points(args) -> int:
     from mgtui.storage.points_csv import write_points_csv
     from mgtui.storage.session import Session, gathered_points
@@ -326,4 +379,5 @@ def cmd_points(args) -> int:
 
 
 COMMANDS = {"gather": cmd_gather, "fit": cmd_fit, "compare": cmd_compare, "apply": cmd_apply,
-            "report": cmd_report, "test": cmd_test, "points": cmd_points}
+            "report": cmd_report, "test": cmd_test, "points": cmd_points,
+            "camera": cmd_camera}

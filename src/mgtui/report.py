@@ -78,3 +78,16 @@ def session_report(session: Session) -> str:
     for phase in sorted({r["phase"] for r in session.records("test")}):
         parts += ["", test_tables(session, phase)]
     return "\n".join(parts)
+
+
+def tcp_report(res, guess) -> str:
+    """What `mgtui camera tcp` prints: the tool, the two-pose comparison, and the fit per pose."""
+    tx, ty = res.fit.tool_xy_mm
+    lines = [f"camera TCP x {tx:.3f} y {ty:.3f} z {guess.z_mm:.3f} mm (set as the robot's tool; "
+             f"was {guess.x_mm:.3f}, {guess.y_mm:.3f})",
+             f"two-pose method (DobotStudio) would give {res.two_pose_mm[0]:.3f}, {res.two_pose_mm[1]:.3f}: "
+             f"{float(np.hypot(res.two_pose_mm[0] - tx, res.two_pose_mm[1] - ty)):.3f} mm off",
+             f"condition number {res.fit.condition:.1f}; residual per pose (mm):"]
+    lines += [f"  place {p['group']} r {p['r_deg']:+6.1f}° dot {tuple(p['dot'])}: {r:.4f}"
+              for p, r in zip(res.poses, res.fit.residual_mm)]
+    return "\n".join(lines)

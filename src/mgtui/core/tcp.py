@@ -41,10 +41,12 @@ def solve_tcp(flange_xy_mm, r_deg, dot_index) -> TcpFit:
     return TcpFit((float(x[0]), float(x[1])), x[2:].reshape(-1, 2), np.linalg.norm(res, axis=1), float(s[0] / s[-1]))
 
 
-def two_pose_tcp(flange_a_xy, r_a_deg: float, flange_b_xy, r_b_deg: float) -> tuple[float, float]:
-    """DobotStudio's method: one dot, two orientations — (Rz(a) − Rz(b))·t = F_b − F_a."""
+def two_pose_tcp(flange_a_xy, r_a_deg: float, flange_b_xy, r_b_deg: float, dot_b_minus_a_mm=(0.0, 0.0)) -> tuple[float, float]:
+    """DobotStudio's method: one dot, two orientations — (Rz(a) − Rz(b))·t = F_b − F_a
+    (plus the known step between the dots when the second pose is centred on another one)."""
     M = rot2(r_a_deg) - rot2(r_b_deg)
-    t = np.linalg.solve(M, np.asarray(flange_b_xy, dtype=float) - np.asarray(flange_a_xy, dtype=float))
+    t = np.linalg.solve(M, np.asarray(flange_b_xy, dtype=float) - np.asarray(flange_a_xy, dtype=float)
+                        - np.asarray(dot_b_minus_a_mm, dtype=float))
     return float(t[0]), float(t[1])
 
 

@@ -18,7 +18,7 @@ from mgtui.procedures.common import CentringSettings, Progress, ProgressFn, cent
 class TcpResult(NamedTuple):
     fit: TcpFit
     two_pose_mm: tuple[float, float]
-    """DobotStudio's two-pose answer from the first dot's first two orientations."""
+    """DobotStudio's two-pose answer from the first two poses (of the first place, on the grid)."""
     poses: list[dict]
 
 
@@ -95,5 +95,6 @@ def grid_tcp(robot: Robot, probe: CameraProbe, origin_mm, board_angle_deg: float
         robot.set_tool(tool_guess)
     fit = solve_tcp_on_grid(flange, rs, grp, grid, board_angle_deg)
     robot.set_tool(Tool(fit.tool_xy_mm[0], fit.tool_xy_mm[1], tool_guess.z_mm))
-    first = [k for k in range(len(poses)) if poses[k]["group"] == 0][:2]
-    return TcpResult(fit, two_pose_tcp(flange[first[0]], rs[first[0]], flange[first[1]], rs[first[1]]), poses)
+    a, b = [k for k in range(len(poses)) if poses[k]["group"] == 0][:2]
+    step = Rb @ (grid[b] - grid[a])
+    return TcpResult(fit, two_pose_tcp(flange[a], rs[a], flange[b], rs[b], step), poses)

@@ -49,7 +49,7 @@ def test_landing_scatter_depends_on_the_path():
 
 
 def test_alarms_stick_until_cleared_and_unreachable_targets_alarm():
-    cell = SimCell.create(0, faults=SimFaults(alarm_after_moves=2))
+    cell = SimCell.create(0, faults=SimFaults(alarm_after_moves=2), bare=True)
     r = cell.robot
     r.move_to(Pose(300.0, 0.0, -20.0, 0.0))
     with pytest.raises(RobotAlarm, match="alarm 112: collision") as err:
@@ -101,3 +101,19 @@ def test_a_printed_paper_board_has_scattered_dots_and_waves():
     heights = [paper.board.dot_mm(c, 0)[2] - flat.board.dot_mm(c, 0)[2] for c in range(26)]
     assert max(heights) == pytest.approx(0.4, abs=0.05) and min(heights) == pytest.approx(-0.4, abs=0.05)
     assert np.array_equal(paper.board.moved((3.0, 1.0)).radii_mm, paper.board.radii_mm)   # the same board, slid
+
+
+def test_the_envelope_stands_in_front_of_the_simulated_arm():
+    from mgtui.errors import MoveRefused
+
+    cell = SimCell.create(0)
+    r = cell.robot
+    r.move_to(Pose(300.0, 0.0, -20.0, 0.0))
+    for target, why in ((Pose(900.0, 0.0, 0.0, 0.0), "out of the arm's reach"),
+                        (Pose(300.0, 0.0, -140.0, 0.0), "below the floor"),
+                        (Pose(300.0, 0.0, float("nan"), 0.0), "not a finite pose")):
+        with pytest.raises(MoveRefused, match=why):
+            r.move_to(target)
+    with pytest.raises(MoveRefused, match="correction of 12.00 mm"):
+        r.move_to(Pose(312.0, 0.0, -20.0, 0.0), desired=Pose(300.0, 0.0, -20.0, 0.0))
+    assert r.pose()[:3] == pytest.approx((300.0, 0.0, -20.0))          # nothing moved

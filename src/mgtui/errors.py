@@ -63,3 +63,7 @@ class Cancelled(MgtuiError):
 
 class ProcedureError(MgtuiError):
     """A procedure cannot go on (did not converge, frame unusable, ...)."""
+
+
+class MoveRefused(DeviceError):
+    """The safety envelope refused a motion before it left the process."""

@@ -25,8 +25,11 @@ class Robot(Protocol):
 
     name: str
 
-    def move_to(self, pose: Pose) -> None:
-        """Move and return once the motion is complete; raise DeviceError on a fault."""
+    def move_to(self, pose: Pose, desired: Pose | None = None) -> None:
+        """Move and return once the motion is complete; raise DeviceError on a fault.
+
+        Every target passes the robot's safety envelope first (`MoveRefused`); `desired` is
+        the point a corrected `pose` stands for, checked against the largest correction."""
 
     def pose(self) -> Pose:
         """The TCP pose the controller reports (its nominal model of where it is)."""

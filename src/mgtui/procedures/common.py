@@ -66,13 +66,15 @@ class CentringSettings:
 APPROACH_DIRECTION = (-1.0, -1.0, 1.0)
 
 
-def land(robot: Robot, x_mm: float, y_mm: float, z_mm: float, r_deg: float, approach_mm: float) -> None:
-    """Move to a pose through the approach point, so backlash is always taken up the same way."""
+def land(robot: Robot, x_mm: float, y_mm: float, z_mm: float, r_deg: float, approach_mm: float,
+         desired: Pose | None = None) -> None:
+    """Move to a pose through the approach point, so backlash is always taken up the same way.
+    `desired`: the point a corrected pose stands for (the envelope checks the correction)."""
     if approach_mm > 0:
         k = approach_mm / 3 ** 0.5
         a = APPROACH_DIRECTION
-        robot.move_to(Pose(x_mm + k * a[0], y_mm + k * a[1], z_mm + k * a[2], r_deg))
-    robot.move_to(Pose(x_mm, y_mm, z_mm, r_deg))
+        robot.move_to(Pose(x_mm + k * a[0], y_mm + k * a[1], z_mm + k * a[2], r_deg), desired)
+    robot.move_to(Pose(x_mm, y_mm, z_mm, r_deg), desired)
 
 
 class Iteration(NamedTuple):

@@ -71,7 +71,8 @@ def test_run(robot: Robot, probe: DotProbe, session: Session, phase: str, profil
             session.append({**base, "skipped": exc.what})
             done.add((dot, method))
             continue
-        land(robot, float(cmd[0]), float(cmd[1]), float(cmd[2]), rec["r_deg"], s.approach_mm)
+        land(robot, float(cmd[0]), float(cmd[1]), float(cmd[2]), rec["r_deg"], s.approach_mm,
+             Pose(*desired, rec["r_deg"]))
         m = probe.measure()
         d = [m.dx_mm, m.dy_mm, rec["height_ref_mm"] - m.height_mm]
         session.append({**base, "commanded_mm": cmd.tolist(), "displacement_mm": d})

@@ -9,11 +9,16 @@ from __future__ import annotations
 import numpy as np
 
 from mgtui.core.kinematics import Pose
+from mgtui.devices.safety import Envelope
 from mgtui.devices.sim.board import BoardSpec, SimBoard, SimProbe
 from mgtui.devices.sim.robot import SimFaults, SimRobot
 from mgtui.devices.sim.robot_model import RobotErrorModel
 
 __all__ = ["BoardSpec", "SimBoard", "SimCell", "SimFaults", "SimProbe", "SimRobot", "RobotErrorModel"]
+
+
+FLOOR_CLEARANCE_MM = 30.0
+"""How close the TCP (the camera, with its tool) may come to the board surface."""
 
 
 class SimCell:
@@ -27,11 +32,16 @@ class SimCell:
 
     @classmethod
     def create(cls, seed: int = 0, spec: BoardSpec | None = None, faults: SimFaults | None = None,
-               run: int = 0, seconds_per_move: float = 0.0) -> "SimCell":
-        """Same `seed`: same robot and board placement; `run` varies only the random noise."""
-        robot = SimRobot(RobotErrorModel.from_seed(seed), np.random.default_rng([seed, 2, run]), faults,
-                         name=f"simulated MG400 (seed {seed})", seconds_per_move=seconds_per_move)
+               run: int = 0, seconds_per_move: float = 0.0, bare: bool = False) -> "SimCell":
+        """Same `seed`: same robot and board placement; `run` varies only the random noise.
+
+        The robot moves behind the safety envelope with its floor `FLOOR_CLEARANCE_MM` above
+        the board; `bare` leaves the gate out (the controller behind the fake MG400, whose
+        client holds the gate)."""
         board = SimBoard.placed(spec or BoardSpec(), np.random.default_rng([seed, 3]))
+        envelope = None if bare else Envelope(floor_z_mm=float(board.dot_mm(0, 0)[2]) + FLOOR_CLEARANCE_MM)
+        robot = SimRobot(RobotErrorModel.from_seed(seed), np.random.default_rng([seed, 2, run]), faults,
+                         name=f"simulated MG400 (seed {seed})", seconds_per_move=seconds_per_move, envelope=envelope)
         probe = SimProbe(robot, board, np.random.default_rng([seed, 4, run]))
         return cls(robot, board, probe, np.random.default_rng([seed, 5, run]))
 

@@ -10,6 +10,7 @@ import numpy as np
 
 from mgtui.core import kinematics as kin
 from mgtui.core.kinematics import Pose, Tool
+from mgtui.devices.safety import Envelope
 from mgtui.devices.sim.robot_model import RobotErrorModel
 from mgtui.errors import LinkLost, RobotAlarm
 
@@ -29,8 +30,10 @@ class SimRobot:
 
     def __init__(self, model: RobotErrorModel, rng: np.random.Generator,
                  faults: SimFaults | None = None, name: str = "simulated MG400",
-                 seconds_per_move: float = 0.0) -> None:
+                 seconds_per_move: float = 0.0, envelope: Envelope | None = Envelope()) -> None:
         self.name = name
+        self.envelope = envelope
+        """The gate in front of the arm (None: the bare controller, as behind the fake MG400)."""
         self.seconds_per_move = seconds_per_move
         """Wall-clock time each motion takes (0: instant; the terminal app paces it like a real arm)."""
         self.model = model
@@ -45,8 +48,10 @@ class SimRobot:
         self._link_up = True
 
     # --- Robot protocol -------------------------------------------------------------
-    def move_to(self, pose: Pose) -> None:
+    def move_to(self, pose: Pose, desired: Pose | None = None) -> None:
         self._check_link()
+        if self.envelope is not None:
+            self.envelope.check_move(pose, self._tool, self.pose(), desired, self.name)
         if self._alarm is not None:
             raise self._alarm
         try:

@@ -61,3 +61,18 @@ def encode(fb: Feedback) -> bytes:
     rec["error_status"] = int(fb.error)
     rec["enable_status"] = int(fb.enabled)
     return rec.tobytes()
+
+
+_START = PACKET_BYTES.to_bytes(2, "little")
+_TEST = TEST_VALUE.to_bytes(8, "little")
+
+
+def resync_offset(buf: bytes) -> int:
+    """Where the next plausible packet starts in `buf` after byte 0 (its length field and test
+    value in place), or how much can be dropped when none is in sight yet."""
+    i = buf.find(_START, 1)
+    while i != -1:
+        if len(buf) < i + 56 or buf[i + 48:i + 56] == _TEST:
+            return i
+        i = buf.find(_START, i + 1)
+    return max(1, len(buf) - 55)

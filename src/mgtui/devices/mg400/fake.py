@@ -1,0 +1,406 @@
+"""A fake MG400 on loopback that speaks the controller's protocol, with a simulated arm behind it.
+
+Dashboard (29999) and motion (30003) answer `ErrorID,{values},Echo;`; motion commands queue
+and run one after another on the simulated arm (RobotMode 7 while they run, 9 after an
+alarm, the queue halted until `ClearError()` and `Continue()`); `Sync()` answers once the
+queue is idle or halted; feedback (30004) pushes the 1440-byte packet every 8 ms. Faults a
+real cell shows can be switched on: replies split into small pieces, alarms mid-move (the
+simulator's `SimFaults`), and a dropped dashboard or feedback link.
+
+Differences from the real controller, on purpose: `Tool(i)` and `User(i)` take effect at
+once instead of queuing, only user frame 0 exists, and `MovJ`/`MovL` land the same way.
+"""
+
+from __future__ import annotations
+
+import re
+import socket
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mgtui.core import kinematics as kin
+from mgtui.core.kinematics import Pose, Tool
+from mgtui.devices.mg400 import codes
+from mgtui.devices.mg400.feedback import Feedback, encode
+from mgtui.devices.sim import SimCell
+from mgtui.errors import RobotAlarm
+
+FEEDBACK_PERIOD_S = 0.008
+_CALL = re.compile(r"^\s*(\w+)\s*\((.*)\)\s*$", re.S)
+
+
+@dataclass
+class FakeFaults:
+    split_replies: bool = False
+    """Send every reply in pieces of a few bytes (TCP may do this to any reply)."""
+    drop_dashboard_after: int | None = None
+    """Close the dashboard connection instead of answering this command number (1-based)."""
+    drop_feedback_after_s: float | None = None
+    """Stop pushing feedback and close the port this long after a client connects."""
+
+
+@dataclass
+class _State:
+    mode: int = codes.MODE_DISABLED
+    speed_percent: int = 100
+    tools: dict = field(default_factory=lambda: {0: Tool()})
+    alarm_ids: list = field(default_factory=list)
+    queue: deque = field(default_factory=deque)
+    halted: bool = False
+    busy: bool = False
+
+
+class FakeMG400:
+    """Start it, point an `MG400` client (or `mgtui probe robot`) at its ports, stop it."""
+
+    def __init__(self, cell: SimCell, host: str = "127.0.0.1", ports: tuple[int, int, int] = (0, 0, 0),
+                 faults: FakeFaults | None = None) -> None:
+        if cell.robot.envelope is not None:
+            raise ValueError("the fake MG400 needs a bare simulated arm (SimCell.create(..., bare=True))")
+        self.cell = cell
+        self.robot = cell.robot
+        self.faults = faults or FakeFaults()
+        self._state = _State()
+        self._lock = threading.RLock()
+        self._queue_ready = threading.Condition(self._lock)
+        self._stop = threading.Event()
+        self._listeners = [self._listen(host, p) for p in ports]
+        self.ports = tuple(s.getsockname()[1] for s in self._listeners)
+        """(dashboard, motion, feedback) as bound (a 0 asked for any free port)."""
+        self.host = host
+        self.commands: list[str] = []
+        """Every command received, in order (tests read it)."""
+        self._threads: list[threading.Thread] = []
+        self._dashboard_count = 0
+
+    # --- lifecycle -----------------------------------------------------------------------
+    def start(self) -> "FakeMG400":
+        handlers = (self._serve_commands, self._serve_commands, self._serve_feedback)
+        for sock, handler in zip(self._listeners, handlers):
+            self._spawn(self._accept_loop, sock, handler)
+        self._spawn(self._run_queue)
+        return self
+
+    def stop(self) -> None:
+        self._stop.set()
+        with self._queue_ready:
+            self._queue_ready.notify_all()
+        for s in self._listeners:
+            s.close()
+        for t in self._threads:
+            t.join(timeout=2.0)
+
+    def __enter__(self) -> "FakeMG400":
+        return self.start()
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+    def raise_alarm(self, alarm_id: int) -> None:
+        """An alarm from outside (an e-stop pressed, a collision): the queue halts."""
+        with self._lock:
+            self._set_alarm(alarm_id)
+
+    # --- sockets -------------------------------------------------------------------------
+    @staticmethod
+    def _listen(host: str, port: int) -> socket.socket:
+        s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        s.bind((host, port))
+        s.listen(4)
+        s.settimeout(0.2)
+        return s
+
+    def _spawn(self, fn, *args) -> None:
+        t = threading.Thread(target=fn, args=args, daemon=True)
+        t.start()
+        self._threads.append(t)
+
+    def _accept_loop(self, listener: socket.socket, handler) -> None:
+        while not self._stop.is_set():
+            try:
+                conn, _ = listener.accept()
+            except (TimeoutError, socket.timeout):
+                continue
+            except OSError:
+                return
+            conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+            self._spawn(handler, conn, listener is self._listeners[0])
+
+    def _serve_commands(self, conn: socket.socket, dashboard: bool) -> None:
+        framer = _CommandFramer()
+        conn.settimeout(0.2)
+        with conn:
+            while not self._stop.is_set():
+                try:
+                    data = conn.recv(4096)
+                except (TimeoutError, socket.timeout):
+                    continue
+                except OSError:
+                    return
+                if not data:
+                    return
+                for text in framer.feed(data):
+                    if dashboard:
+                        self._dashboard_count += 1
+                        if self.faults.drop_dashboard_after == self._dashboard_count:
+                            return
+                    self.commands.append(text)
+                    reply = self._answer(text)
+                    try:
+                        self._send(conn, reply.encode("ascii"))
+                    except OSError:
+                        return
+
+    def _send(self, conn: socket.socket, data: bytes) -> None:
+        if not self.faults.split_replies:
+            conn.sendall(data)
+            return
+        for i in range(0, len(data), 3):
+            conn.sendall(data[i:i + 3])
+            time.sleep(0.0005)
+
+    def _serve_feedback(self, conn: socket.socket, _dashboard: bool) -> None:
+        started = time.monotonic()
+        with conn:
+            while not self._stop.is_set():
+                drop = self.faults.drop_feedback_after_s
+                if drop is not None and time.monotonic() - started > drop:
+                    return
+                with self._lock:
+                    packet = encode(self._feedback())
+                try:
+                    conn.sendall(packet)
+                except OSError:
+                    return
+                time.sleep(FEEDBACK_PERIOD_S)
+
+    def _feedback(self) -> Feedback:
+        st = self._state
+        return Feedback(self._mode(), int(time.time() * 1000), self.robot.joints(), tuple(self.robot.pose()),
+                        bool(st.alarm_ids),
+                        st.mode != codes.MODE_DISABLED)
+
+    # --- controller ----------------------------------------------------------------------
+    def _mode(self) -> int:
+        st = self._state
+        if st.alarm_ids:
+            return codes.MODE_ERROR
+        if st.mode == codes.MODE_ENABLED and (st.busy or (st.queue and not st.halted)):
+            return codes.MODE_RUNNING
+        return st.mode
+
+    def _set_alarm(self, alarm_id: int) -> None:
+        st = self._state
+        if alarm_id not in st.alarm_ids:
+            st.alarm_ids.append(alarm_id)
+        st.halted = True
+        self._queue_ready.notify_all()
+
+    def _answer(self, text: str) -> str:
+        m = _CALL.match(text)
+        if not m:
+            return f"-10000,{{}},{text};"
+        name, raw = m.group(1), m.group(2)
+        handler = getattr(self, "_cmd_" + name.lower(), None)
+        if handler is None:
+            return f"-10000,{{}},{text};"
+        try:
+            args = _split_args(raw)
+            with self._lock:
+                err, values = handler(*args) if name.lower() != "sync" else (0, "")
+            if name.lower() == "sync":
+                self._wait_idle()
+        except TypeError:
+            return f"-20000,{{}},{text};"
+        except ValueError:
+            return f"-30001,{{}},{text};"
+        return f"{err},{{{values}}},{text};"
+
+    def _wait_idle(self) -> None:
+        with self._queue_ready:
+            while not self._stop.is_set():
+                st = self._state
+                if st.halted or (not st.queue and not st.busy):
+                    return
+                self._queue_ready.wait(0.05)
+
+    def _run_queue(self) -> None:
+        while not self._stop.is_set():
+            with self._queue_ready:
+                st = self._state
+                if not st.queue or st.halted or st.mode != codes.MODE_ENABLED or st.alarm_ids:
+                    self._queue_ready.wait(0.05)
+                    continue
+                job = st.queue.popleft()
+                st.busy = True
+            try:
+                job()
+            except RobotAlarm as exc:
+                with self._lock:
+                    self._set_alarm(exc.alarm_id)
+            finally:
+                with self._queue_ready:
+                    st.busy = False
+                    self._queue_ready.notify_all()
+
+    def _enqueue(self, job) -> tuple[int, str]:
+        st = self._state
+        if st.mode != codes.MODE_ENABLED:
+            return -1, ""
+        st.queue.append(job)
+        self._queue_ready.notify_all()
+        return 0, ""
+
+    def _move_job(self, pose: Pose):
+        return lambda: self.robot.move_to(pose)      # the bare arm alarms (17) on an unreachable target
+
+    # dashboard
+    def _cmd_enablerobot(self, *load):
+        if self._state.alarm_ids:
+            return -1, ""
+        self._state.mode = codes.MODE_ENABLED
+        return 0, ""
+
+    def _cmd_disablerobot(self):
+        self._state.mode = codes.MODE_DISABLED
+        self._state.queue.clear()
+        return 0, ""
+
+    def _cmd_clearerror(self):
+        st = self._state
+        if any(a in codes.NEEDS_CAUSE_FIXED for a in st.alarm_ids):
+            return -1, ""
+        st.alarm_ids.clear()
+        self.robot.clear_alarm()
+        return 0, ""
+
+    def _cmd_continue(self):
+        if self._state.alarm_ids:
+            return -1, ""
+        self._state.halted = False
+        self._queue_ready.notify_all()
+        return 0, ""
+
+    def _cmd_pause(self):
+        self._state.halted = True
+        return 0, ""
+
+    def _cmd_resetrobot(self):
+        self._state.queue.clear()
+        return 0, ""
+
+    def _cmd_emergencystop(self):
+        self._state.queue.clear()
+        self._state.mode = codes.MODE_DISABLED
+        self._set_alarm(85)
+        return 0, ""
+
+    def _cmd_speedfactor(self, ratio):
+        ratio = int(ratio)
+        if not 1 <= ratio <= 100:
+            return -40001, ""
+        self._state.speed_percent = ratio
+        return 0, ""
+
+    def _cmd_user(self, index):
+        return (0, "") if int(index) == 0 else (-1, "")
+
+    def _cmd_tool(self, index):
+        tool = self._state.tools.get(int(index))
+        if tool is None:
+            return -1, ""
+        self.robot.set_tool(tool)
+        return 0, ""
+
+    def _cmd_settool(self, index, values):
+        x, y, z, _r = (float(v) for v in _numbers(values))
+        i = int(index)
+        if not 0 <= i <= 9:
+            return -40001, ""
+        self._state.tools[i] = Tool(x, y, z)
+        return 0, ""
+
+    def _cmd_robotmode(self):
+        return 0, str(self._mode())
+
+    def _cmd_getpose(self, *frames):
+        return 0, ",".join(f"{v:.6f}" for v in self.robot.pose())
+
+    def _cmd_getangle(self):
+        return 0, ",".join(f"{v:.6f}" for v in self.robot.joints())
+
+    def _cmd_geterrorid(self):
+        ids = ",".join(str(a) for a in self._state.alarm_ids)
+        return 0, f"[[{ids}],[],[],[],[],[]]"
+
+    def _cmd_positivesolution(self, j1, j2, j3, j4, user, tool):
+        t = self._state.tools.get(int(tool), Tool())
+        p = kin.forward(np.array([float(j1), float(j2), float(j3), float(j4)]), tool=t)
+        return 0, ",".join(f"{v:.6f}" for v in p)
+
+    def _cmd_inversesolution(self, x, y, z, r, user, tool, *near):
+        t = self._state.tools.get(int(tool), Tool())
+        try:
+            q = kin.inverse(np.array([float(x), float(y), float(z), float(r)]), tool=t)
+        except kin.Unreachable:
+            return -1, ""
+        return 0, ",".join(f"{v:.6f}" for v in q)
+
+    # motion
+    def _cmd_movl(self, x, y, z, r, *options):
+        return self._enqueue(self._move_job(Pose(float(x), float(y), float(z), float(r))))
+
+    _cmd_movj = _cmd_movl
+
+    def _cmd_jointmovj(self, j1, j2, j3, j4, *options):
+        p = kin.forward(np.array([float(j1), float(j2), float(j3), float(j4)]), tool=self.robot.tool)
+        return self._enqueue(self._move_job(Pose(*(float(v) for v in p))))
+
+    def _cmd_movejog(self, *axis):
+        return 0, ""          # the fake does not jog continuously; a stop is always accepted
+
+
+class _CommandFramer:
+    """Commands end with their closing parenthesis (no terminator on the wire)."""
+
+    def __init__(self) -> None:
+        self._buf = ""
+
+    def feed(self, data: bytes) -> list[str]:
+        self._buf += data.decode("ascii", errors="replace")
+        out, depth, start = [], 0, 0
+        for i, ch in enumerate(self._buf):
+            if ch in "({[":
+                depth += 1
+            elif ch in ")}]":
+                depth -= 1
+                if depth == 0 and ch == ")":
+                    out.append(self._buf[start:i + 1].strip())
+                    start = i + 1
+        self._buf = self._buf[start:]
+        return out
+
+
+def _split_args(raw: str) -> list[str]:
+    """Split on commas outside braces: `1,{1,2,3,4}` → ['1', '{1,2,3,4}']; drop key=value options."""
+    args, depth, cur = [], 0, ""
+    for ch in raw:
+        if ch == "," and depth == 0:
+            args.append(cur.strip())
+            cur = ""
+            continue
+        depth += ch == "{"
+        depth -= ch == "}"
+        cur += ch
+    if cur.strip():
+        args.append(cur.strip())
+    return [a for a in args if "=" not in a]
+
+
+def _numbers(block: str) -> list[float]:
+    return [float(v) for v in re.findall(r"[-+]?\d*\.?\d+(?:[eE][-+]?\d+)?", block)]

@@ -1,0 +1,187 @@
+"""The MG400 client against the fake controller on loopback, and the wire protocol on its own."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from mgtui.core.kinematics import Pose, Tool
+from mgtui.devices.mg400 import feedback as fb
+from mgtui.devices.mg400.client import MG400, Ports
+from mgtui.devices.mg400.fake import FakeFaults, FakeMG400
+from mgtui.devices.mg400.wire import ReplyFramer, command, parse_reply
+from mgtui.devices.safety import Envelope
+from mgtui.devices.sim import SimCell, SimFaults
+from mgtui.errors import DeviceError, LinkLost, MoveRefused, RobotAlarm
+
+
+@pytest.fixture
+def fake(request):
+    faults = getattr(request, "param", None) or {}
+    cell = SimCell.create(0, faults=SimFaults(**faults.get("sim", {})), bare=True)
+    with FakeMG400(cell, faults=FakeFaults(**faults.get("fake", {}))) as f:
+        yield f
+
+
+def client(fake, **kw) -> MG400:
+    return MG400("127.0.0.1", Ports(*fake.ports), timeout_s=2.0, **kw).connect()
+
+
+def test_replies_split_and_merged_anywhere_are_framed_on_the_outer_semicolon():
+    text = ("0,{[\n\t[\n\t\t69,\n\t\t72\n\t],\n\t[1],\n\t[]\n]},GetErrorID();"
+            "0,{},SetTool(1,{1.0,2.0,3.0,0.0});-10000,{},Mov(1;2);")
+    for cut in range(1, len(text)):
+        framer = ReplyFramer()
+        got = framer.feed(text[:cut].encode()) + framer.feed(text[cut:].encode())
+        assert len(got) == 3, cut
+    first, second, third = (parse_reply(t) for t in got)
+    assert first.error_id == 0 and [int(v) for v in first.numbers()] == [69, 72, 1]
+    assert second.echo == "SetTool(1,{1.0,2.0,3.0,0.0})" and second.values == ""
+    assert third.error_id == -10000
+
+
+def test_four_and_six_value_poses_parse_alike():
+    assert parse_reply("0,{300.5,-2,10,45},GetPose();").numbers()[:4] == [300.5, -2, 10, 45]
+    assert parse_reply("0,{300.5,-2,10,45,0,0},GetPose();").numbers()[:4] == [300.5, -2, 10, 45]
+    with pytest.raises(ValueError, match="error id"):
+        parse_reply("OK,{},GetPose();")
+    assert command("MovL", 1.0, 2, (3.0, 4.0), SpeedL=10) == "MovL(1.000000,2,{3.000000,4.000000},SpeedL=10)"
+
+
+def test_feedback_packets_round_trip_and_resync_after_garbage():
+    packet = fb.encode(fb.Feedback(5, 123, (1.0, 2.0, 3.0, 4.0), (300.0, 0.0, -20.0, 0.0), False, True))
+    assert len(packet) == 1440 and fb.decode(packet).pose == (300.0, 0.0, -20.0, 0.0)
+    stream = b"\x01\x02junk" + packet
+    assert stream[fb.resync_offset(stream):] == packet
+    with pytest.raises(ValueError, match="sync"):
+        fb.decode(b"\x00" * 1440)
+
+
+@pytest.mark.parametrize("fake", [{"fake": {"split_replies": True}}], indirect=True)
+def test_connect_enable_tool_and_move_with_replies_in_pieces(fake):
+    with client(fake) as r:
+        assert r.mode() == 4 and r.alarms() == []
+        r.enable()
+        r.set_tool(Tool(59.45, 4.9, 0.0))
+        r.move_to(Pose(330.0, 0.0, -20.0, 0.0))
+        assert r.pose()[:3] == pytest.approx((330.0, 0.0, -20.0), abs=1e-5)
+        assert fake.robot.tool == Tool(59.45, 4.9, 0.0)
+        assert r.feedback().pose[:3] == pytest.approx((330.0, 0.0, -20.0), abs=1e-5)
+    assert "SpeedFactor(10)" in fake.commands                   # the envelope's slow default
+
+
+@pytest.mark.parametrize("fake", [{"sim": {"alarm_after_moves": 2}}], indirect=True)
+def test_an_alarm_mid_move_names_its_id_and_waits_for_the_technician(fake):
+    with client(fake) as r:
+        r.enable()
+        r.move_to(Pose(330.0, 0.0, -20.0, 0.0))
+        with pytest.raises(RobotAlarm, match="alarm 112: collision detected") as err:
+            r.move_to(Pose(331.0, 0.0, -20.0, 0.0))
+        assert err.value.alarm_id == 112 and "ClearError" in err.value.todo
+        assert "ClearError()" not in fake.commands                 # never cleared silently
+        with pytest.raises(RobotAlarm):
+            r.move_to(Pose(331.0, 0.0, -20.0, 0.0))
+        r.clear_alarm()
+        r.move_to(Pose(331.0, 0.0, -20.0, 0.0))
+        assert r.pose()[0] == pytest.approx(331.0)
+
+
+def test_an_emergency_stop_cannot_be_cleared_away(fake):
+    with client(fake) as r:
+        r.enable()
+        fake.raise_alarm(85)
+        with pytest.raises(RobotAlarm, match="emergency stop") as err:
+            r.move_to(Pose(330.0, 0.0, -20.0, 0.0))
+        assert "release the emergency stop" in err.value.todo
+        fake._state.alarm_ids.append(85)
+        with pytest.raises(DeviceError, match="ClearError"):
+            r.clear_alarm()
+
+
+@pytest.mark.parametrize("fake", [{"fake": {"drop_feedback_after_s": 0.3}}], indirect=True)
+def test_a_dropped_feedback_link_is_noticed_and_reconnect_is_offered(fake):
+    import time
+
+    with client(fake) as r:
+        r.enable()
+        r.move_to(Pose(330.0, 0.0, -20.0, 0.0))
+        time.sleep(1.5)
+        with pytest.raises(LinkLost, match="feedback link on port .* is silent") as err:
+            r.move_to(Pose(331.0, 0.0, -20.0, 0.0))
+        assert "reconnect" in err.value.todo
+        assert not any(c.startswith("MovL(331") for c in fake.commands)
+        fake.faults.drop_feedback_after_s = None
+        r.reconnect()
+        r.move_to(Pose(331.0, 0.0, -20.0, 0.0))
+
+
+@pytest.mark.parametrize("fake", [{"fake": {"drop_dashboard_after": 12}}], indirect=True)
+def test_a_dropped_dashboard_link_is_a_link_lost_naming_the_port(fake):
+    with client(fake) as r:
+        r.enable()
+        with pytest.raises(LinkLost, match="dashboard"):
+            for i in range(20):
+                r.move_to(Pose(330.0 + i, 0.0, -20.0, 0.0))
+        with pytest.raises(LinkLost, match="dashboard link is down"):
+            r.pose()
+        fake.faults.drop_dashboard_after = None
+        r.reconnect()
+        assert r.mode() == 5
+
+
+def test_nothing_answers_is_a_clear_connect_error():
+    with pytest.raises(LinkLost, match="cannot connect to the dashboard port 127.0.0.1:9"):
+        MG400("127.0.0.1", Ports(9, 9, 9), timeout_s=0.5).connect()
+
+
+def test_a_refused_command_names_the_controllers_error(fake):
+    with client(fake) as r:
+        with pytest.raises(DeviceError, match=r"MovL refused \(-1"):
+            r.move_to(Pose(330.0, 0.0, -20.0, 0.0))                 # not enabled yet
+        assert parse_reply(fake._answer("Mov(1,2)")).error_id == -10000
+
+
+class RecordingChannel:
+    """Stands in for a socket: answers like the controller and keeps every command sent."""
+
+    def __init__(self, sent: list):
+        self.sent = sent
+
+    def call(self, text, timeout_s=None):
+        self.sent.append(text)
+        if text.startswith("GetPose"):
+            return parse_reply("0,{330,0,-20,0},GetPose();")
+        if text.startswith("RobotMode"):
+            return parse_reply("0,{5},RobotMode();")
+        return parse_reply(f"0,{{}},{text};")
+
+
+ENVELOPE = Envelope(floor_z_mm=-90.0, max_step_mm=120.0, max_correction_mm=5.0)
+
+
+@settings(max_examples=1000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.floats(-600, 600), st.floats(-600, 600), st.floats(-250, 250), st.floats(-400, 400),
+       st.one_of(st.none(), st.tuples(st.floats(-8, 8), st.floats(-8, 8), st.floats(-8, 8))),
+       st.sampled_from([Tool(), Tool(59.45, 4.9, 0.0), Tool(40.0, -15.0, -30.0)]))
+def test_no_motion_outside_the_envelope_reaches_a_socket(x, y, z, r, correction, tool):
+    sent: list[str] = []
+    robot = MG400("192.0.2.1", envelope=ENVELOPE)
+    robot.dashboard = robot.motion = RecordingChannel(sent)
+    robot._tool = tool
+    robot._feedback, robot._feedback_at = fb.Feedback(5, 0, (0,) * 4, (330, 0, -20, 0), False, True), math.inf
+    target = Pose(x, y, z, r)
+    desired = None if correction is None else Pose(x - correction[0], y - correction[1], z - correction[2], r)
+    try:
+        robot.move_to(target, desired)
+        refused = False
+    except MoveRefused:
+        refused = True
+    motions = [c for c in sent if c.startswith(("MovL", "MovJ", "JointMovJ"))]
+    assert len(motions) == (0 if refused else 1)
+    for c in motions:
+        values = [float(v) for v in c[c.index("(") + 1:-1].split(",")]
+        ENVELOPE.check_move(Pose(*values), tool, Pose(330, 0, -20, 0), desired)   # raises if outside
+        q = np.array(values)
+        assert ENVELOPE.z_mm[0] <= q[2] and q[2] >= ENVELOPE.floor_z_mm

@@ -143,6 +143,16 @@ def build_parser() -> argparse.ArgumentParser:
                      help="the simulated mount's tilt about the flange's x and y axes, degrees")
     cam.add_argument("--threshold", type=float, default=0.05, help="orient: tilt accepted, degrees")
 
+    k = sub.add_parser("comparator", help="dial-gauge test on the milled plate, with and without corrections",
+                       description="The comparator test (thesis §5.9–5.12) on the simulator: teach the plate frame "
+                       "with the gauge, then press every spot's faces with no correction and with each profile, "
+                       "and print the tables side by side. A stopped test resumes with the same command.")
+    k.add_argument("--sim", action="store_true", required=True, help="use the built-in simulator")
+    k.add_argument("--seed", type=int, default=None, help="simulated robot for a new session (default 0)")
+    k.add_argument("--session", type=Path, required=True, help="session directory (created, or resumed)")
+    k.add_argument("--profile", action="append", default=[], metavar="[NAME=]PATH",
+                   help="a profile to test (repeat for several; NAME defaults to the profile's name)")
+
     p = sub.add_parser("points", help="export a session's points as CSV")
     p.add_argument("session", type=Path)
     p.add_argument("-o", "--output", type=Path, required=True)
@@ -367,6 +377,29 @@ def cmd_camera(args) -> int:
     return 0
 
 
+def cmd_comparator(args) -> int:
+    from mgtui.cli_progress import StderrProgress
+    from mgtui.core.plate import PlateSpec
+    from mgtui.procedures.comparator import ComparatorSettings, run_comparator
+    from mgtui.procedures.sim_workflow import open_sim_comparator
+    from mgtui.report import comparator_report
+    from mgtui.runtime import load_profile
+
+    profiles = {}
+    for spec in args.profile:
+        name, _, path = spec.rpartition("=")
+        profile = load_profile(path)
+        profiles[name or profile.name] = profile
+    session, cell, gauge = open_sim_comparator(args.session, args.seed, PlateSpec(), ComparatorSettings(),
+                                               args.command)
+    with session:
+        plate = PlateSpec.from_manifest(session.manifest["plate"])
+        settings = ComparatorSettings.from_manifest(session.manifest["comparator"])
+        run_comparator(cell.robot, gauge, session, plate, settings, profiles, progress=StderrProgress("comparator"))
+        print(comparator_report(session))
+    return 0
+
+
 def cmd_points(args) -> int:
     from mgtui.storage.points_csv import write_points_csv
     from mgtui.storage.session import Session, gathered_points
@@ -380,4 +413,4 @@ def cmd_points(args) -> int:
 
 COMMANDS = {"gather": cmd_gather, "fit": cmd_fit, "compare": cmd_compare, "apply": cmd_apply,
             "report": cmd_report, "test": cmd_test, "points": cmd_points,
-            "camera": cmd_camera}
+            "camera": cmd_camera, "comparator": cmd_comparator}

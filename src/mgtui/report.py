@@ -68,7 +68,32 @@ def test_tables(session: Session, phase: str) -> str:
     return "\n".join(out)
 
 
+def comparator_report(session: Session) -> str:
+    """The comparator test's tables side by side, one column per method (thesis §5.12 layout)."""
+    from mgtui.procedures.comparator import comparator_tables, spot_errors
+
+    tables = comparator_tables(session)
+    if not tables:
+        return f"comparator test {session.name}: no spot measured on all three axes yet"
+    names = list(tables)
+    lines = [f"comparator test {session.name}: {session.manifest['robot']['name']} "
+             "(errors against the taught plate frame, mm)"]
+    for col, label in (("total", "Error tot"), ("x", "Error x"), ("y", "Error y"), ("z", "Error z")):
+        lines += ["", f"{label + ' (mm)':<14}" + "".join(f"{n[:13]:>14}" for n in names)]
+        for row, title in (("mean", "Average"), ("std", "Std"), ("max", "Max")):
+            lines.append(f"{title:<14}" + "".join(f"{getattr(getattr(tables[n], col), row):>14.3f}" for n in names))
+    lines += ["", f"{'spots':<14}" + "".join(f"{tables[n].n:>14d}" for n in names)]
+    for n in names:
+        left = spot_errors(session, n)[1]
+        if left["skipped"] or left["no_contact"]:
+            lines.append(f"  {n}: {left['skipped']} reading(s) skipped (off scale or outside the map), "
+                         f"{left['no_contact']} without contact")
+    return "\n".join(lines)
+
+
 def session_report(session: Session) -> str:
+    if "comparator" in session.manifest:
+        return comparator_report(session)
     parts = [gathering_summary(session)]
     for title, label, table in (
             ("Position errors: command needed − desired (thesis Table 5.3)", "Position (mm)", position_errors(session)),

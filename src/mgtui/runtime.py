@@ -51,10 +51,11 @@ class Profile:
         self.tool = tool or gathered_tool
         self.r_deg = float(meta["gathered"]["r_deg"] if r_deg is None else r_deg)
         self._grid = model if isinstance(model, GridMap) else None
-        cartesian = model.kind in CARTESIAN_KINDS
-        self._shift = tool_shift_mm(gathered_tool, self.tool, self.r_deg) if cartesian else np.zeros(3)
-        """Cartesian maps describe the gathering tool's TCP; another tool's point is looked up
-        where the gathering tool's TCP would be for the same flange pose (thesis §3.1)."""
+        self._cartesian = model.kind in CARTESIAN_KINDS
+        self._shift = tool_shift_mm(gathered_tool, self.tool, self.r_deg)
+        """Maps describe the gathering tool's TCP; another tool's point is looked up (and its
+        mapped area checked) where the gathering tool's TCP would be for the same flange
+        pose (thesis §3.1). Joint-space models also need the tool itself."""
         self._shift_floats = tuple(float(v) for v in self._shift)
 
     def with_tool(self, x_mm: float, y_mm: float, z_mm: float, r_deg: float | None = None) -> "Profile":
@@ -81,7 +82,9 @@ class Profile:
     def correct_many(self, points, *, extrapolate: bool = False) -> np.ndarray:
         """(N, 3) desired positions → (N, 3) commands."""
         p = np.asarray(points, dtype=float).reshape(-1, 3)
-        return p + self.model.evaluate(p + self._shift, extrapolate, self.tool, self.r_deg)
+        if self._cartesian:
+            return p + self.model.evaluate(p + self._shift, extrapolate)
+        return p + self.model.evaluate(p, extrapolate, self.tool, self.r_deg, self._shift)
 
     def landing(self, commands, *, extrapolate: bool = False, scheme: str = "fixed-point") -> np.ndarray:
         """Inverse of `correct_many`: where in the map's terms each command really lands."""

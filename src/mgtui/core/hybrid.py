@@ -77,7 +77,9 @@ class Hybrid(NamedTuple):
         return self.residual.area
 
     def evaluate(self, p_base_mm, extrapolate: bool = False, tool: kin.Tool | None = None,
-                 r_deg: float | None = None) -> np.ndarray:
+                 r_deg: float | None = None, lookup_shift_mm=(0.0, 0.0, 0.0)) -> np.ndarray:
+        """`lookup_shift_mm`: from `tool`'s TCP to where the gathering tool's would be for the
+        same flange pose — where the residual grid (measured with that tool) is read."""
         p = np.asarray(p_base_mm, dtype=float).reshape(-1, 3)
-        rest = self.residual.evaluate(p, extrapolate)
+        rest = self.residual.evaluate(p + np.asarray(lookup_shift_mm), extrapolate)
         return self.params.command_for(p, tool or kin.FLANGE, 0.0 if r_deg is None else r_deg) - p + rest

@@ -38,10 +38,12 @@ class NNJoint(NamedTuple):
     kind: str = "nn-joint"
 
     def evaluate(self, p_base_mm, extrapolate: bool = False, tool: kin.Tool | None = None,
-                 r_deg: float | None = None) -> np.ndarray:
+                 r_deg: float | None = None, lookup_shift_mm=(0.0, 0.0, 0.0)) -> np.ndarray:
+        """`lookup_shift_mm`: from `tool`'s TCP to where the gathering tool's would be for the
+        same flange pose — the point the mapped area is checked at."""
         p = np.asarray(p_base_mm, dtype=float).reshape(-1, 3)
         if not extrapolate:
-            self.area.check(p)
+            self.area.check(p + np.asarray(lookup_shift_mm))
         tool = tool or kin.FLANGE
         r = 0.0 if r_deg is None else r_deg
         q = kin.inverse(np.column_stack([p, np.full(len(p), r)]), tool=tool, limits=None)

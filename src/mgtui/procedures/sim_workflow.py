@@ -3,15 +3,21 @@
 from __future__ import annotations
 
 import threading
+from dataclasses import replace
 from pathlib import Path
+
+import numpy as np
 
 from mgtui.core.camera import CameraModel, Mount
 from mgtui.core.kinematics import Pose
+from mgtui.core.plate import PlateSpec
 from mgtui.devices.camera import SimCamera
 from mgtui.devices.sim import SimCell, SimFaults
+from mgtui.devices.sim.gauge import SimComparator
 from mgtui.errors import MgtuiError
 from mgtui.procedures.camera_probe import AxisMapping, CameraProbe
 from mgtui.procedures.common import ProgressFn, no_progress
+from mgtui.procedures.comparator import ComparatorSettings
 from mgtui.procedures.frame import frame_record, teach_frame
 from mgtui.procedures.gather import PHASE, GatherSummary, gather_grid
 from mgtui.procedures.settings import GatherSettings
@@ -92,3 +98,18 @@ def sim_gather(cell: SimCell, session: Session, cancel: threading.Event | None =
         rec = frame_record(session, PHASE)
         probe = sim_probe(cell, session, s, Pose(*rec["origin_mm"], rec["r_deg"]))
     return gather_grid(cell.robot, probe, session, cancel, progress)
+
+
+def open_sim_comparator(path: Path, seed: int | None, plate: PlateSpec, settings: ComparatorSettings,
+                        command: str) -> tuple[Session, SimCell, SimComparator]:
+    """A comparator session on simulated robot `seed` (resumed if it exists): the plate lies
+    where the board was, the floor drops to the plate, and the gauge reads the truth."""
+    if not (path / MANIFEST).exists():
+        Session.create(path, {"robot": sim_manifest(0 if seed is None else seed, GatherSettings())["robot"],
+                              "comparator": settings.to_manifest(), "plate": plate.to_manifest()}).close()
+    session, cell = open_sim_session(path, seed, None, command)
+    cell.robot.envelope = replace(cell.robot.envelope, floor_z_mm=plate.origin_mm[2] + 1.0)
+    tools = settings.tools
+    gauge = SimComparator(cell.robot, plate, {tools["side"]: (1.0, 0.0, 0.0), tools["top"]: (0.0, 0.0, -1.0)},
+                          np.random.default_rng([session.manifest["robot"]["seed"], 6, len(session.records("start"))]))
+    return session, cell, gauge

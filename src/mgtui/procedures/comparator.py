@@ -1,0 +1,304 @@
+"""The comparator test (thesis §2.4, §5.9–5.12): a dial gauge on the flange presses the faces
+of a milled plate; how much more or less it is pressed than planned is the arm's error.
+
+1. Teach the plate frame, as a technician teaches any frame with the arm itself: press the
+   four sides and the top of the first and last spot of the first row where the drawing puts
+   them; each spot's taught point is where the arm must be commanded to be on its centre.
+2. For each axis (the gauge horizontal pressing sides, or raised pressing tops), each method
+   (no correction: the taught frame alone, then each profile counter-corrected to the taught
+   frame), each spot and side: go above the spot, down to a stand-off before the face, along
+   the plunger onto the face planned to press it by the axis's preload, read, back out.
+   Error along the approach = compression − preload.
+
+The gauge's zero is read with the plunger free whenever the tool changes. Every reading is
+journaled as it is taken, so a stopped test resumes where it stopped.
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from mgtui.core.frames import UserFrame, two_point_frame
+from mgtui.core.kinematics import Pose, Tool
+from mgtui.core.plate import SIDES, PlateSpec, contact_in_plate
+from mgtui.core.stats import ErrorTable, error_table
+from mgtui.devices.dial import Dial
+from mgtui.devices.protocols import Robot
+from mgtui.errors import DeviceError, OutsideMappedArea, ProcedureError
+from mgtui.procedures.common import Eta, ProgressFn, check_cancel, no_progress
+from mgtui.runtime import Profile
+from mgtui.storage.session import Session
+
+UNCORRECTED = "uncorrected"
+TEACH = "teach"
+"""The readings that teach the plate frame (method name in the journal)."""
+
+
+@dataclass(frozen=True)
+class ComparatorSettings:
+    side_tool: tuple[float, float, float] = (35.0, 0.0, -95.0)
+    """Plunger tip (mm, flange frame) with the gauge horizontal, plunger along flange +x."""
+    top_tool: tuple[float, float, float] = (30.0, 0.0, -90.0)
+    """Plunger tip with the gauge raised by 90°, plunger pointing down."""
+    preload_mm: dict = field(default_factory=lambda: {"x": 2.0, "y": 2.0, "z": 6.0})
+    """Planned compression per axis: an error of either sign up to it keeps the plunger in
+    contact and on scale (the thesis's z error went off scale: raise z's)."""
+    standoff_mm: float = 3.0
+    """Distance before the face where the straight approach starts."""
+    clearance_mm: float = 10.0
+    """Height above the bosses for moves between spots."""
+
+    @property
+    def tools(self) -> dict[str, Tool]:
+        return {"side": Tool(*self.side_tool), "top": Tool(*self.top_tool)}
+
+    def to_manifest(self) -> dict:
+        return {**asdict(self), "side_tool": list(self.side_tool), "top_tool": list(self.top_tool)}
+
+    @classmethod
+    def from_manifest(cls, d: dict) -> "ComparatorSettings":
+        return cls(tuple(d["side_tool"]), tuple(d["top_tool"]), dict(d["preload_mm"]), float(d["standoff_mm"]),
+                   float(d["clearance_mm"]))
+
+
+def teach_spots(plate: PlateSpec) -> tuple[tuple[int, int], tuple[int, int]]:
+    return (0, 0), (plate.cols - 1, 0)
+
+
+def plan(plate: PlateSpec, methods: list[str]) -> list[tuple[str, str, tuple[int, int], str]]:
+    """(axis, method, spot, side) in the order the test runs them: one tool set-up per axis."""
+    return [(axis, m, spot, side) for axis in ("x", "y", "z") for m in methods
+            for spot in plate.spots() for side in SIDES[axis]]
+
+
+class _Presser:
+    """Moves the gauge onto faces and reads it; keeps track of the tool and its zero."""
+
+    def __init__(self, robot: Robot, dial: Dial, session: Session, plate: PlateSpec, settings: ComparatorSettings):
+        self.robot, self.dial, self.session, self.plate, self.settings = robot, dial, session, plate, settings
+        self._tool: Tool | None = None
+        self._zero = 0.0
+
+    def press(self, base: dict, kind: str, frame: UserFrame, p_plate: np.ndarray, d_plate: np.ndarray,
+              command: np.ndarray, uncorrected: np.ndarray) -> dict:
+        """Press the face at `p_plate` (in `frame`) with `command`; the journal record."""
+        s = self.settings
+        d = _turn(frame, d_plate)
+        r_deg = base["r_deg"]
+        tool = s.tools[kind]
+        if self._tool != tool:
+            self.robot.set_tool(tool)
+            self._zero = self._read_zero(frame, kind, r_deg)
+            self._tool = tool
+        preload = base["preload_mm"]
+        start = command - d * (s.standoff_mm + preload)
+        above = start.copy()
+        above[2] = frame.origin_mm[2] + s.clearance_mm
+        path = [start] if kind == "top" else [above, start]
+        for p in path:
+            self.robot.move_to(Pose(*p, r_deg))
+        self.robot.move_to(Pose(*command, r_deg), Pose(*uncorrected, r_deg))
+        try:
+            raw, problem = self.dial.read_mm(), ""
+        except DeviceError as exc:
+            raw, problem = None, exc.what
+        for p in reversed(path):
+            self.robot.move_to(Pose(*p, r_deg))
+        rec = {**base, "commanded_mm": command.tolist(), "zero_mm": self._zero}
+        if raw is None:
+            return {**rec, "skipped": problem}
+        pressed = raw - self._zero
+        axis = "xyz".index(base["axis"])
+        return {**rec, "raw_mm": raw, "pressed_mm": pressed, "contact": bool(pressed > self.dial.resolution_mm),
+                "error_mm": float((pressed - preload) * d_plate[axis])}
+
+    def _read_zero(self, frame: UserFrame, kind: str, r_deg: float) -> float:
+        """The gauge with the plunger free, above the first spot."""
+        free = frame.to_base(np.array([0.0, 0.0, self.settings.clearance_mm + self.settings.standoff_mm]))
+        self.robot.move_to(Pose(*free, r_deg))
+        zero = self.dial.read_mm()
+        self.session.append({"type": "dial_zero", "tool": kind, "raw_mm": zero})
+        return zero
+
+
+def teach_steps(plate: PlateSpec) -> list[tuple[str, str, tuple[int, int], str]]:
+    return [(axis, TEACH, spot, side) for spot in teach_spots(plate) for axis in ("x", "y", "z")
+            for side in SIDES[axis]]
+
+
+def teach_plate(robot: Robot, dial: Dial, session: Session, plate: PlateSpec, settings: ComparatorSettings,
+                cancel: threading.Event | None = None, progress: ProgressFn = no_progress,
+                tally: _Tally | None = None) -> None:
+    """Press the first and last spot of the first row where the drawing (`plate`) puts them,
+    uncorrected (readings already in the session are kept)."""
+    steps = teach_steps(plate)
+    _run(robot, dial, session, plate, settings, steps, {}, {TEACH: drawing_frame(plate)}, cancel, progress,
+         tally or _Tally(session, steps))
+
+
+def drawing_frame(plate: PlateSpec) -> UserFrame:
+    """The plate frame where the drawing puts it: origin on spot (0, 0)'s top."""
+    return UserFrame(tuple(float(v) for v in plate.T_base_plate[:3, 3] + (0, 0, plate.boss_height_mm)),
+                     plate.angle_deg)
+
+
+def method_frame(session: Session, plate: PlateSpec, settings: ComparatorSettings,
+                 profile: Profile | None = None) -> UserFrame:
+    """The plate frame as the teaching readings place it — for no correction, in commanded
+    coordinates (what teaching by hand gives); for a profile, in the profile's terms: each
+    teaching command is mapped to where the profile says it landed, with the tool and
+    orientation it was pressed with, and the faces found from there."""
+    drawing = drawing_frame(plate)
+    tops = []
+    for spot in teach_spots(plate):
+        along: dict = {}
+        for r in session.records("reading"):
+            if r["method"] != TEACH or tuple(r["spot"]) != spot or not r.get("contact"):
+                continue
+            c = np.array(r["commanded_mm"])
+            if profile is not None:
+                tool = settings.tools["top" if r["axis"] == "z" else "side"]
+                c = profile.with_tool(tool.x_mm, tool.y_mm, tool.z_mm, r["r_deg"]).landing(c[None])[0]
+            face, d_plate = contact_in_plate(plate, spot, r["axis"], r["side"])
+            i = "xyz".index(r["axis"])
+            landed = drawing.from_base(c) + (0.0, 0.0, plate.boss_height_mm)        # plate coordinates
+            centre_to_face = face[i] - (spot[i] * plate.pitch_mm if i < 2 else plate.boss_height_mm)
+            along.setdefault(i, []).append(landed[i] - r["pressed_mm"] * d_plate[i] - centre_to_face)
+        if len(along) < 3:
+            raise ProcedureError(f"spot {spot}: the gauge did not read on every face, the plate frame cannot be taught",
+                                 "check the plate's position in mgtui.toml ([plate] origin_mm, angle_deg) "
+                                 "and the preloads, then run the test again")
+        top = np.array([float(np.mean(along[i])) for i in range(3)])
+        tops.append(drawing.to_base(top - (0.0, 0.0, plate.boss_height_mm)))
+    return two_point_frame(*tops)
+
+
+def run_comparator(robot: Robot, dial: Dial, session: Session, plate: PlateSpec, settings: ComparatorSettings,
+                   profiles: dict[str, Profile], cancel: threading.Event | None = None,
+                   progress: ProgressFn = no_progress) -> int:
+    """Teach the plate frame if needed, then take every reading of the plan not yet in the
+    session; returns how many readings the plan has done."""
+    tally = _Tally(session, teach_steps(plate) + plan(plate, [UNCORRECTED, *profiles]))
+    teach_plate(robot, dial, session, plate, settings, cancel, progress, tally)
+    frames = {UNCORRECTED: method_frame(session, plate, settings)}
+    frames.update({name: method_frame(session, plate, settings, p) for name, p in profiles.items()})
+    kept = {r["method"] for r in session.records("plate_frame")}
+    for name, f in frames.items():
+        if name not in kept:
+            session.append({"type": "plate_frame", "method": name, "origin_mm": list(f.origin_mm),
+                            "angle_deg": f.angle_deg})
+    return _run(robot, dial, session, plate, settings, plan(plate, list(frames)), profiles, frames, cancel,
+                progress, tally)
+
+
+class _Tally:
+    """Progress over the whole test (teaching and plan), resumed runs included."""
+
+    def __init__(self, session: Session, steps) -> None:
+        self.keys = {_step_key(s) for s in steps}
+        self.done = {_key(r) for r in session.records("reading")} & self.keys
+        self.eta = Eta(len(self.keys), len(self.done))
+
+    def report(self, key, message: str):
+        self.done.add(key)
+        return self.eta.report(len(self.done), message)
+
+
+def _run(robot, dial, session, plate, settings, steps, profiles, frames: dict[str, UserFrame], cancel,
+         progress, tally: _Tally) -> int:
+    """`frames`: the plate frame each method commands in; the first one also places the moves.
+    Returns how many readings of the whole test are done."""
+    frame = next(iter(frames.values()))
+    presser = _Presser(robot, dial, session, plate, settings)
+    for axis, method, spot, side in steps:
+        if _step_key((axis, method, spot, side)) in tally.done:
+            continue
+        check_cancel(cancel)
+        kind = "top" if axis == "z" else "side"
+        face, d_plate = contact_in_plate(plate, spot, axis, side)
+        preload = float(settings.preload_mm[axis])
+        p_plate = face + d_plate * preload - (0.0, 0.0, plate.boss_height_mm)   # frame origin: spot (0, 0)'s top
+        r_deg = _tool_r_deg(_turn(frame, d_plate))
+        uncorrected = frame.to_base(p_plate)
+        base = {"type": "reading", "axis": axis, "method": method, "spot": list(spot), "side": side,
+                "plate_mm": p_plate.tolist(), "r_deg": r_deg, "preload_mm": preload}
+        try:
+            if method in profiles:
+                tool = settings.tools[kind]
+                command = np.array(profiles[method].with_tool(tool.x_mm, tool.y_mm, tool.z_mm, r_deg).correct(
+                    *frames[method].to_base(p_plate)))
+            else:
+                command = frames[method].to_base(p_plate)
+        except OutsideMappedArea as exc:
+            rec = session.append({**base, "skipped": exc.what})
+        else:
+            rec = session.append(presser.press(base, kind, frame, p_plate, d_plate, command, uncorrected))
+        what = rec.get("skipped") or f"{rec['error_mm']:+.3f} mm"
+        progress(tally.report(_key(rec), f"{method}: spot {tuple(spot)} {axis}{side}: {what}"))
+    return len(tally.done)
+
+
+def _turn(frame: UserFrame, d_plate: np.ndarray) -> np.ndarray:
+    return frame.T_base_frame[:3, :3] @ d_plate
+
+
+def _key(r: dict):
+    return (r["axis"], r["method"], tuple(r["spot"]), r["side"])
+
+
+def _step_key(step) -> tuple:
+    axis, method, spot, side = step
+    return (axis, method, tuple(spot), side)
+
+
+def _tool_r_deg(direction: np.ndarray) -> float:
+    """The orientation that points the side plunger (flange +x) along a horizontal approach;
+    0 for the raised gauge pressing down."""
+    if abs(direction[2]) > 0.5:
+        return 0.0
+    return round(float(np.degrees(np.arctan2(direction[1], direction[0]))), 9)
+
+
+def _spot_error(session: Session, method: str, spot) -> np.ndarray | None:
+    """Plate-axis error of one spot (x and y: the mean of both sides), None unless every
+    axis has a reading in contact."""
+    per_axis: dict = {}
+    for r in session.records("reading"):
+        if r["method"] == method and tuple(r["spot"]) == tuple(spot) and r.get("contact"):
+            per_axis.setdefault(r["axis"], []).append(r["error_mm"])
+    if not all(a in per_axis for a in "xyz"):
+        return None
+    return np.array([float(np.mean(per_axis[a])) for a in "xyz"])
+
+
+def spot_errors(session: Session, method: str) -> tuple[np.ndarray, dict]:
+    """(N, 3) base-frame errors of the spots measured on all three axes, and counts of the
+    readings left out (skipped: off scale, outside the map; no contact)."""
+    rows, spots = [], sorted({tuple(r["spot"]) for r in session.records("reading") if r["method"] == method})
+    for spot in spots:
+        e = _spot_error(session, method, spot)
+        if e is not None:
+            rows.append(e)
+    left = {"skipped": 0, "no_contact": 0}
+    for r in session.records("reading"):
+        if r["method"] == method:
+            if "skipped" in r:
+                left["skipped"] += 1
+            elif not r["contact"]:
+                left["no_contact"] += 1
+    R = PlateSpec.from_manifest(session.manifest["plate"]).T_base_plate[:3, :3]
+    return np.array(rows).reshape(-1, 3) @ R.T, left
+
+
+def comparator_tables(session: Session) -> dict[str, ErrorTable]:
+    """Thesis-style error tables per method (the teaching readings left out)."""
+    methods = [m for m in dict.fromkeys(r["method"] for r in session.records("reading")) if m != TEACH]
+    out = {}
+    for m in methods:
+        e, _ = spot_errors(session, m)
+        if len(e):
+            out[m] = error_table(e)
+    return out

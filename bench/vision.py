@@ -35,7 +35,8 @@ from mgtui.procedures.common import CentringSettings
 from mgtui.procedures.camera_setup import board_tcp
 from mgtui.procedures.orientation import check_orientation, check_orientation_two_heights
 from mgtui.procedures.settings import GatherSettings
-from mgtui.procedures.sim_workflow import frame_guesses, sim_manifest, train_dots
+from mgtui.procedures.cell_workflow import train_dots
+from mgtui.procedures.sim_workflow import frame_guesses, sim_manifest
 from mgtui.procedures.tcp import multi_pose_tcp
 from mgtui.storage.session import Session
 from mgtui.vision.detect import detect_all, detect_nearest

@@ -350,7 +350,8 @@ def cmd_camera(args) -> int:
     from mgtui.procedures.camera_probe import CameraProbe
     from mgtui.procedures.camera_setup import board_tcp, orientation_check
     from mgtui.procedures.settings import GatherSettings
-    from mgtui.procedures.sim_workflow import frame_guesses, train_dots
+    from mgtui.procedures.cell_workflow import train_dots
+    from mgtui.procedures.sim_workflow import frame_guesses
     from mgtui.report import tcp_report
 
     settings = GatherSettings(camera_binning=args.binning)

@@ -15,12 +15,14 @@ from typing import NamedTuple
 
 import numpy as np
 
+from mgtui.core.camera import CameraModel
 from mgtui.core.frames import rot2
 from mgtui.core.kinematics import Pose
 from mgtui.core.optics import px_per_mm_from_grid
 from mgtui.devices.camera import Camera
+from mgtui.devices.dvs import MM_FIELDS, PIXEL_FIELDS, DvsLink, DvsProbe, reply_numbers
 from mgtui.devices.protocols import DotMeasurement, Robot
-from mgtui.errors import NoDotInView, ProcedureError
+from mgtui.errors import DeviceError, NoDotInView, ProcedureError
 from mgtui.vision.detect import detect_all, detect_nearest
 
 AXIS_STEP_MM = 1.0
@@ -109,3 +111,41 @@ class CameraProbe:
         # the camera must move by m to centre the dot: offset + s·Q·m = 0
         d = -np.array(self.mapping.image_from_base).T @ offset_px / px_per_mm
         return DotMeasurement(float(d[0]), float(d[1]), self.camera.model.f_px / px_per_mm, self.last_method)
+
+
+class _DvsView:
+    """What `CameraProbe` needs of a camera when the image stays inside DVS."""
+
+    def __init__(self, link: DvsLink, model: CameraModel) -> None:
+        self.name = link.name
+        self.model = model
+
+    def grab(self) -> np.ndarray:
+        raise DeviceError(f"{self.name}: DVS reports circles, not images", "use the camera directly for image work")
+
+
+class DvsPixelProbe(CameraProbe):
+    """A flow that reports the circle in pixels (`x, y, radius`); everything else as a camera."""
+
+    def __init__(self, link: DvsLink, model: CameraModel, pitch_mm: float, dot_radius_mm: float) -> None:
+        super().__init__(_DvsView(link, model), pitch_mm, dot_radius_mm)
+        self.link = link
+
+    def locate(self) -> tuple[np.ndarray, float]:
+        x, y, radius = reply_numbers(self.link, self.link.ask(), 3)
+        lo, hi = self.radius_range_px
+        if not lo <= radius <= hi:
+            raise NoDotInView(f"{self.name}: circle radius {radius:.1f} px outside {lo:.0f}…{hi:.0f} px",
+                              "check the flow's circle search and the camera's height over the board")
+        self.last_method = "radius"
+        cx, cy = self.camera.model.centre_px
+        return np.array([x - cx, y - cy]), radius / self.dot_radius_mm
+
+
+def dvs_probe(link: DvsLink, fields: tuple[str, ...], model: CameraModel, pitch_mm: float, dot_radius_mm: float):
+    if tuple(fields) == MM_FIELDS:
+        return DvsProbe(link)
+    if tuple(fields) == PIXEL_FIELDS:
+        return DvsPixelProbe(link, model, pitch_mm, dot_radius_mm)
+    raise DeviceError(f"DVS reply fields {list(fields)} not understood",
+                      f"use {list(PIXEL_FIELDS)} or {list(MM_FIELDS)} in [camera] fields")

@@ -15,11 +15,12 @@ from mgtui.devices.camera import SimCamera
 from mgtui.devices.sim import SimCell, SimFaults
 from mgtui.devices.sim.gauge import SimComparator
 from mgtui.errors import MgtuiError
-from mgtui.procedures.camera_probe import AxisMapping, CameraProbe
+from mgtui.procedures.camera_probe import CameraProbe
+from mgtui.procedures.cell_workflow import gather_session, mapped_probe, train_dots
 from mgtui.procedures.common import ProgressFn, no_progress
 from mgtui.procedures.comparator import ComparatorSettings
-from mgtui.procedures.frame import frame_record, teach_frame
-from mgtui.procedures.gather import PHASE, GatherSummary, gather_grid
+from mgtui.procedures.frame import frame_record
+from mgtui.procedures.gather import PHASE, GatherSummary
 from mgtui.procedures.settings import GatherSettings
 from mgtui.storage.session import MANIFEST, Session
 
@@ -63,10 +64,6 @@ def frame_guesses(cell: SimCell, settings: GatherSettings, dots):
     return tuple(None if d is None else cell.jog_over_dot(*d, settings.plane_z_mm, settings.r_deg) for d in dots)
 
 
-def train_dots(settings: GatherSettings):
-    return ((0, 0), (settings.cols - 1, 0))
-
-
 def sim_probe(cell: SimCell, session: Session, settings: GatherSettings, pose: Pose):
     """The direct probe, or a simulated camera with the detector; the camera's axis mapping
     is measured once over the first dot and kept in the session."""
@@ -74,30 +71,17 @@ def sim_probe(cell: SimCell, session: Session, settings: GatherSettings, pose: P
         return cell.probe
     model = CameraModel().binned(settings.camera_binning)
     mount = Mount((settings.tool_x_mm, settings.tool_y_mm, settings.tool_z_mm))
-    probe = CameraProbe(SimCamera(cell, model, mount),
-                        settings.pitch_mm, cell.board.spec.dot_diameter_mm / 2)
-    kept = session.records("axes")
-    if kept:
-        probe.mapping = AxisMapping.from_dict(kept[-1]["mapping"])
-    else:
-        mapping = probe.calibrate_axes(cell.robot, pose)
-        session.append({"type": "axes", "camera": probe.name, "mapping": mapping.to_dict()})
-    return probe
+    probe = CameraProbe(SimCamera(cell, model, mount), settings.pitch_mm, cell.board.spec.dot_diameter_mm / 2)
+    return mapped_probe(probe, cell.robot, session, pose)
 
 
 def sim_gather(cell: SimCell, session: Session, cancel: threading.Event | None = None,
                progress: ProgressFn = no_progress) -> GatherSummary:
     """Teach the board frame if the session has none yet, then gather (or resume) the grid."""
     s = GatherSettings.from_manifest(session.manifest)
-    if frame_record(session, PHASE) is None:
-        origin, x_point = frame_guesses(cell, s, train_dots(s))
-        probe = sim_probe(cell, session, s, origin)
-        teach_frame(cell.robot, probe, session, PHASE, origin, x_point, train_dots(s),
-                    s.centring, s.frame_approaches, cancel, progress)
-    else:
-        rec = frame_record(session, PHASE)
-        probe = sim_probe(cell, session, s, Pose(*rec["origin_mm"], rec["r_deg"]))
-    return gather_grid(cell.robot, probe, session, cancel, progress)
+    guesses = frame_guesses(cell, s, train_dots(s)) if frame_record(session, PHASE) is None else None
+    return gather_session(cell.robot, lambda pose: sim_probe(cell, session, s, pose), session, guesses,
+                          cancel, progress)
 
 
 def open_sim_comparator(path: Path, seed: int | None, plate: PlateSpec, settings: ComparatorSettings,

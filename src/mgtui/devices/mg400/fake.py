@@ -65,8 +65,8 @@ class FakeMG400:
         self.robot = cell.robot
         self.faults = faults or FakeFaults()
         self._state = _State()
-        self._lock = threading.RLock()
-        self._queue_ready = threading.Condition(self._lock)
+        self.lock = threading.RLock()
+        self._queue_ready = threading.Condition(self.lock)
         self._stop = threading.Event()
         self._listeners = [self._listen(host, p) for p in ports]
         self.ports = tuple(s.getsockname()[1] for s in self._listeners)
@@ -102,7 +102,7 @@ class FakeMG400:
 
     def raise_alarm(self, alarm_id: int) -> None:
         """An alarm from outside (an e-stop pressed, a collision): the queue halts."""
-        with self._lock:
+        with self.lock:
             self._set_alarm(alarm_id)
 
     # --- sockets -------------------------------------------------------------------------
@@ -171,7 +171,7 @@ class FakeMG400:
                 drop = self.faults.drop_feedback_after_s
                 if drop is not None and time.monotonic() - started > drop:
                     return
-                with self._lock:
+                with self.lock:
                     packet = encode(self._feedback())
                 try:
                     conn.sendall(packet)
@@ -211,7 +211,7 @@ class FakeMG400:
             return f"-10000,{{}},{text};"
         try:
             args = _split_args(raw)
-            with self._lock:
+            with self.lock:
                 err, values = handler(*args) if name.lower() != "sync" else (0, "")
             if name.lower() == "sync":
                 self._wait_idle()
@@ -241,7 +241,7 @@ class FakeMG400:
             try:
                 job()
             except RobotAlarm as exc:
-                with self._lock:
+                with self.lock:
                     self._set_alarm(exc.alarm_id)
             finally:
                 with self._queue_ready:

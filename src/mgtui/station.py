@@ -1,0 +1,220 @@
+"""The station file `mgtui.toml`: what is connected where, and how the arm may move.
+
+Every section and key is optional (the defaults suit the thesis's cell); an unknown key, a
+wrong type or a value out of range is an error naming the file and the key. docs/station.md
+documents every key.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+from mgtui.errors import FileFormatError
+
+DEFAULT_PATH = Path("mgtui.toml")
+
+
+def _check(rule: str):
+    return {"rule": rule}
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    host: str = "192.168.1.6"
+    dashboard_port: int = field(default=29999, metadata=_check("port"))
+    motion_port: int = field(default=30003, metadata=_check("port"))
+    feedback_port: int = field(default=30004, metadata=_check("port"))
+    timeout_s: float = field(default=5.0, metadata=_check("positive"))
+    move_timeout_s: float = field(default=60.0, metadata=_check("positive"))
+    tool_index: int = field(default=1, metadata=_check("tool index"))
+
+
+@dataclass(frozen=True)
+class CameraConfig:
+    backend: str = field(default="sim", metadata=_check("one of sim, opencv, folder, dvs, genicam"))
+    source: str = "0"
+    """opencv: a device index or a stream URL."""
+    folder: str = ""
+    """folder: images replayed in name order."""
+    host: str = "127.0.0.1"
+    port: int = field(default=7930, metadata=_check("port"))
+    """dvs: where DobotVisionStudio's TCP server listens."""
+    trigger: str = "TRIGGER"
+    fields: tuple = ("x", "y", "radius")
+    """dvs: the reply's fields in order: x, y, radius (pixels) or dx_mm, dy_mm, height_mm."""
+    delimiter: str = ";"
+    terminator: str = "\r\n"
+    cti: str = "/opt/MVS/lib/64/MvProducerU3V.cti"
+    """genicam: the GenTL producer."""
+    serial: str = ""
+    """genicam: the camera's serial number (empty: the first one found)."""
+    binning: int = field(default=1, metadata=_check("positive"))
+
+
+@dataclass(frozen=True)
+class DialConfig:
+    port: str = "/dev/ttyUSB0"
+    format: str = field(default="mitutoyo", metadata=_check("one of mitutoyo, id-h, sylvac"))
+    baud: int = field(default=0, metadata=_check("not negative"))
+    """0: the format's usual rate."""
+    timeout_s: float = field(default=2.0, metadata=_check("positive"))
+    range_mm: tuple = field(default=(0.0, 12.7), metadata=_check("low, high"))
+    resolution_mm: float = field(default=0.001, metadata=_check("positive"))
+
+
+@dataclass(frozen=True)
+class BoardConfig:
+    cols: int = field(default=26, metadata=_check("positive"))
+    rows: int = field(default=11, metadata=_check("positive"))
+    pitch_mm: float = field(default=15.0, metadata=_check("positive"))
+    dot_diameter_mm: float = field(default=6.0, metadata=_check("positive"))
+    surface_z_mm: float = -120.0
+    """Base-frame z of the board's surface (sets the floor)."""
+
+
+@dataclass(frozen=True)
+class PlateConfig:
+    cols: int = field(default=4, metadata=_check("positive"))
+    rows: int = field(default=2, metadata=_check("positive"))
+    pitch_mm: float = field(default=40.0, metadata=_check("positive"))
+    side_mm: float = field(default=20.0, metadata=_check("positive"))
+    boss_height_mm: float = field(default=20.0, metadata=_check("positive"))
+    origin_mm: tuple = (345.0, -60.0, -120.0)
+    angle_deg: float = 90.0
+
+
+@dataclass(frozen=True)
+class SafetyConfig:
+    x_mm: tuple = field(default=(-440.0, 440.0), metadata=_check("low, high"))
+    y_mm: tuple = field(default=(-440.0, 440.0), metadata=_check("low, high"))
+    z_mm: tuple = field(default=(-150.0, 150.0), metadata=_check("low, high"))
+    reach_mm: tuple = field(default=(150.0, 440.0), metadata=_check("low, high"))
+    floor_clearance_mm: float = field(default=30.0, metadata=_check("not negative"))
+    """How close the TCP may come to the board's surface."""
+    max_step_mm: float = field(default=450.0, metadata=_check("positive"))
+    max_correction_mm: float = field(default=10.0, metadata=_check("positive"))
+    max_speed_percent: int = field(default=30, metadata=_check("percent"))
+    default_speed_percent: int = field(default=10, metadata=_check("percent"))
+
+
+SECTIONS = {"robot": RobotConfig, "camera": CameraConfig, "dial": DialConfig, "board": BoardConfig,
+            "plate": PlateConfig, "safety": SafetyConfig}
+
+
+@dataclass(frozen=True)
+class Station:
+    robot: RobotConfig = RobotConfig()
+    camera: CameraConfig = CameraConfig()
+    dial: DialConfig = DialConfig()
+    board: BoardConfig = BoardConfig()
+    plate: PlateConfig = PlateConfig()
+    safety: SafetyConfig = SafetyConfig()
+    path: str = ""
+    """The file it was read from ("" for the defaults)."""
+
+    def envelope(self, surface_z_mm: float | None = None):
+        """The safety envelope over a surface (the board's, unless another is given)."""
+        from mgtui.devices.safety import Envelope
+
+        s = self.safety
+        z = self.board.surface_z_mm if surface_z_mm is None else surface_z_mm
+        return Envelope(x_mm=s.x_mm, y_mm=s.y_mm, z_mm=s.z_mm, floor_z_mm=z + s.floor_clearance_mm,
+                        reach_mm=s.reach_mm, max_step_mm=s.max_step_mm, max_correction_mm=s.max_correction_mm,
+                        max_speed_percent=s.max_speed_percent, default_speed_percent=s.default_speed_percent)
+
+    def plate_spec(self):
+        from mgtui.core.plate import PlateSpec
+
+        p = self.plate
+        return PlateSpec(p.cols, p.rows, p.pitch_mm, p.side_mm, p.boss_height_mm, tuple(p.origin_mm), p.angle_deg)
+
+
+def load_station(path: str | Path | None = None) -> Station:
+    """Read `path` (or ./mgtui.toml if it exists); the defaults when there is no file."""
+    if path is None:
+        if not DEFAULT_PATH.exists():
+            return Station()
+        path = DEFAULT_PATH
+    path = Path(path)
+    try:
+        doc = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise FileFormatError(path, "(file)", "not found", "give the station file's path, or drop --config") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise FileFormatError(path, "(syntax)", str(exc)) from None
+    unknown = set(doc) - set(SECTIONS)
+    if unknown:
+        raise FileFormatError(path, sorted(unknown)[0], f"unknown section; known: {', '.join(SECTIONS)}")
+    parts = {}
+    for name, cls in SECTIONS.items():
+        table = doc.get(name, {})
+        if not isinstance(table, dict):
+            raise FileFormatError(path, name, "must be a table ([" + name + "])")
+        parts[name] = _section(path, name, cls, table)
+    if parts["safety"].default_speed_percent > parts["safety"].max_speed_percent:
+        raise FileFormatError(path, "safety.default_speed_percent", "must not exceed safety.max_speed_percent")
+    return Station(**parts, path=str(path))
+
+
+def _section(path: Path, name: str, cls, table: dict):
+    known = {f.name: f for f in fields(cls)}
+    for key in table:
+        if key not in known:
+            raise FileFormatError(path, f"{name}.{key}", f"unknown key; known: {', '.join(known)}")
+    values = {}
+    for key, value in table.items():
+        f = known[key]
+        values[key] = _value(path, f"{name}.{key}", f.default, value, f.metadata.get("rule"))
+    return cls(**values)
+
+
+def _value(path: Path, key: str, default, value, rule: str | None):
+    bad = lambda why: FileFormatError(path, key, why)  # noqa: E731
+    if isinstance(default, bool):
+        raise AssertionError("no boolean keys")
+    if isinstance(default, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise bad(f"must be a whole number, not {value!r}")
+    elif isinstance(default, float):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise bad(f"must be a number, not {value!r}")
+        value = float(value)
+    elif isinstance(default, str):
+        if not isinstance(value, (str, int)) or isinstance(value, bool):
+            raise bad(f"must be text, not {value!r}")
+        value = str(value)
+    elif isinstance(default, tuple):
+        if not isinstance(value, list) or len(value) != len(default):
+            raise bad(f"must be a list of {len(default)} values, not {value!r}")
+        if all(isinstance(d, str) for d in default):
+            if not all(isinstance(v, str) for v in value):
+                raise bad(f"must be {len(default)} names, not {value!r}")
+        elif not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+            raise bad(f"must be {len(default)} numbers, not {value!r}")
+        else:
+            value = [float(v) for v in value]
+        value = tuple(value)
+    if rule and not _rule_ok(rule, value):
+        raise bad(f"{value!r} is not allowed: must be {rule}")
+    return value
+
+
+def _rule_ok(rule: str, value) -> bool:
+    if rule == "low, high":
+        return value[0] < value[1]
+    if rule == "port":
+        return 1 <= value <= 65535
+    if rule == "positive":
+        return value > 0
+    if rule == "not negative":
+        return value >= 0
+    if rule == "percent":
+        return 1 <= value <= 100
+    if rule == "tool index":
+        return 1 <= value <= 9
+    if rule.startswith("one of "):
+        return value in rule.removeprefix("one of ").split(", ")
+    raise AssertionError(rule)

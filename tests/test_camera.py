@@ -72,3 +72,64 @@ def test_gathering_from_images(tmp_path):
         summary = sim_gather(SimCell.create(0), session)
         assert summary.points == 12 and summary.not_converged == 0
         assert session.records("axes") and {p["height_method"] for p in session.records("point")} <= {"spacing", "radius"}
+
+
+class ScriptedDvs:
+    """A DVS TCP server that answers each trigger with the next scripted line."""
+
+    def __init__(self, replies):
+        import socket
+        import threading
+
+        self.replies = list(replies)
+        self.server = socket.create_server(("127.0.0.1", 0))
+        self.port = self.server.getsockname()[1]
+        threading.Thread(target=self._serve, daemon=True).start()
+
+    def _serve(self):
+        conn, _ = self.server.accept()
+        with conn:
+            buf = b""
+            while data := conn.recv(100):                  # until the client closes
+                buf += data
+                while b"\r\n" in buf:
+                    _, _, buf = buf.partition(b"\r\n")
+                    reply = self.replies.pop(0) if self.replies else None
+                    if reply is not None:                  # None: the flow never answers
+                        conn.sendall(reply.encode() + b"\r\n")
+
+
+def test_dvs_pixel_replies_become_millimetres_and_ng_is_no_dot():
+    from mgtui.devices.dvs import DvsLink
+    from mgtui.errors import LinkLost
+    from mgtui.procedures.camera_probe import AxisMapping, DvsPixelProbe, dvs_probe
+
+    model = CameraModel()
+    cx, cy = model.centre_px
+    r_px = model.f_px * 3.0 / model.focus_distance_mm
+    dvs = ScriptedDvs([f"{cx + 2 * r_px / 3:.4f};{cy:.4f};{r_px:.4f}", "NG", f"{cx};{cy};{r_px * 5}", None])
+    probe = dvs_probe(DvsLink("127.0.0.1", dvs.port, timeout_s=0.5), ("x", "y", "radius"), model, 15.0, 3.0)
+    assert isinstance(probe, DvsPixelProbe)
+    probe.mapping = AxisMapping(((1.0, 0.0), (0.0, 1.0)))
+    m = probe.measure()
+    assert m.dx_mm == pytest.approx(-2.0, abs=1e-3) and m.dy_mm == pytest.approx(0.0, abs=1e-3)
+    assert m.method == "radius" and m.height_mm == pytest.approx(model.focus_distance_mm, rel=1e-3)
+    with pytest.raises(NoDotInView, match="no circle found"):
+        probe.measure()
+    with pytest.raises(NoDotInView, match="radius .* outside"):
+        probe.measure()
+    with pytest.raises(LinkLost, match="no reply within 0.5 s"):
+        probe.measure()
+
+
+def test_an_absent_genicam_stack_is_a_device_error_naming_the_fix():
+    try:
+        import harvesters  # noqa: F401
+        pytest.skip("harvesters is installed here")
+    except ImportError:
+        pass
+    from mgtui.devices.genicam import GenICamCamera
+
+    with pytest.raises(DeviceError, match="harvesters package is not installed") as err:
+        GenICamCamera("/opt/MVS/lib/64/MvProducerU3V.cti")
+    assert "mgtui[genicam]" in err.value.todo

@@ -66,13 +66,21 @@ def build_parser() -> argparse.ArgumentParser:
                          "default 0, a direct probe")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
 
-    g = sub.add_parser("gather", help="teach the board frame and gather the grid (or resume a session)")
-    g.add_argument("--sim", action="store_true", required=True, help="use the built-in simulator")
+    g = sub.add_parser("gather", help="teach the board frame and gather the grid (or resume a session)",
+                       description="Gather on the simulator (--sim) or on an MG400 (--host, or the station file's "
+                       "[robot] host). On a real cell, jog the camera over dot (0, 0) and over the last dot of "
+                       "row 0 with the pendant and give both poses (--origin, --x-point) for a new session.")
+    where = g.add_mutually_exclusive_group(required=True)
+    where.add_argument("--sim", action="store_true", help="use the built-in simulator")
+    where.add_argument("--host", help="the MG400's address (ports and camera from the station file)")
+    _station_options(g)
+    g.add_argument("--origin", type=_point, metavar="X,Y,Z", help="rough TCP position over dot (0, 0), mm")
+    g.add_argument("--x-point", type=_point, metavar="X,Y,Z", help="rough TCP position over the last dot of row 0")
     g.add_argument("--seed", type=int, default=None, help="simulated robot for a new session (default 0)")
     g.add_argument("--session", type=Path, required=True, help="session directory (created, or resumed)")
-    g.add_argument("--cols", type=int, default=26)
-    g.add_argument("--rows", type=int, default=11)
-    g.add_argument("--pitch", type=float, default=15.0, help="dot pitch in mm")
+    g.add_argument("--cols", type=int, default=None, help="dot columns (default: the station's board, 26)")
+    g.add_argument("--rows", type=int, default=None, help="dot rows (default: the station's board, 11)")
+    g.add_argument("--pitch", type=float, default=None, help="dot pitch in mm (default: the station's board, 15)")
     g.add_argument("--threshold", type=float, default=0.02, help="re-centre until under this, mm")
     g.add_argument("--max-moves", type=int, default=6, help="landings per dot at most")
     g.add_argument("--planes", type=_floats, default=(0.0,), metavar="DZ,DZ,...",
@@ -153,10 +161,46 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument("--profile", action="append", default=[], metavar="[NAME=]PATH",
                    help="a profile to test (repeat for several; NAME defaults to the profile's name)")
 
+    fr = sub.add_parser("fake-robot", help="serve a simulated MG400 (and DobotVisionStudio) on TCP ports",
+                        description="A protocol-faithful fake MG400 on loopback with a simulated arm behind it, "
+                        "and a fake DVS that answers its trigger with the dot under the simulated camera. "
+                        "Everything that talks to a real cell can run against it. Stop it with Ctrl-C.")
+    fr.add_argument("--seed", type=int, default=0, help="simulated robot (default 0)")
+    fr.add_argument("--host", default="127.0.0.1")
+    fr.add_argument("--dashboard-port", type=int, default=29999)
+    fr.add_argument("--motion-port", type=int, default=30003)
+    fr.add_argument("--feedback-port", type=int, default=30004)
+    fr.add_argument("--dvs-port", type=int, default=7930)
+    fr.add_argument("--split-replies", action="store_true", help="send every reply in pieces of a few bytes")
+    fr.add_argument("--fault", type=_fault, help="simulate a fault on the arm: alarm@N (link@N drops the dashboard)")
+    fr.add_argument("--write-config", type=Path, metavar="PATH", help="write a station file for this fake cell")
+
+    pr = sub.add_parser("probe", help="check that a robot, camera or dial gauge answers",
+                        description="`probe robot` prints mode, pose, joints and alarms (`--move-test`: enable, "
+                        "move the TCP up 1 mm and back, print the change); `probe camera` takes one measurement; "
+                        "`probe dial` one reading (`--list`: the serial ports). Exit 0 when all is well; "
+                        "otherwise one line naming the fault.")
+    pr.add_argument("device", choices=("robot", "camera", "dial"))
+    _station_options(pr)
+    pr.add_argument("--host", help="robot: the MG400's address")
+    pr.add_argument("--move-test", action="store_true", help="robot: enable and move 1 mm up and back")
+    pr.add_argument("--clear-alarm", action="store_true",
+                    help="robot: after fixing the cause, clear the alarms (ClearError, Continue)")
+    pr.add_argument("--port", help="dial: serial port or pyserial URL")
+    pr.add_argument("--format", choices=("mitutoyo", "id-h", "sylvac"), help="dial: reply format")
+    pr.add_argument("--list", action="store_true", help="dial: list the serial ports")
+
     p = sub.add_parser("points", help="export a session's points as CSV")
     p.add_argument("session", type=Path)
     p.add_argument("-o", "--output", type=Path, required=True)
     return ap
+
+
+def _station_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", type=Path, help="station file (default ./mgtui.toml if present)")
+    p.add_argument("--dashboard-port", type=int, help="override the station's dashboard port (29999)")
+    p.add_argument("--motion-port", type=int, help="override the station's motion port (30003)")
+    p.add_argument("--feedback-port", type=int, help="override the station's feedback port (30004)")
 
 
 def _source_options(p: argparse.ArgumentParser) -> None:
@@ -208,26 +252,75 @@ def _open_sim_session(args, settings=None):
 
 
 def cmd_gather(args) -> int:
-    from mgtui.cli_progress import StderrProgress
-    from mgtui.procedures.repeatability import repeatability_pass
     from mgtui.procedures.settings import GatherSettings
-    from mgtui.procedures.sim_workflow import sim_gather, sim_probe
+    from mgtui.station import load_station
 
-    settings = GatherSettings(cols=args.cols, rows=args.rows, pitch_mm=args.pitch,
+    board = load_station(args.config).board if args.host else None
+    settings = GatherSettings(cols=args.cols or (board.cols if board else 26),
+                              rows=args.rows or (board.rows if board else 11),
+                              pitch_mm=args.pitch or (board.pitch_mm if board else 15.0),
                               threshold_mm=args.threshold, max_moves=args.max_moves, planes_dz_mm=args.planes,
                               camera_binning=args.camera)
+    return _gather_on_mg400(args, settings) if args.host else _gather_on_sim(args, settings)
+
+
+def _gather_on_sim(args, settings) -> int:
+    from mgtui.cli_progress import StderrProgress
+    from mgtui.procedures.sim_workflow import sim_gather, sim_probe
+
     session, cell = _open_sim_session(args, settings)
     cancel = threading.Event()
     with session:
         summary = sim_gather(cell, session, cancel, StderrProgress("gathering"))
-        print(f"gathered {summary.points} points into {session.path} ({summary.gathered_now} this run, "
-              f"{summary.moves_mean:.2f} landings per point, {summary.not_converged} not converged)")
+        _print_gathered(session, summary)
         if args.repeatability:
-            probe = sim_probe(cell, session, settings, cell.robot.pose())
-            n = repeatability_pass(cell.robot, probe, session, cancel=cancel,
-                                   progress=StderrProgress("repeatability"))
-            print(f"repeatability pass: {n} points")
+            _repeatability(cell.robot, sim_probe(cell, session, settings, cell.robot.pose()), session, cancel)
     return 0
+
+
+def _gather_on_mg400(args, settings) -> int:
+    from mgtui.cli_progress import StderrProgress
+    from mgtui.connect import open_probe, open_robot
+    from mgtui.core.kinematics import Pose
+    from mgtui.procedures.cell_workflow import gather_session, mapped_probe, open_cell_session
+    from mgtui.station import load_station
+
+    station = load_station(args.config)
+    robot = open_robot(station, args.host, _ports(args))
+    guesses = None
+    if args.origin or args.x_point:
+        if not (args.origin and args.x_point):
+            raise MgtuiError("give both --origin and --x-point", "jog over both frame dots and note their poses")
+        guesses = (Pose(*args.origin, settings.r_deg), Pose(*args.x_point, settings.r_deg))
+    record = {"kind": "mg400", "host": robot.host, "name": robot.name}
+    session = open_cell_session(args.session, record, settings, "gather")
+    cancel = threading.Event()
+    with session, robot.connect():
+        robot.enable()
+        probe = open_probe(station, settings.pitch_mm, station.board.dot_diameter_mm / 2)
+        summary = gather_session(robot, lambda pose: mapped_probe(probe, robot, session, pose), session, guesses,
+                                 cancel, StderrProgress("gathering"))
+        _print_gathered(session, summary)
+        if args.repeatability:
+            _repeatability(robot, probe, session, cancel)
+    return 0
+
+
+def _print_gathered(session, summary) -> None:
+    print(f"gathered {summary.points} points into {session.path} ({summary.gathered_now} this run, "
+          f"{summary.moves_mean:.2f} landings per point, {summary.not_converged} not converged)")
+
+
+def _repeatability(robot, probe, session, cancel) -> None:
+    from mgtui.cli_progress import StderrProgress
+    from mgtui.procedures.repeatability import repeatability_pass
+
+    n = repeatability_pass(robot, probe, session, cancel=cancel, progress=StderrProgress("repeatability"))
+    print(f"repeatability pass: {n} points")
+
+
+def _ports(args) -> dict:
+    return {"dashboard": args.dashboard_port, "motion": args.motion_port, "feedback": args.feedback_port}
 
 
 def cmd_test(args) -> int:
@@ -401,6 +494,140 @@ def cmd_comparator(args) -> int:
     return 0
 
 
+def cmd_fake_robot(args) -> int:
+    import signal
+
+    from mgtui.devices.mg400.fake import FakeFaults, FakeMG400
+    from mgtui.devices.sim import SimCell, SimFaults
+    from mgtui.devices.sim.dvs_server import FakeDvs
+    from mgtui.procedures.cell_workflow import train_dots
+    from mgtui.procedures.settings import GatherSettings
+    from mgtui.procedures.sim_workflow import frame_guesses
+
+    from mgtui.core.kinematics import Tool
+
+    kind, n = args.fault or (None, None)
+    cell = SimCell.create(args.seed, faults=SimFaults(alarm_after_moves=n if kind == "alarm" else None), bare=True)
+    settings = GatherSettings()
+    origin, x_point = frame_guesses(cell, settings, train_dots(settings))
+    cell.robot.set_tool(Tool())
+    faults = FakeFaults(split_replies=args.split_replies, drop_dashboard_after=n if kind == "link" else None)
+    ports = (args.dashboard_port, args.motion_port, args.feedback_port)
+    with FakeMG400(cell, args.host, ports, faults) as fake:
+        dvs = FakeDvs(cell.probe, fake.lock, args.host, args.dvs_port).start()
+        try:
+            if args.write_config:
+                args.write_config.write_text(fake_station_toml(fake, dvs.port, cell), encoding="utf-8")
+            print(f"fake MG400 (simulated robot {args.seed}) on {args.host}: dashboard {fake.ports[0]}, "
+                  f"motion {fake.ports[1]}, feedback {fake.ports[2]}; fake DobotVisionStudio on {dvs.port}")
+            print(f"frame dots: --origin {_xyz(origin)} --x-point {_xyz(x_point)}", flush=True)
+            stop = threading.Event()
+            signal.signal(signal.SIGTERM, lambda *_: stop.set())
+            try:
+                stop.wait()
+            except KeyboardInterrupt:
+                pass
+        finally:
+            dvs.stop()
+    return 0
+
+
+def _xyz(p) -> str:
+    return f"{p.x_mm:.6f},{p.y_mm:.6f},{p.z_mm:.6f}"
+
+
+def fake_station_toml(fake, dvs_port: int, cell) -> str:
+    """A station file for a fake cell: its ports, its DVS (millimetre replies), its board."""
+    import tomli_w
+
+    return tomli_w.dumps({
+        "robot": {"host": fake.host, "dashboard_port": fake.ports[0], "motion_port": fake.ports[1],
+                  "feedback_port": fake.ports[2]},
+        "camera": {"backend": "dvs", "host": fake.host, "port": dvs_port, "fields": ["dx_mm", "dy_mm", "height_mm"]},
+        "board": {"surface_z_mm": float(cell.board.dot_mm(0, 0)[2])},
+    })
+
+
+def cmd_probe(args) -> int:
+    from mgtui.station import load_station
+
+    station = load_station(args.config)
+    return {"robot": _probe_robot, "camera": _probe_camera, "dial": _probe_dial}[args.device](args, station)
+
+
+def _probe_robot(args, station) -> int:
+    from mgtui.connect import open_robot
+    from mgtui.core.kinematics import Pose
+    from mgtui.devices.mg400.codes import ROBOT_MODES
+
+    robot = open_robot(station, args.host, _ports(args))
+    with robot.connect():
+        mode = robot.mode()
+        print(f"{robot.name}: mode {mode} ({ROBOT_MODES.get(mode, 'unknown')})")
+        p = robot.pose()
+        print(f"pose x {p.x_mm:.3f} y {p.y_mm:.3f} z {p.z_mm:.3f} mm, r {p.r_deg:.3f}°")
+        print("joints " + " ".join(f"J{i + 1} {v:.3f}°" for i, v in enumerate(robot.joints())))
+        alarms = robot.alarms()
+        print("alarms: " + ("; ".join(f"{a}: {m}" for a, m in alarms) if alarms else "none"))
+        if alarms and args.clear_alarm:
+            robot.clear_alarm()
+            alarms = robot.alarms()
+            print("cleared" if not alarms else "still: " + "; ".join(f"{a}: {m}" for a, m in alarms))
+        if alarms:
+            a, m = alarms[0]
+            raise MgtuiError(f"{robot.name}: alarm {a}: {m}", "clear the cause, then the alarm, and probe again")
+        if args.move_test:
+            robot.enable()
+            robot.move_to(Pose(p.x_mm, p.y_mm, p.z_mm + 1.0, p.r_deg))
+            up = robot.pose()
+            robot.move_to(p)
+            back = robot.pose()
+            print(f"move test: up {up.z_mm - p.z_mm:+.3f} mm, back to {back.z_mm - p.z_mm:+.3f} mm of the start")
+    return 0
+
+
+def _probe_camera(args, station) -> int:
+    from mgtui.connect import open_camera, open_probe
+
+    c = station.camera
+    if c.backend == "dvs":
+        probe = open_probe(station, station.board.pitch_mm, station.board.dot_diameter_mm / 2)
+        fields = probe.link.ask()
+        print(f"{probe.name}: {c.delimiter.join(fields)} ({', '.join(c.fields)})")
+        return 0
+    from mgtui.vision.detect import detect_all
+
+    camera = open_camera(station)
+    img = camera.grab()
+    m = camera.model
+    nominal = m.f_px * station.board.dot_diameter_mm / 2 / m.focus_distance_mm
+    found = [d for d in detect_all(img, (0.6 * nominal, 1.6 * nominal)) if d.ok]
+    print(f"{camera.name}: frame {img.shape[1]} × {img.shape[0]} {img.dtype}, {len(found)} whole dots in view")
+    if not found:
+        raise MgtuiError(f"{camera.name}: no dot in view", "put the camera over the board at the working height")
+    return 0
+
+
+def _probe_dial(args, station) -> int:
+    if args.list:
+        from serial.tools.list_ports import comports
+
+        ports = comports()
+        for p in ports:
+            print(f"{p.device}: {p.description}" + (f" (VID {p.vid:04x} PID {p.pid:04x})" if p.vid else ""))
+        if not ports:
+            print("no serial ports")
+        return 0
+    from mgtui.connect import open_dial
+
+    dial = open_dial(station, args.port, args.format)
+    try:
+        print(f"{dial.name}: {dial.read_mm():.4f} mm")
+    finally:
+        dial.close()
+    return 0
+
+
 def cmd_points(args) -> int:
     from mgtui.storage.points_csv import write_points_csv
     from mgtui.storage.session import Session, gathered_points
@@ -414,4 +641,4 @@ def cmd_points(args) -> int:
 
 COMMANDS = {"gather": cmd_gather, "fit": cmd_fit, "compare": cmd_compare, "apply": cmd_apply,
             "report": cmd_report, "test": cmd_test, "points": cmd_points,
-            "camera": cmd_camera, "comparator": cmd_comparator}
+            "camera": cmd_camera, "comparator": cmd_comparator, "fake-robot": cmd_fake_robot, "probe": cmd_probe}

@@ -198,8 +198,12 @@ def _value(path: Path, key: str, default, value, rule: str | None):
             value = [float(v) for v in value]
         value = tuple(value)
     if rule and not _rule_ok(rule, value):
-        raise bad(f"{value!r} is not allowed: must be {rule}")
+        raise bad(f"{value!r} is not allowed: must be {RULE_TEXT.get(rule, rule)}")
     return value
+
+
+RULE_TEXT = {"port": "a port number 1–65535", "positive": "above 0", "not negative": "0 or more",
+             "percent": "1–100", "tool index": "a tool index 1–9", "low, high": "[low, high] with low < high"}
 
 
 def _rule_ok(rule: str, value) -> bool:

@@ -1,0 +1,62 @@
+"""Open the devices a station file names: the MG400, the camera or DVS probe, the dial gauge."""
+
+from __future__ import annotations
+
+from mgtui.core.camera import CameraModel
+from mgtui.errors import DeviceError
+from mgtui.station import Station
+
+
+def open_robot(station: Station, host: str | None = None, ports: dict | None = None):
+    """An MG400 client (not yet connected) with the station's envelope; `host`/`ports` override."""
+    from mgtui.devices.mg400.client import MG400, Ports
+
+    r = station.robot
+    p = {"dashboard": r.dashboard_port, "motion": r.motion_port, "feedback": r.feedback_port}
+    p.update({k: v for k, v in (ports or {}).items() if v is not None})
+    return MG400(host or r.host, Ports(**p), station.envelope(), r.timeout_s, r.move_timeout_s, r.tool_index)
+
+
+def open_camera(station: Station):
+    """The image camera of `[camera]` (opencv, folder or genicam)."""
+    c = station.camera
+    model = CameraModel().binned(c.binning) if c.binning > 1 else CameraModel()
+    if c.backend == "opencv":
+        from mgtui.devices.camera import OpenCVCamera
+
+        return OpenCVCamera(int(c.source) if c.source.isdigit() else c.source, model)
+    if c.backend == "folder":
+        from mgtui.devices.camera import FolderCamera
+
+        return FolderCamera(c.folder, model)
+    if c.backend == "genicam":
+        from mgtui.devices.genicam import GenICamCamera
+
+        return GenICamCamera(c.cti, c.serial, model)
+    raise DeviceError(f"{station.path or 'the station'}: [camera] backend {c.backend!r} gives no images",
+                      "set backend to opencv, folder or genicam (or use dvs as a probe)")
+
+
+def open_probe(station: Station, pitch_mm: float, dot_radius_mm: float):
+    """What measures the dot under the camera: DVS, or a camera with mgtui's detector."""
+    from mgtui.procedures.camera_probe import CameraProbe, dvs_probe
+
+    c = station.camera
+    if c.backend == "dvs":
+        from mgtui.devices.dvs import DvsLink
+
+        link = DvsLink(c.host, c.port, c.trigger, c.delimiter, c.terminator, station.robot.timeout_s).connect()
+        return dvs_probe(link, c.fields, CameraModel().binned(c.binning) if c.binning > 1 else CameraModel(),
+                         pitch_mm, dot_radius_mm)
+    if c.backend == "sim":
+        raise DeviceError("[camera] backend is sim, but the robot is real",
+                          "set [camera] backend in mgtui.toml to the camera on the flange (dvs, genicam, opencv)")
+    return CameraProbe(open_camera(station), pitch_mm, dot_radius_mm)
+
+
+def open_dial(station: Station, port: str | None = None, fmt: str | None = None):
+    from mgtui.devices.dial import SerialDial
+
+    d = station.dial
+    return SerialDial(port or d.port, fmt or d.format, d.range_mm, d.resolution_mm, d.timeout_s,
+                      baud=d.baud or None)

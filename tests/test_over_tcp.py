@@ -1,0 +1,93 @@
+"""The CLI against the fake MG400 and fake DVS on loopback: probe, gather, faults."""
+
+import json
+
+import numpy as np
+import pytest
+
+from mgtui.cli import fake_station_toml, main
+from mgtui.devices.mg400.fake import FakeFaults, FakeMG400
+from mgtui.devices.sim import SimCell, SimFaults
+from mgtui.devices.sim.dvs_server import FakeDvs
+from mgtui.procedures.cell_workflow import train_dots
+from mgtui.procedures.settings import GatherSettings
+from mgtui.procedures.sim_workflow import frame_guesses
+
+SMALL = ["--cols", "6", "--rows", "4"]
+
+
+@pytest.fixture
+def fake_cell(tmp_path, request):
+    faults = getattr(request, "param", {})
+    cell = SimCell.create(0, faults=SimFaults(**faults), bare=True)
+    guesses = frame_guesses(cell, GatherSettings(cols=6, rows=4), train_dots(GatherSettings(cols=6, rows=4)))
+    from mgtui.core.kinematics import Tool
+
+    cell.robot.set_tool(Tool())
+    with FakeMG400(cell, faults=FakeFaults()) as fake:
+        dvs = FakeDvs(cell.probe, fake.lock).start()
+        station = tmp_path / "mgtui.toml"
+        station.write_text(fake_station_toml(fake, dvs.port, cell))
+        yield fake, station, guesses
+        dvs.stop()
+
+
+def _xyz(p):
+    return f"{p.x_mm!r},{p.y_mm!r},{p.z_mm!r}"
+
+
+def _points(session):
+    recs = [json.loads(line) for line in (session / "journal.jsonl").read_text().splitlines()]
+    return {tuple(r["dot"]): np.array(r["commanded_mm"]) for r in recs if r["type"] == "point"}
+
+
+def test_gathering_over_tcp_equals_the_in_process_simulator(tmp_path, fake_cell, capsys):
+    fake, station, (origin, x_point) = fake_cell
+    assert main(["gather", "--host", "127.0.0.1", "--config", str(station), "--session", str(tmp_path / "tcp"),
+                 "--origin", _xyz(origin), "--x-point", _xyz(x_point), *SMALL]) == 0
+    assert main(["gather", "--sim", "--seed", "0", "--session", str(tmp_path / "sim"), *SMALL]) == 0
+    over_tcp, in_process = _points(tmp_path / "tcp"), _points(tmp_path / "sim")
+    assert len(over_tcp) == len(in_process) == 24
+    assert max(np.abs(over_tcp[k] - in_process[k]).max() for k in in_process) < 1e-5
+    assert any(c.startswith("SetTool(1,{59.45") for c in fake.commands) and "SpeedFactor(10)" in fake.commands
+    assert fake.robot.tool.x_mm == pytest.approx(59.45)
+
+
+def test_probe_robot_prints_state_and_moves_a_millimetre(fake_cell, capsys):
+    fake, station, _ = fake_cell
+    assert main(["probe", "robot", "--config", str(station), "--move-test"]) == 0
+    out = capsys.readouterr().out
+    assert "mode 4 (disabled)" in out and "alarms: none" in out and "up +1.000 mm, back to +0.000 mm" in out
+    assert main(["probe", "camera", "--config", str(station)]) == 0
+    assert "dx_mm, dy_mm, height_mm" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("fake_cell", [{"alarm_after_moves": 5}], indirect=True)
+def test_an_alarm_mid_gathering_is_one_line_and_the_session_resumes(tmp_path, fake_cell, capsys):
+    fake, station, (origin, x_point) = fake_cell
+    args = ["gather", "--host", "127.0.0.1", "--config", str(station), "--session", str(tmp_path / "tcp"),
+            "--origin", _xyz(origin), "--x-point", _xyz(x_point), *SMALL]
+    assert main(args) == 1
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "alarm 112: collision detected" in err and "Traceback" not in err
+    assert "ClearError()" not in fake.commands                            # nothing cleared behind the back
+    assert main(["probe", "robot", "--config", str(station), "--clear-alarm"]) == 0
+    assert "cleared" in capsys.readouterr().out
+    assert main(args) == 0
+    assert len(_points(tmp_path / "tcp")) == 24
+
+
+def test_a_dead_address_is_one_line_with_what_to_do(tmp_path, capsys):
+    assert main(["probe", "robot", "--host", "127.0.0.1", "--dashboard-port", "9"]) == 1
+    err = capsys.readouterr().err
+    assert "cannot connect to the dashboard port 127.0.0.1:9" in err and "TCP/IP mode" in err
+
+
+def test_a_bad_station_file_names_the_file_and_the_key(tmp_path, capsys):
+    bad = tmp_path / "mgtui.toml"
+    bad.write_text("[robot]\ndashboard_port = 70000\n")
+    assert main(["probe", "robot", "--config", str(bad)]) == 1
+    assert f"{bad}: robot.dashboard_port: 70000 is not allowed: must be a port number 1–65535" in capsys.readouterr().err
+    bad.write_text("[robot]\nhots = 'x'\n")
+    assert main(["probe", "robot", "--config", str(bad)]) == 1
+    assert "robot.hots: unknown key" in capsys.readouterr().err

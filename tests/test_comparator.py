@@ -20,7 +20,7 @@ def test_faces_and_approach_directions_follow_the_plate():
     face, d = contact(PLATE, (1, 1), "z", "top")
     assert face == pytest.approx([305.0, -20.0, -100.0]) and d == pytest.approx([0.0, 0.0, -1.0])
     steps = plan(PLATE, ["a", "b"])
-    assert len(steps) == 8 * 5 * 2 and steps[0][0] == "x" and steps[-1][0] == "z"
+    assert len(steps) == 8 * 5 * 2 and steps[0][0] == "z" and steps[-1][0] == "y"   # the gauge stays raised after teaching
 
 
 def test_corrected_readings_beat_the_taught_frame_alone_and_resume_after_a_stop(tmp_path, full_profile):

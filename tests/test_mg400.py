@@ -47,7 +47,8 @@ def test_four_and_six_value_poses_parse_alike():
     assert parse_reply("0,{300.5,-2,10,45,0,0},GetPose();").numbers()[:4] == [300.5, -2, 10, 45]
     with pytest.raises(ValueError, match="error id"):
         parse_reply("OK,{},GetPose();")
-    assert command("MovL", 1.0, 2, (3.0, 4.0), SpeedL=10) == "MovL(1.000000,2,{3.000000,4.000000},SpeedL=10)"
+    assert command("MovL", 1.0, 2, (3.5, -0.1), SpeedL=10) == "MovL(1,2,{3.5,-0.1},SpeedL=10)"
+    assert float(command("MovL", 330.1234567890123)[5:-1]) == 330.1234567890123            # round-trips
 
 
 def test_feedback_packets_round_trip_and_resync_after_garbage():

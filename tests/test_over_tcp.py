@@ -48,7 +48,7 @@ def test_gathering_over_tcp_equals_the_in_process_simulator(tmp_path, fake_cell,
     assert main(["gather", "--sim", "--seed", "0", "--session", str(tmp_path / "sim"), *SMALL]) == 0
     over_tcp, in_process = _points(tmp_path / "tcp"), _points(tmp_path / "sim")
     assert len(over_tcp) == len(in_process) == 24
-    assert max(np.abs(over_tcp[k] - in_process[k]).max() for k in in_process) < 1e-5
+    assert max(np.abs(over_tcp[k] - in_process[k]).max() for k in in_process) < 1e-9
     assert any(c.startswith("SetTool(1,{59.45") for c in fake.commands) and "SpeedFactor(10)" in fake.commands
     assert fake.robot.tool.x_mm == pytest.approx(59.45)
 
@@ -91,3 +91,23 @@ def test_a_bad_station_file_names_the_file_and_the_key(tmp_path, capsys):
     bad.write_text("[robot]\nhots = 'x'\n")
     assert main(["probe", "robot", "--config", str(bad)]) == 1
     assert "robot.hots: unknown key" in capsys.readouterr().err
+
+
+def test_the_comparator_over_tcp_with_typed_readings(tmp_path, fake_cell, full_profile, monkeypatch, capsys):
+    from mgtui.core.plate import PlateSpec
+    from mgtui.devices.sim.gauge import SimComparator
+    from mgtui.procedures.comparator import ComparatorSettings
+
+    fake, station, _ = fake_cell
+    tools = ComparatorSettings().tools
+    gauge = SimComparator(fake.robot, PlateSpec(), {tools["side"]: (1, 0, 0), tools["top"]: (0, 0, -1)},
+                          np.random.default_rng(0))
+    prompts = []
+    monkeypatch.setattr("builtins.input",
+                        lambda p: prompts.append(p) or ("" if p.startswith("mount") else f"{gauge.read_mm():.2f}"))
+    _, profile_path, _, _ = full_profile
+    assert main(["comparator", "--host", "127.0.0.1", "--config", str(station), "--session", str(tmp_path / "c"),
+                 "--manual", "--profile", f"bilinear={profile_path}"]) == 0
+    out = capsys.readouterr().out
+    assert "uncorrected" in out and "bilinear" in out and len(prompts) == 10 + 80 + 2 * 4
+    assert prompts[0].startswith("mount the dial gauge horizontally") and "empty to skip" in prompts[1]

@@ -155,7 +155,11 @@ def build_parser() -> argparse.ArgumentParser:
                        description="The comparator test (thesis §5.9–5.12) on the simulator: teach the plate frame "
                        "with the gauge, then press every spot's faces with no correction and with each profile, "
                        "and print the tables side by side. A stopped test resumes with the same command.")
-    k.add_argument("--sim", action="store_true", required=True, help="use the built-in simulator")
+    where = k.add_mutually_exclusive_group(required=True)
+    where.add_argument("--sim", action="store_true", help="use the built-in simulator and its gauge")
+    where.add_argument("--host", help="the MG400's address (plate, tools and dial from the station file)")
+    _station_options(k)
+    k.add_argument("--manual", action="store_true", help="with --host: type the readings in instead of the serial dial")
     k.add_argument("--seed", type=int, default=None, help="simulated robot for a new session (default 0)")
     k.add_argument("--session", type=Path, required=True, help="session directory (created, or resumed)")
     k.add_argument("--profile", action="append", default=[], metavar="[NAME=]PATH",
@@ -293,7 +297,7 @@ def _gather_on_mg400(args, settings) -> int:
             raise MgtuiError("give both --origin and --x-point", "jog over both frame dots and note their poses")
         guesses = (Pose(*args.origin, settings.r_deg), Pose(*args.x_point, settings.r_deg))
     record = {"kind": "mg400", "host": robot.host, "name": robot.name}
-    session = open_cell_session(args.session, record, settings, "gather")
+    session = open_cell_session(args.session, record, settings.to_manifest(), "gather")
     cancel = threading.Event()
     with session, robot.connect():
         robot.enable()
@@ -475,21 +479,52 @@ def cmd_comparator(args) -> int:
     from mgtui.cli_progress import StderrProgress
     from mgtui.core.plate import PlateSpec
     from mgtui.procedures.comparator import ComparatorSettings, run_comparator
-    from mgtui.procedures.sim_workflow import open_sim_comparator
     from mgtui.report import comparator_report
     from mgtui.runtime import load_profile
+    from mgtui.station import load_station
 
     profiles = {}
     for spec in args.profile:
         name, _, path = spec.rpartition("=")
         profile = load_profile(path)
         profiles[name or profile.name] = profile
-    session, cell, gauge = open_sim_comparator(args.session, args.seed, PlateSpec(), ComparatorSettings(),
-                                               args.command)
+    station = load_station(args.config)
+    plate, settings = station.plate_spec(), station.comparator_settings()
+    if args.sim:
+        from mgtui.procedures.sim_workflow import open_sim_comparator
+
+        session, cell, dial = open_sim_comparator(args.session, args.seed, plate, settings, args.command)
+        robot, link, mount = cell.robot, None, lambda kind: None
+    else:
+        from mgtui.connect import open_dial, open_robot
+        from mgtui.devices.dial import ManualDial
+        from mgtui.procedures.cell_workflow import open_cell_session
+
+        robot = link = open_robot(station, args.host, _ports(args))
+        robot.envelope = station.envelope(plate.origin_mm[2], station.comparator.floor_clearance_mm)
+        record = {"kind": "mg400", "host": robot.host, "name": robot.name}
+        session = open_cell_session(args.session, record, {"comparator": settings.to_manifest(),
+                                                           "plate": plate.to_manifest()}, "comparator")
+        def mount(kind: str) -> None:
+            how = "horizontally, plunger along the flange's x" if kind == "side" else "raised, plunger pointing down"
+            input(f"mount the dial gauge {how}, then press Enter: ")
+
+        d = station.dial
+        dial = ManualDial(lambda prompt: input(f"{prompt}: "), d.range_mm, d.resolution_mm) if args.manual \
+            else open_dial(station)
     with session:
         plate = PlateSpec.from_manifest(session.manifest["plate"])
         settings = ComparatorSettings.from_manifest(session.manifest["comparator"])
-        run_comparator(cell.robot, gauge, session, plate, settings, profiles, progress=StderrProgress("comparator"))
+        if link is not None:
+            link.connect()
+            link.enable()
+        try:
+            run_comparator(robot, dial, session, plate, settings, profiles, progress=StderrProgress("comparator"),
+                           mount=mount)
+        finally:
+            if link is not None:
+                link.close()
+            dial.close()
         print(comparator_report(session))
     return 0
 

@@ -100,8 +100,22 @@ class SafetyConfig:
     default_speed_percent: int = field(default=10, metadata=_check("percent"))
 
 
+@dataclass(frozen=True)
+class ComparatorConfig:
+    side_tool_mm: tuple = (35.0, 0.0, -95.0)
+    """Plunger tip with the gauge horizontal (plunger along the flange's +x)."""
+    top_tool_mm: tuple = (30.0, 0.0, -90.0)
+    """Plunger tip with the gauge raised, pressing down."""
+    preload_mm: tuple = (2.0, 2.0, 6.0)
+    """Planned compression for x, y and z readings."""
+    standoff_mm: float = field(default=3.0, metadata=_check("positive"))
+    clearance_mm: float = field(default=10.0, metadata=_check("positive"))
+    floor_clearance_mm: float = 1.0
+    """The floor during the test, above the plate's surface (the tip presses the bosses' sides)."""
+
+
 SECTIONS = {"robot": RobotConfig, "camera": CameraConfig, "dial": DialConfig, "board": BoardConfig,
-            "plate": PlateConfig, "safety": SafetyConfig}
+            "plate": PlateConfig, "safety": SafetyConfig, "comparator": ComparatorConfig}
 
 
 @dataclass(frozen=True)
@@ -112,18 +126,28 @@ class Station:
     board: BoardConfig = BoardConfig()
     plate: PlateConfig = PlateConfig()
     safety: SafetyConfig = SafetyConfig()
+    comparator: ComparatorConfig = ComparatorConfig()
     path: str = ""
     """The file it was read from ("" for the defaults)."""
 
-    def envelope(self, surface_z_mm: float | None = None):
-        """The safety envelope over a surface (the board's, unless another is given)."""
+    def envelope(self, surface_z_mm: float | None = None, clearance_mm: float | None = None):
+        """The safety envelope over a surface (the board's, and `[safety] floor_clearance_mm`
+        above it, unless others are given)."""
         from mgtui.devices.safety import Envelope
 
         s = self.safety
         z = self.board.surface_z_mm if surface_z_mm is None else surface_z_mm
-        return Envelope(x_mm=s.x_mm, y_mm=s.y_mm, z_mm=s.z_mm, floor_z_mm=z + s.floor_clearance_mm,
+        floor = z + (s.floor_clearance_mm if clearance_mm is None else clearance_mm)
+        return Envelope(x_mm=s.x_mm, y_mm=s.y_mm, z_mm=s.z_mm, floor_z_mm=floor,
                         reach_mm=s.reach_mm, max_step_mm=s.max_step_mm, max_correction_mm=s.max_correction_mm,
                         max_speed_percent=s.max_speed_percent, default_speed_percent=s.default_speed_percent)
+
+    def comparator_settings(self):
+        from mgtui.procedures.comparator import ComparatorSettings
+
+        c = self.comparator
+        return ComparatorSettings(tuple(c.side_tool_mm), tuple(c.top_tool_mm), dict(zip("xyz", c.preload_mm)),
+                                  c.standoff_mm, c.clearance_mm)
 
     def plate_spec(self):
         from mgtui.core.plate import PlateSpec

@@ -25,8 +25,9 @@ def train_dots(settings: GatherSettings):
     return ((0, 0), (settings.cols - 1, 0))
 
 
-def open_cell_session(path: Path, robot_record: dict, settings: GatherSettings | None, command: str) -> Session:
-    """Resume the session at `path` if it was gathered on this robot, or create it."""
+def open_cell_session(path: Path, robot_record: dict, sections: dict | None, command: str) -> Session:
+    """Resume the session at `path` if it was made on this robot, or create it with the
+    manifest `sections` (a gathering's settings, or a comparator test's)."""
     if (path / MANIFEST).exists():
         session = Session.open(path)
         kept = session.manifest["robot"]
@@ -34,10 +35,10 @@ def open_cell_session(path: Path, robot_record: dict, settings: GatherSettings |
             session.close()
             raise MgtuiError(f"{path} was gathered on {kept.get('name')}, not on {robot_record['name']}",
                              "open it with the robot it was gathered on, or choose a new session directory")
-    elif settings is None:
+    elif sections is None:
         raise MgtuiError(f"{path}: no session here", "gather one first")
     else:
-        session = Session.create(path, {"robot": robot_record, **settings.to_manifest()})
+        session = Session.create(path, {"robot": robot_record, **sections})
     session.append({"type": "start", "command": command})
     return session
 

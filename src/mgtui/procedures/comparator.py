@@ -17,6 +17,7 @@ journaled as it is taken, so a stopped test resumes where it stopped.
 from __future__ import annotations
 
 import threading
+from typing import Callable
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
@@ -33,6 +34,9 @@ from mgtui.runtime import Profile
 from mgtui.storage.session import Session
 
 UNCORRECTED = "uncorrected"
+MountFn = Callable[[str], None]
+"""Called before the gauge is needed in the other mounting ("side" or "top"): the technician
+re-mounts it (the simulator's gauge turns by itself)."""
 TEACH = "teach"
 """The readings that teach the plate frame (method name in the journal)."""
 
@@ -68,17 +72,23 @@ def teach_spots(plate: PlateSpec) -> tuple[tuple[int, int], tuple[int, int]]:
     return (0, 0), (plate.cols - 1, 0)
 
 
+PLAN_AXES = ("z", "x", "y")
+"""Teaching ends with the gauge raised, so the test starts with z: three gauge mountings in all."""
+
+
 def plan(plate: PlateSpec, methods: list[str]) -> list[tuple[str, str, tuple[int, int], str]]:
-    """(axis, method, spot, side) in the order the test runs them: one tool set-up per axis."""
-    return [(axis, m, spot, side) for axis in ("x", "y", "z") for m in methods
+    """(axis, method, spot, side) in the order the test runs them: one gauge mounting per axis kind."""
+    return [(axis, m, spot, side) for axis in PLAN_AXES for m in methods
             for spot in plate.spots() for side in SIDES[axis]]
 
 
 class _Presser:
     """Moves the gauge onto faces and reads it; keeps track of the tool and its zero."""
 
-    def __init__(self, robot: Robot, dial: Dial, session: Session, plate: PlateSpec, settings: ComparatorSettings):
+    def __init__(self, robot: Robot, dial: Dial, session: Session, plate: PlateSpec, settings: ComparatorSettings,
+                 mount: MountFn):
         self.robot, self.dial, self.session, self.plate, self.settings = robot, dial, session, plate, settings
+        self.mount = mount
         self._tool: Tool | None = None
         self._zero = 0.0
 
@@ -90,6 +100,7 @@ class _Presser:
         r_deg = base["r_deg"]
         tool = s.tools[kind]
         if self._tool != tool:
+            self.mount(kind)
             self.robot.set_tool(tool)
             self._zero = self._read_zero(frame, kind, r_deg)
             self._tool = tool
@@ -125,18 +136,19 @@ class _Presser:
 
 
 def teach_steps(plate: PlateSpec) -> list[tuple[str, str, tuple[int, int], str]]:
-    return [(axis, TEACH, spot, side) for spot in teach_spots(plate) for axis in ("x", "y", "z")
-            for side in SIDES[axis]]
+    """Sides of both spots with the gauge horizontal, then their tops with it raised."""
+    return [(axis, TEACH, spot, side) for axes in (("x", "y"), ("z",)) for spot in teach_spots(plate)
+            for axis in axes for side in SIDES[axis]]
 
 
 def teach_plate(robot: Robot, dial: Dial, session: Session, plate: PlateSpec, settings: ComparatorSettings,
                 cancel: threading.Event | None = None, progress: ProgressFn = no_progress,
-                tally: _Tally | None = None) -> None:
+                tally: _Tally | None = None, mount: MountFn = lambda kind: None) -> None:
     """Press the first and last spot of the first row where the drawing (`plate`) puts them,
     uncorrected (readings already in the session are kept)."""
     steps = teach_steps(plate)
     _run(robot, dial, session, plate, settings, steps, {}, {TEACH: drawing_frame(plate)}, cancel, progress,
-         tally or _Tally(session, steps))
+         tally or _Tally(session, steps), mount)
 
 
 def drawing_frame(plate: PlateSpec) -> UserFrame:
@@ -178,11 +190,11 @@ def method_frame(session: Session, plate: PlateSpec, settings: ComparatorSetting
 
 def run_comparator(robot: Robot, dial: Dial, session: Session, plate: PlateSpec, settings: ComparatorSettings,
                    profiles: dict[str, Profile], cancel: threading.Event | None = None,
-                   progress: ProgressFn = no_progress) -> int:
+                   progress: ProgressFn = no_progress, mount: MountFn = lambda kind: None) -> int:
     """Teach the plate frame if needed, then take every reading of the plan not yet in the
-    session; returns how many readings the plan has done."""
+    session; returns how many readings are done."""
     tally = _Tally(session, teach_steps(plate) + plan(plate, [UNCORRECTED, *profiles]))
-    teach_plate(robot, dial, session, plate, settings, cancel, progress, tally)
+    teach_plate(robot, dial, session, plate, settings, cancel, progress, tally, mount)
     frames = {UNCORRECTED: method_frame(session, plate, settings)}
     frames.update({name: method_frame(session, plate, settings, p) for name, p in profiles.items()})
     kept = {r["method"] for r in session.records("plate_frame")}
@@ -191,7 +203,7 @@ def run_comparator(robot: Robot, dial: Dial, session: Session, plate: PlateSpec,
             session.append({"type": "plate_frame", "method": name, "origin_mm": list(f.origin_mm),
                             "angle_deg": f.angle_deg})
     return _run(robot, dial, session, plate, settings, plan(plate, list(frames)), profiles, frames, cancel,
-                progress, tally)
+                progress, tally, mount)
 
 
 class _Tally:
@@ -208,11 +220,11 @@ class _Tally:
 
 
 def _run(robot, dial, session, plate, settings, steps, profiles, frames: dict[str, UserFrame], cancel,
-         progress, tally: _Tally) -> int:
+         progress, tally: _Tally, mount: MountFn) -> int:
     """`frames`: the plate frame each method commands in; the first one also places the moves.
     Returns how many readings of the whole test are done."""
     frame = next(iter(frames.values()))
-    presser = _Presser(robot, dial, session, plate, settings)
+    presser = _Presser(robot, dial, session, plate, settings, mount)
     for axis, method, spot, side in steps:
         if _step_key((axis, method, spot, side)) in tally.done:
             continue

@@ -11,6 +11,8 @@ from __future__ import annotations
 import re
 from typing import NamedTuple
 
+import numpy as np
+
 GENERIC_ERRORS = {
     -1: "the command failed (is the controller in TCP/IP mode? DobotStudio Pro → Remote Control)",
     -2: "the robot is in an alarm state",
@@ -45,7 +47,7 @@ def error_meaning(error_id: int) -> str:
 
 
 def command(name: str, *args, **options) -> str:
-    """`MovL(1.000000,2.000000,...,SpeedL=10)`: numbers with fixed decimals, options as key=value."""
+    """`MovL(300.5,-2.25,...,SpeedL=10)`: numbers as plain decimals (no exponent), options as key=value."""
     parts = [_fmt(a) for a in args] + [f"{k}={_fmt(v)}" for k, v in options.items()]
     return f"{name}({','.join(parts)})"
 
@@ -56,7 +58,7 @@ def _fmt(v) -> str:
     if isinstance(v, int):
         return str(v)
     if isinstance(v, float):
-        return f"{v:.6f}"
+        return np.format_float_positional(v, unique=True, trim="-")   # shortest exact decimals, no exponent
     if isinstance(v, (tuple, list)):
         return "{" + ",".join(_fmt(x) for x in v) + "}"
     return str(v)

@@ -1,6 +1,6 @@
 """A fake DobotVisionStudio on loopback: answers the trigger with the simulated probe's reading.
 
-It replies `dx_mm;dy_mm;height_mm` (9 decimals) — the layout of a DVS flow with its own
+It replies `dx_mm;dy_mm;height_mm` (every digit, so nothing is lost on the way) — the layout of a DVS flow with its own
 calibration — or `NG` when no dot is in view, so a gathering can run entirely over TCP
 against `FakeMG400` (`mgtui fake-robot`).
 """
@@ -81,4 +81,4 @@ class FakeDvs:
                 m = self.probe.measure()
             except NoDotInView:
                 return "NG"
-        return f"{m.dx_mm:.9f};{m.dy_mm:.9f};{m.height_mm:.9f}"
+        return f"{m.dx_mm!r};{m.dy_mm!r};{m.height_mm!r}"

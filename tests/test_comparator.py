@@ -74,3 +74,16 @@ def test_the_cli_prints_the_tables_side_by_side(tmp_path, capsys, full_profile):
     assert "uncorrected" in out and "bil" in out and "Error z (mm)" in out
     assert main(["report", str(tmp_path / "c")]) == 0
     assert "Error tot (mm)" in capsys.readouterr().out
+
+
+def test_a_profile_that_cannot_reach_the_plate_is_reported_not_tested(tmp_path, full_profile):
+    from mgtui.report import comparator_report
+
+    _, _, profile, _ = full_profile
+    far = PlateSpec(cols=2, rows=1, origin_mm=(240.0, -20.0, -120.0))       # nearer the robot than the board
+    session, cell, gauge = open_sim_comparator(tmp_path / "c", 0, far, SETTINGS, "comparator")
+    with session:
+        run_comparator(cell.robot, gauge, session, far, SETTINGS, {"bilinear": profile})
+        assert set(comparator_tables(session)) == {UNCORRECTED}
+        assert "bilinear: not tested — the profile cannot place the plate" in comparator_report(session)
+        assert all("skipped" in r for r in session.records("reading") if r["method"] == "bilinear")

@@ -83,6 +83,9 @@ def comparator_report(session: Session) -> str:
         for row, title in (("mean", "Average"), ("std", "Std"), ("max", "Max")):
             lines.append(f"{title:<14}" + "".join(f"{getattr(getattr(tables[n], col), row):>14.3f}" for n in names))
     lines += ["", f"{'spots':<14}" + "".join(f"{tables[n].n:>14d}" for n in names)]
+    refused = {r["method"]: r["refused"] for r in session.records("plate_frame") if "refused" in r}
+    for n, why in refused.items():
+        lines.append(f"  {n}: not tested — {why}")
     for n in names:
         left = spot_errors(session, n)[1]
         if left["skipped"] or left["no_contact"]:

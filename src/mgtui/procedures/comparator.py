@@ -195,12 +195,17 @@ def run_comparator(robot: Robot, dial: Dial, session: Session, plate: PlateSpec,
     session; returns how many readings are done."""
     tally = _Tally(session, teach_steps(plate) + plan(plate, [UNCORRECTED, *profiles]))
     teach_plate(robot, dial, session, plate, settings, cancel, progress, tally, mount)
-    frames = {UNCORRECTED: method_frame(session, plate, settings)}
-    frames.update({name: method_frame(session, plate, settings, p) for name, p in profiles.items()})
+    frames: dict[str, UserFrame | str] = {UNCORRECTED: method_frame(session, plate, settings)}
+    for name, p in profiles.items():
+        try:
+            frames[name] = method_frame(session, plate, settings, p)
+        except OutsideMappedArea as exc:
+            frames[name] = f"the profile cannot place the plate: {exc.what}"
     kept = {r["method"] for r in session.records("plate_frame")}
     for name, f in frames.items():
         if name not in kept:
-            session.append({"type": "plate_frame", "method": name, "origin_mm": list(f.origin_mm),
+            session.append({"type": "plate_frame", "method": name, "refused": f} if isinstance(f, str) else
+                           {"type": "plate_frame", "method": name, "origin_mm": list(f.origin_mm),
                             "angle_deg": f.angle_deg})
     return _run(robot, dial, session, plate, settings, plan(plate, list(frames)), profiles, frames, cancel,
                 progress, tally, mount)
@@ -219,10 +224,10 @@ class _Tally:
         return self.eta.report(len(self.done), message)
 
 
-def _run(robot, dial, session, plate, settings, steps, profiles, frames: dict[str, UserFrame], cancel,
+def _run(robot, dial, session, plate, settings, steps, profiles, frames: dict[str, UserFrame | str], cancel,
          progress, tally: _Tally, mount: MountFn) -> int:
-    """`frames`: the plate frame each method commands in; the first one also places the moves.
-    Returns how many readings of the whole test are done."""
+    """`frames`: the plate frame each method commands in (or why it has none); the first one
+    also places the moves. Returns how many readings of the whole test are done."""
     frame = next(iter(frames.values()))
     presser = _Presser(robot, dial, session, plate, settings, mount)
     for axis, method, spot, side in steps:
@@ -238,6 +243,8 @@ def _run(robot, dial, session, plate, settings, steps, profiles, frames: dict[st
         base = {"type": "reading", "axis": axis, "method": method, "spot": list(spot), "side": side,
                 "plate_mm": p_plate.tolist(), "r_deg": r_deg, "preload_mm": preload}
         try:
+            if isinstance(frames[method], str):
+                raise OutsideMappedArea(frames[method])
             if method in profiles:
                 tool = settings.tools[kind]
                 command = np.array(profiles[method].with_tool(tool.x_mm, tool.y_mm, tool.z_mm, r_deg).correct(

@@ -34,6 +34,11 @@ class GatherSettings:
     """Simulator: 0 measures with the direct probe; n ≥ 1 renders images with n × n binning
     and measures them with the detector (1: the full 2592 × 1944 sensor)."""
 
+    def __post_init__(self) -> None:
+        if any(b <= a for a, b in zip(self.planes_dz_mm, self.planes_dz_mm[1:])):
+            raise ValueError(f"planes {list(self.planes_dz_mm)}: list them from the lowest up, each once "
+                             "(e.g. --planes -10,0,10)")
+
     @property
     def centring(self) -> CentringSettings:
         return CentringSettings(self.threshold_mm, self.max_moves, self.max_step_mm, self.approach_mm)
@@ -56,9 +61,10 @@ class GatherSettings:
                 raise FileFormatError("manifest.toml", f"gather.{name}", "missing")
             v = section[name]
             if name == "planes_dz_mm":
-                if not isinstance(v, list) or not v or not all(_is_number(d) for d in v) or len(set(v)) != len(v):
+                if not isinstance(v, list) or not v or not all(_is_number(d) for d in v) or \
+                        any(b <= a for a, b in zip(v, v[1:])):
                     raise FileFormatError("manifest.toml", "gather.planes_dz_mm",
-                                          f"expected a list of distinct heights in mm, found {v!r}")
+                                          f"expected distinct heights in mm from the lowest up, found {v!r}")
                 values[name] = tuple(float(d) for d in v)
                 continue
             kind = int if f.type in ("int", int) else float

@@ -186,3 +186,12 @@ def test_no_motion_outside_the_envelope_reaches_a_socket(x, y, z, r, correction,
         ENVELOPE.check_move(Pose(*values), tool, Pose(330, 0, -20, 0), desired)   # raises if outside
         q = np.array(values)
         assert ENVELOPE.z_mm[0] <= q[2] and q[2] >= ENVELOPE.floor_z_mm
+
+
+def test_a_move_returns_only_once_the_arm_has_arrived():
+    cell = SimCell.create(0, bare=True, seconds_per_move=0.05)          # an arm that takes its time
+    with FakeMG400(cell) as fake, client(fake) as r:
+        r.enable()
+        for x in (330.0, 331.0, 332.0):
+            r.move_to(Pose(x, 0.0, -20.0, 0.0))
+            assert fake.robot.pose().x_mm == pytest.approx(x)           # Sync() waited for the queue

@@ -111,3 +111,23 @@ def test_the_comparator_over_tcp_with_typed_readings(tmp_path, fake_cell, full_p
     out = capsys.readouterr().out
     assert "uncorrected" in out and "bilinear" in out and len(prompts) == 10 + 80 + 2 * 4
     assert prompts[0].startswith("mount the dial gauge horizontally") and "empty to skip" in prompts[1]
+
+
+async def test_the_terminal_app_gathers_over_tcp(tmp_path, fake_cell):
+    from mgtui.connect import Mg400Run
+    from mgtui.station import load_station
+    from mgtui.tui.app import MgtuiApp
+
+    fake, station, guesses = fake_cell
+    run = Mg400Run(tmp_path / "s", load_station(station), guesses=guesses, settings=GatherSettings(cols=6, rows=4))
+    app = MgtuiApp(run, profiles_dir=tmp_path / "profiles")
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        await app.workers.wait_for_complete()
+        await pilot.press("g")
+        await pilot.pause()
+        await app.workers.wait_for_complete()
+        await pilot.pause()
+        assert "MG400 at 127.0.0.1" in app.gather.sub_title
+        assert len(app.gather.session.records("point")) == 24
+    assert any(c == "RobotMode()" for c in fake.commands[-3:])          # closing checked the robot is still

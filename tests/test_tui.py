@@ -3,6 +3,7 @@
 from textual.widgets import DataTable, RichLog
 
 from mgtui.devices.sim import SimFaults
+from mgtui.procedures.sim_workflow import SimRun
 from mgtui.tui.app import MgtuiApp
 from mgtui.tui.dialogs import ErrorDialog
 
@@ -14,8 +15,7 @@ async def settle(app, pilot):
 
 
 def small_app(tmp_path, **kw):
-    app = MgtuiApp(tmp_path / "s", seconds_per_move=0.0, profiles_dir=tmp_path / "profiles", **kw)
-    return app
+    return MgtuiApp(SimRun(tmp_path / "s", **kw), profiles_dir=tmp_path / "profiles")
 
 
 async def test_gather_then_fit_and_export(tmp_path):
@@ -62,7 +62,7 @@ async def test_a_robot_fault_opens_a_dialog_and_resuming_keeps_the_points(tmp_pa
 
 
 async def test_escape_cancels_a_running_gathering(tmp_path):
-    app = MgtuiApp(tmp_path / "s", seconds_per_move=0.002, profiles_dir=tmp_path / "profiles")
+    app = small_app(tmp_path, seconds_per_move=0.002)
     async with app.run_test(size=(80, 24)) as pilot:
         await settle(app, pilot)
         await pilot.press("g")

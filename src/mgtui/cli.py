@@ -58,12 +58,19 @@ def build_parser() -> argparse.ArgumentParser:
 
     ap = argparse.ArgumentParser(prog="mgtui", description="Measure and compensate the absolute positioning "
                                  "error of a Dobot MG400 with a flange camera and a circle-grid board.")
-    ap.add_argument("--sim", action="store_true", help="open the terminal app on the built-in simulator")
+    face = ap.add_mutually_exclusive_group()
+    face.add_argument("--sim", action="store_true", help="open the terminal app on the built-in simulator")
+    face.add_argument("--host", help="open the terminal app on the MG400 at this address (see --config)")
     ap.add_argument("--seed", type=int, default=0, help="simulated robot (with --sim; default 0)")
-    ap.add_argument("--session", type=Path, help="session directory to open or resume (with --sim)")
+    ap.add_argument("--session", type=Path, help="session directory to open or resume")
     ap.add_argument("--camera", type=int, default=0, metavar="BINNING",
                     help="with --sim: measure from rendered camera images at this binning (e.g. 2); "
                          "default 0, a direct probe")
+    ap.add_argument("--config", type=Path, help="with --host: station file (default ./mgtui.toml if present)")
+    ap.add_argument("--origin", type=_point, metavar="X,Y,Z",
+                    help="with --host, a new session: rough TCP position over dot (0, 0), mm")
+    ap.add_argument("--x-point", type=_point, metavar="X,Y,Z",
+                    help="with --host, a new session: rough TCP position over the last dot of row 0")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
 
     g = sub.add_parser("gather", help="teach the board frame and gather the grid (or resume a session)",
@@ -232,15 +239,32 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _tui(args) -> int:
-    if not args.sim:
-        print("mgtui: error: no robot given — use `mgtui --sim` for the built-in simulator "
-              "(real MG400 support arrives with the hardware release)", file=sys.stderr)
+    if not (args.sim or args.host):
+        print("mgtui: error: no robot given — `mgtui --sim` for the built-in simulator, "
+              "`mgtui --host ADDRESS` for an MG400", file=sys.stderr)
         return EXIT_FAILURE
     from mgtui.tui.app import MgtuiApp
 
-    session = args.session or Path("sessions") / datetime.now().strftime("sim-%Y%m%d-%H%M%S")
-    MgtuiApp(session_dir=session, seed=args.seed, camera_binning=args.camera).run(mouse=False)
+    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+    if args.host:
+        from mgtui.connect import Mg400Run
+        from mgtui.core.kinematics import Pose
+        from mgtui.station import load_station
+
+        session = args.session or Path("sessions") / f"cell-{stamp}"
+        guesses = (Pose(*args.origin, 0.0), Pose(*args.x_point, 0.0)) if args.origin and args.x_point else None
+        run = Mg400Run(session, load_station(args.config), args.host, guesses=guesses)
+    else:
+        from mgtui.procedures.sim_workflow import SimRun
+
+        session = args.session or Path("sessions") / f"sim-{stamp}"
+        run = SimRun(session, args.seed, args.camera, seconds_per_move=SIM_SECONDS_PER_MOVE)
+    MgtuiApp(run).run(mouse=False)
     return 0
+
+
+SIM_SECONDS_PER_MOVE = 0.01
+"""The terminal app paces the simulated arm so a gathering can be watched (and cancelled)."""
 
 
 def _open_sim_session(args, settings=None):

@@ -60,3 +60,50 @@ def open_dial(station: Station, port: str | None = None, fmt: str | None = None)
     d = station.dial
     return SerialDial(port or d.port, fmt or d.format, d.range_mm, d.resolution_mm, d.timeout_s,
                       baud=d.baud or None)
+
+
+class Mg400Run:
+    """An MG400 on the network as a `CellRun` for the terminal app; `guesses`: the jogged
+    poses over the two frame dots, needed for a new session."""
+
+    def __init__(self, session_dir, station: Station, host: str | None = None, ports: dict | None = None,
+                 guesses=None, settings=None) -> None:
+        from pathlib import Path
+
+        from mgtui.procedures.settings import GatherSettings
+
+        self.session_dir = Path(session_dir)
+        self.station = station
+        self.robot = open_robot(station, host, ports)
+        self.guesses = guesses
+        b = station.board
+        self.settings = settings or GatherSettings(cols=b.cols, rows=b.rows, pitch_mm=b.pitch_mm)
+        self.label = f"{self.robot.name}, {station.camera.backend} camera"
+        self.session = None
+        self._probe = None
+
+    def open(self):
+        from mgtui.procedures.cell_workflow import open_cell_session
+
+        record = {"kind": "mg400", "host": self.robot.host, "name": self.robot.name}
+        self.session = open_cell_session(self.session_dir, record, self.settings.to_manifest(), "tui")
+        self.robot.connect()
+        self.robot.enable()
+        self._probe = open_probe(self.station, self.settings.pitch_mm, self.station.board.dot_diameter_mm / 2)
+        return self.session
+
+    def gather(self, cancel, progress):
+        from mgtui.procedures.cell_workflow import gather_session, mapped_probe
+
+        return gather_session(self.robot, lambda pose: mapped_probe(self._probe, self.robot, self.session, pose),
+                              self.session, self.guesses, cancel, progress)
+
+    def repeatability(self, cancel, progress) -> int:
+        from mgtui.procedures.repeatability import repeatability_pass
+
+        return repeatability_pass(self.robot, self._probe, self.session, cancel=cancel, progress=progress)
+
+    def close(self) -> None:
+        self.robot.close()
+        if self.session is not None:
+            self.session.close()

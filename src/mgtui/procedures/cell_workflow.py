@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import threading
 from pathlib import Path
-from typing import Callable
+from typing import Callable, Protocol
 
 from mgtui.core.kinematics import Pose
 from mgtui.devices.protocols import DotProbe, Robot
@@ -74,3 +74,22 @@ def gather_session(robot: Robot, probe_at: Callable[[Pose], DotProbe], session: 
     else:
         probe = probe_at(Pose(*rec["origin_mm"], rec["r_deg"]))
     return gather_grid(robot, probe, session, cancel, progress)
+
+
+class CellRun(Protocol):
+    """A session on a connected cell, as the terminal app drives it (the simulator's or an MG400's)."""
+
+    label: str
+    """What the app shows as the cell, e.g. "simulated MG400 (seed 0), direct probe"."""
+    session: Session | None
+
+    def open(self) -> Session:
+        """Open (or create) the session and the links; journaled as a start."""
+
+    def gather(self, cancel: threading.Event, progress: ProgressFn) -> GatherSummary: ...
+
+    def repeatability(self, cancel: threading.Event, progress: ProgressFn) -> int:
+        """Return to every gathered point; how many were measured."""
+
+    def close(self) -> None:
+        """Leave the robot stopped, release the links, close the session."""

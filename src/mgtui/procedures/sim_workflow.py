@@ -21,6 +21,7 @@ from mgtui.procedures.common import ProgressFn, no_progress
 from mgtui.procedures.comparator import ComparatorSettings
 from mgtui.procedures.frame import frame_record
 from mgtui.procedures.gather import PHASE, GatherSummary
+from mgtui.procedures.repeatability import repeatability_pass
 from mgtui.procedures.settings import GatherSettings
 from mgtui.storage.session import MANIFEST, Session
 
@@ -82,6 +83,37 @@ def sim_gather(cell: SimCell, session: Session, cancel: threading.Event | None =
     guesses = frame_guesses(cell, s, train_dots(s)) if frame_record(session, PHASE) is None else None
     return gather_session(cell.robot, lambda pose: sim_probe(cell, session, s, pose), session, guesses,
                           cancel, progress)
+
+
+class SimRun:
+    """The simulator as a `CellRun` for the terminal app."""
+
+    def __init__(self, session_dir: Path, seed: int = 0, camera_binning: int = 0, faults: SimFaults | None = None,
+                 seconds_per_move: float = 0.0) -> None:
+        self.session_dir, self.seed, self.camera_binning = Path(session_dir), seed, camera_binning
+        self.faults, self.seconds_per_move = faults, seconds_per_move
+        probe = f"camera {camera_binning}×{camera_binning} binning" if camera_binning else "direct probe"
+        self.label = f"simulated MG400 (seed {seed}), {probe}"
+        self.session: Session | None = None
+        self.cell: SimCell | None = None
+
+    def open(self) -> Session:
+        self.session, self.cell = open_sim_session(self.session_dir, self.seed,
+                                                   GatherSettings(camera_binning=self.camera_binning), "tui",
+                                                   self.faults, self.seconds_per_move)
+        return self.session
+
+    def gather(self, cancel: threading.Event, progress: ProgressFn) -> GatherSummary:
+        return sim_gather(self.cell, self.session, cancel, progress)
+
+    def repeatability(self, cancel: threading.Event, progress: ProgressFn) -> int:
+        settings = GatherSettings.from_manifest(self.session.manifest)
+        probe = sim_probe(self.cell, self.session, settings, self.cell.robot.pose())
+        return repeatability_pass(self.cell.robot, probe, self.session, cancel=cancel, progress=progress)
+
+    def close(self) -> None:
+        if self.session is not None:
+            self.session.close()
 
 
 def open_sim_comparator(path: Path, seed: int | None, plate: PlateSpec, settings: ComparatorSettings,

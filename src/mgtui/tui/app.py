@@ -1,4 +1,4 @@
-"""`mgtui --sim`: the terminal app. 80×24 friendly, keyboard only, ctrl+q quits.
+"""`mgtui --sim` / `mgtui --host H`: the terminal app. 80×24 friendly, keyboard only, ctrl+q quits.
 
 The app holds no state of its own: each screen owns its workers and its session. Later
 screens (camera set-up, TCP, comparator) join the gathering screen here.
@@ -11,7 +11,7 @@ from pathlib import Path
 from textual.app import App
 from textual.binding import Binding
 
-from mgtui.devices.sim import SimFaults
+from mgtui.procedures.cell_workflow import CellRun
 from mgtui.tui.gather_screen import GatherScreen
 
 
@@ -19,11 +19,9 @@ class MgtuiApp(App):
     TITLE = "mgtui"
     BINDINGS = [Binding("ctrl+q", "quit", "Quit", priority=True)]
 
-    def __init__(self, session_dir: Path, seed: int = 0, seconds_per_move: float = 0.01,
-                 profiles_dir: Path = Path("profiles"), faults: SimFaults | None = None,
-                 camera_binning: int = 0) -> None:
+    def __init__(self, run: CellRun, profiles_dir: Path = Path("profiles")) -> None:
         super().__init__()
-        self.gather = GatherScreen(session_dir, seed, seconds_per_move, profiles_dir, faults, camera_binning)
+        self.gather = GatherScreen(run, profiles_dir)
 
     def on_mount(self) -> None:
         self.push_screen(self.gather)

@@ -17,13 +17,10 @@ from textual.screen import Screen
 from textual.widgets import DataTable, Footer, Header, Label, ProgressBar, RichLog, Static
 from textual.worker import Worker, WorkerState
 
-from mgtui.devices.sim import SimFaults
 from mgtui.errors import Cancelled, MgtuiError
 from mgtui.procedures.common import Progress
 from mgtui.procedures.export import export_profile
-from mgtui.procedures.repeatability import repeatability_pass
-from mgtui.procedures.settings import GatherSettings
-from mgtui.procedures.sim_workflow import open_sim_session, sim_gather, sim_probe
+from mgtui.procedures.cell_workflow import CellRun
 from mgtui.report import format_eta, gathering_summary, position_errors, profile_summary, repeatability
 from mgtui.tui.dialogs import ErrorDialog
 from mgtui.tui.messages import LogLine, SessionReady, Tables, WorkFailed, WorkFinished, WorkProgress
@@ -46,18 +43,11 @@ class GatherScreen(Screen):
         Binding("escape", "cancel", "Cancel"),
     ]
 
-    def __init__(self, session_dir: Path, seed: int = 0, seconds_per_move: float = 0.01,
-                 profiles_dir: Path = Path("profiles"), faults: SimFaults | None = None,
-                 camera_binning: int = 0) -> None:
+    def __init__(self, run: CellRun, profiles_dir: Path = Path("profiles")) -> None:
         super().__init__()
-        self.camera_binning = camera_binning
-        self.session_dir = Path(session_dir)
-        self.seed = seed
-        self.seconds_per_move = seconds_per_move
+        self.run = run
         self.profiles_dir = Path(profiles_dir)
-        self.faults = faults
         self.session = None
-        self.cell = None
         self.busy = False
         self._cancel = threading.Event()
         self.exported: Path | None = None
@@ -73,8 +63,7 @@ class GatherScreen(Screen):
         yield Footer()
 
     def on_mount(self) -> None:
-        probe = f"camera {self.camera_binning}×{self.camera_binning} binning" if self.camera_binning else "direct probe"
-        self.sub_title = f"simulated MG400 (seed {self.seed}), {probe} — {self.session_dir}"
+        self.sub_title = f"{self.run.label} — {self.run.session_dir}"
         table = self.query_one("#results", DataTable)
         table.add_columns("Error (mm)", "Total", "X", "Y", "Z")
         self._start(self._open_session)
@@ -123,19 +112,15 @@ class GatherScreen(Screen):
         self.post_message(LogLine(p.message))
 
     def _open_session(self) -> None:
-        self.session, self.cell = open_sim_session(self.session_dir, self.seed,
-                                                   GatherSettings(camera_binning=self.camera_binning), "tui",
-                                                   self.faults, self.seconds_per_move)
+        self.session = self.run.open()
 
     def _gather(self) -> None:
-        summary = sim_gather(self.cell, self.session, self._cancel, self._progress)
+        summary = self.run.gather(self._cancel, self._progress)
         self.post_message(LogLine(f"gathered {summary.points} points ({summary.gathered_now} this run, "
                                   f"{summary.moves_mean:.2f} landings per point)"))
 
     def _repeatability(self) -> None:
-        settings = GatherSettings.from_manifest(self.session.manifest)
-        probe = sim_probe(self.cell, self.session, settings, self.cell.robot.pose())
-        n = repeatability_pass(self.cell.robot, probe, self.session, cancel=self._cancel, progress=self._progress)
+        n = self.run.repeatability(self._cancel, self._progress)
         self.post_message(LogLine(f"repeatability pass: {n} points"))
 
     def _fit(self) -> None:
@@ -202,5 +187,4 @@ class GatherScreen(Screen):
 
     def on_unmount(self) -> None:
         self._cancel.set()
-        if self.session is not None:
-            self.session.close()
+        self.run.close()

@@ -224,11 +224,15 @@ class MG400:
             raise DeviceError(f"{self.name}: MovL refused ({r.error_id}: {error_meaning(r.error_id)})",
                               "enable the robot (and check it is in TCP/IP mode), then resume")
         try:
-            self.motion.call(command("Sync"), self.move_timeout_s)
+            done = self.motion.call(command("Sync"), self.move_timeout_s)
         except LinkLost:
             self._stop_quietly()
             raise
         self._raise_if_alarm()
+        if done.error_id != 0:
+            self._stop_quietly()
+            raise DeviceError(f"{self.name}: Sync() failed ({done.error_id}: {error_meaning(done.error_id)}), "
+                              "the move may not have finished", "check the robot, then resume the session")
 
     def jog(self, axis: str, step: float) -> None:
         """One gated step along x, y, z (mm) or r (deg) of the base frame."""

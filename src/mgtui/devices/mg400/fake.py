@@ -212,22 +212,21 @@ class FakeMG400:
         try:
             args = _split_args(raw)
             with self.lock:
-                err, values = handler(*args) if name.lower() != "sync" else (0, "")
-            if name.lower() == "sync":
-                self._wait_idle()
+                err, values = handler(*args)
         except TypeError:
             return f"-20000,{{}},{text};"
         except ValueError:
             return f"-30001,{{}},{text};"
         return f"{err},{{{values}}},{text};"
 
-    def _wait_idle(self) -> None:
-        with self._queue_ready:
-            while not self._stop.is_set():
-                st = self._state
-                if st.halted or (not st.queue and not st.busy):
-                    return
-                self._queue_ready.wait(0.05)
+    def _cmd_sync(self):
+        """Answers once the queue is done (or halted by an alarm or a pause)."""
+        while not self._stop.is_set():
+            st = self._state
+            if st.halted or (not st.queue and not st.busy):
+                return 0, ""
+            self._queue_ready.wait(0.05)
+        return -1, ""
 
     def _run_queue(self) -> None:
         while not self._stop.is_set():

@@ -131,3 +131,31 @@ async def test_the_terminal_app_gathers_over_tcp(tmp_path, fake_cell):
         assert "MG400 at 127.0.0.1" in app.gather.sub_title
         assert len(app.gather.session.records("point")) == 24
     assert any(c == "RobotMode()" for c in fake.commands[-3:])          # closing checked the robot is still
+
+
+async def test_after_a_dropped_link_the_app_reconnects_when_asked_to_go_on(tmp_path, fake_cell):
+    from mgtui.connect import Mg400Run
+    from mgtui.station import load_station
+    from mgtui.tui.app import MgtuiApp
+    from mgtui.tui.dialogs import ErrorDialog
+
+    fake, station, guesses = fake_cell
+    fake.faults.drop_dashboard_after = 450                             # after the frame, mid-grid
+    run = Mg400Run(tmp_path / "s", load_station(station), guesses=guesses, settings=GatherSettings(cols=6, rows=4))
+    app = MgtuiApp(run, profiles_dir=tmp_path / "profiles")
+    async with app.run_test(size=(80, 24)) as pilot:
+        for key in ("", "g"):
+            if key:
+                await pilot.press(key)
+            await pilot.pause()
+            await app.workers.wait_for_complete()
+            await pilot.pause()
+        assert isinstance(app.screen, ErrorDialog) and "dashboard" in str(app.screen.query_one("#text").render())
+        kept = len(app.gather.session.records("point"))
+        await pilot.press("enter")
+        await pilot.press("g")
+        await pilot.pause()
+        await app.workers.wait_for_complete()
+        await pilot.pause()
+        assert not isinstance(app.screen, ErrorDialog)
+        assert 0 < kept < 24 and len(app.gather.session.records("point")) == 24

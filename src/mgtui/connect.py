@@ -92,15 +92,23 @@ class Mg400Run:
         self._probe = open_probe(self.station, self.settings.pitch_mm, self.station.board.dot_diameter_mm / 2)
         return self.session
 
+    def _resume_links(self) -> None:
+        """Starting a job again after a dropped link is the technician's request to reconnect."""
+        if not self.robot.connected:
+            self.robot.reconnect()
+            self.robot.enable()
+
     def gather(self, cancel, progress):
         from mgtui.procedures.cell_workflow import gather_session, mapped_probe
 
+        self._resume_links()
         return gather_session(self.robot, lambda pose: mapped_probe(self._probe, self.robot, self.session, pose),
                               self.session, self.guesses, cancel, progress)
 
     def repeatability(self, cancel, progress) -> int:
         from mgtui.procedures.repeatability import repeatability_pass
 
+        self._resume_links()
         return repeatability_pass(self.robot, self._probe, self.session, cancel=cancel, progress=progress)
 
     def close(self) -> None:

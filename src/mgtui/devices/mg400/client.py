@@ -54,6 +54,10 @@ class _Channel:
         self._sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self._framer = ReplyFramer()
 
+    @property
+    def is_open(self) -> bool:
+        return self._sock is not None
+
     def close(self) -> None:
         if self._sock is not None:
             try:
@@ -139,7 +143,7 @@ class MG400:
     def close(self) -> None:
         """Stop the robot if it is moving, then release every link."""
         try:
-            if self.dashboard._sock is not None and self.mode() in (codes.MODE_RUNNING, 11):
+            if self.dashboard.is_open and self.mode() in (codes.MODE_RUNNING, 11):
                 self.dashboard.call(command("ResetRobot"))
         except (LinkLost, DeviceError):
             pass
@@ -184,6 +188,12 @@ class MG400:
     @property
     def tool(self) -> Tool:
         return self._tool
+
+    @property
+    def connected(self) -> bool:
+        """All three links up (the feedback one still talking)."""
+        fresh = self._feedback is not None and time.monotonic() - self._feedback_at <= FEEDBACK_STALE_S
+        return self.dashboard.is_open and self.motion.is_open and fresh
 
     # --- commands -------------------------------------------------------------------------
     def enable(self) -> None:
@@ -259,7 +269,7 @@ class MG400:
 
     def _stop_quietly(self) -> None:
         try:
-            if self.dashboard._sock is not None:
+            if self.dashboard.is_open:
                 self.dashboard.call(command("ResetRobot"))
         except (LinkLost, DeviceError):
             pass

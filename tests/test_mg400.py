@@ -60,8 +60,9 @@ def test_feedback_packets_round_trip_and_resync_after_garbage():
         fb.decode(b"\x00" * 1440)
 
 
-@pytest.mark.parametrize("fake", [{"fake": {"split_replies": True}}], indirect=True)
-def test_connect_enable_tool_and_move_with_replies_in_pieces(fake):
+@pytest.mark.parametrize("fake", [{"fake": {"split_replies": True}}, {"fake": {"six_value_poses": True}}],
+                         indirect=True, ids=["replies in pieces", "old firmware's six values"])
+def test_connect_enable_tool_and_move(fake):
     with client(fake) as r:
         assert r.mode() == 4 and r.alarms() == []
         r.enable()
@@ -132,6 +133,15 @@ def test_a_dropped_dashboard_link_is_a_link_lost_naming_the_port(fake):
         assert r.mode() == 5
 
 
+@pytest.mark.parametrize("fake", [{"fake": {"stall_mm": 0.5}}], indirect=True)
+def test_a_move_that_ends_short_of_its_target_is_an_error_and_the_robot_is_stopped(fake):
+    with client(fake) as r:
+        r.enable()
+        with pytest.raises(DeviceError, match="ended 0.500 mm from its target"):
+            r.move_to(Pose(330.0, 0.0, -20.0, 0.0))
+        assert "ResetRobot()" in fake.commands
+
+
 def test_nothing_answers_is_a_clear_connect_error():
     with pytest.raises(LinkLost, match="cannot connect to the dashboard port 127.0.0.1:9"):
         MG400("127.0.0.1", Ports(9, 9, 9), timeout_s=0.5).connect()
@@ -139,6 +149,8 @@ def test_nothing_answers_is_a_clear_connect_error():
 
 def test_a_refused_command_names_the_controllers_error(fake):
     with client(fake) as r:
+        with pytest.raises(DeviceError, match=r"User\(3\) failed \(-1.*calibrate it"):
+            r.set_user(3)
         with pytest.raises(DeviceError, match=r"MovL refused \(-1"):
             r.move_to(Pose(330.0, 0.0, -20.0, 0.0))                 # not enabled yet
         assert parse_reply(fake._answer("Mov(1,2)")).error_id == -10000
@@ -172,6 +184,7 @@ def test_no_motion_outside_the_envelope_reaches_a_socket(x, y, z, r, correction,
     robot.dashboard = robot.motion = RecordingChannel(sent)
     robot._tool = tool
     robot._feedback, robot._feedback_at = fb.Feedback(5, 0, (0,) * 4, (330, 0, -20, 0), False, True), math.inf
+    robot._await_arrival = lambda target: None          # no feedback port here: only the gate is on trial
     target = Pose(x, y, z, r)
     desired = None if correction is None else Pose(x - correction[0], y - correction[1], z - correction[2], r)
     try:

@@ -11,6 +11,7 @@ controller in `fake.py`; not yet run against a real arm.
 
 from __future__ import annotations
 
+import math
 import socket
 import threading
 import time
@@ -26,6 +27,9 @@ from mgtui.errors import DeviceError, LinkLost, RobotAlarm
 RECONNECT_TODO = "check the cable and the controller's power, then reconnect (resuming the session reconnects)"
 FEEDBACK_STALE_S = 1.0
 """Feedback older than this means the feedback link is gone (the controller pushes every 8 ms)."""
+ARRIVAL_TOL_MM = 0.1
+ARRIVAL_WAIT_S = 2.0
+"""After Sync(), the feedback pose must come within ARRIVAL_TOL_MM of the target within this."""
 
 
 @dataclass(frozen=True)
@@ -117,6 +121,7 @@ class MG400:
         self._tool = Tool()
         self._feedback: Feedback | None = None
         self._feedback_at = 0.0
+        self._feedback_count = 0
         self._feedback_error = ""
         self._feedback_sock: socket.socket | None = None
         self._feedback_stop = threading.Event()
@@ -130,7 +135,7 @@ class MG400:
         self.motion.connect()
         self._start_feedback()
         self.set_speed(self.envelope.default_speed_percent)
-        self._ok(self.dashboard.call(command("User", 0)), "User(0)")
+        self.set_user(0)
         return self
 
     def reconnect(self) -> None:
@@ -210,6 +215,12 @@ class MG400:
         self.envelope.check_speed(percent, self.name)
         self._ok(self.dashboard.call(command("SpeedFactor", int(percent))), "SpeedFactor")
 
+    def set_user(self, index: int) -> None:
+        """Select a user frame calibrated in DobotStudio Pro (0: the base frame, mgtui's default;
+        every pose mgtui sends and reads is then in that frame)."""
+        self._ok(self.dashboard.call(command("User", int(index))), f"User({index})",
+                 "the user frame does not exist on the controller: calibrate it in DobotStudio Pro")
+
     def set_tool(self, tool: Tool) -> None:
         """Store `tool` as the controller's tool `tool_index` and select it."""
         xyzr = (float(tool.x_mm), float(tool.y_mm), float(tool.z_mm), 0.0)
@@ -243,6 +254,24 @@ class MG400:
             self._stop_quietly()
             raise DeviceError(f"{self.name}: Sync() failed ({done.error_id}: {error_meaning(done.error_id)}), "
                               "the move may not have finished", "check the robot, then resume the session")
+        self._await_arrival(target)
+
+    def _await_arrival(self, target: Pose) -> None:
+        """The feedback port's pose, in a packet sent after Sync() answered, must be on the target."""
+        after = self._feedback_count
+        deadline = time.monotonic() + ARRIVAL_WAIT_S
+        while time.monotonic() < deadline:
+            if self._feedback_count > after:
+                off = math.dist(self._feedback.pose[:3], target[:3])
+                if off <= ARRIVAL_TOL_MM:
+                    return
+            time.sleep(0.002)
+        fb = self.feedback()
+        off = math.dist(fb.pose[:3], target[:3])
+        self._stop_quietly()
+        raise DeviceError(f"{self.name}: the move ended {off:.3f} mm from its target (feedback pose "
+                          f"{tuple(round(v, 3) for v in fb.pose[:3])})",
+                          "check for an obstacle or a stalled joint, then resume the session")
 
     def jog(self, axis: str, step: float) -> None:
         """One gated step along x, y, z (mm) or r (deg) of the base frame."""
@@ -309,6 +338,7 @@ class MG400:
                 try:
                     self._feedback = decode(buf[:PACKET_BYTES])
                     self._feedback_at = time.monotonic()
+                    self._feedback_count += 1
                     buf = buf[PACKET_BYTES:]
                 except ValueError:
                     buf = buf[resync_offset(buf):]      # lost sync: skip to the next packet's start

@@ -39,6 +39,11 @@ class FakeFaults:
     """Send every reply in pieces of a few bytes (TCP may do this to any reply)."""
     drop_dashboard_after: int | None = None
     """Close the dashboard connection instead of answering this command number (1-based)."""
+    stall_mm: float = 0.0
+    """The feedback port reports the arm this far short in z of where it was sent (a joint
+    held back without an alarm)."""
+    six_value_poses: bool = False
+    """Answer GetPose/GetAngle with six values, as firmware before 1.6 does."""
     drop_feedback_after_s: float | None = None
     """Stop pushing feedback and close the port this long after a client connects."""
 
@@ -181,7 +186,8 @@ class FakeMG400:
 
     def _feedback(self) -> Feedback:
         st = self._state
-        return Feedback(self._mode(), int(time.time() * 1000), self.robot.joints(), tuple(self.robot.pose()),
+        x, y, z, r = self.robot.pose()
+        return Feedback(self._mode(), int(time.time() * 1000), self.robot.joints(), (x, y, z - self.faults.stall_mm, r),
                         bool(st.alarm_ids),
                         st.mode != codes.MODE_DISABLED)
 
@@ -328,10 +334,14 @@ class FakeMG400:
         return 0, str(self._mode())
 
     def _cmd_getpose(self, *frames):
-        return 0, ",".join(f"{v:.6f}" for v in self.robot.pose())
+        return 0, self._values(self.robot.pose())
 
     def _cmd_getangle(self):
-        return 0, ",".join(f"{v:.6f}" for v in self.robot.joints())
+        return 0, self._values(self.robot.joints())
+
+    def _values(self, four) -> str:
+        values = [*four, 0.0, 0.0] if self.faults.six_value_poses else list(four)
+        return ",".join(f"{v:.6f}" for v in values)
 
     def _cmd_geterrorid(self):
         ids = ",".join(str(a) for a in self._state.alarm_ids)

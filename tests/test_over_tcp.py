@@ -5,7 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from mgtui.cli import fake_station_toml, main
+from mgtui.cli import main
+from mgtui.cli_cell import fake_station_toml
 from mgtui.devices.mg400.fake import FakeFaults, FakeMG400
 from mgtui.devices.sim import SimCell, SimFaults
 from mgtui.devices.sim.dvs_server import FakeDvs

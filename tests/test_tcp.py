@@ -125,7 +125,8 @@ def test_the_chosen_turns_land_the_camera_no_further_from_a_dot_than_thirty_degr
 def test_camera_commands_journal_the_tilt_and_set_the_measured_tool(tmp_path, capsys):
     import json
 
-    from mgtui.cli import EXIT_ADJUST, main
+    from mgtui.cli import main
+    from mgtui.cli_cell import EXIT_ADJUST
 
     s = tmp_path / "cam"
     assert main(["camera", "orient", "--sim", "--session", str(s), "--binning", "1", "--tilt", "0.4,0"]) == EXIT_ADJUST

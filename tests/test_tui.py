@@ -15,7 +15,7 @@ async def settle(app, pilot):
 
 
 def small_app(tmp_path, **kw):
-    return MgtuiApp(SimRun(tmp_path / "s", **kw), profiles_dir=tmp_path / "profiles")
+    return MgtuiApp(SimRun(tmp_path / "s", 0, **kw), profiles_dir=tmp_path / "profiles")
 
 
 async def test_gather_then_fit_and_export(tmp_path):

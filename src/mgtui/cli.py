@@ -253,10 +253,12 @@ def _tui(args) -> int:
         guesses = (Pose(*args.origin, 0.0), Pose(*args.x_point, 0.0)) if args.origin and args.x_point else None
         run = Mg400Run(session, load_station(args.config), args.host, guesses=guesses)
     else:
+        from mgtui.procedures.settings import GatherSettings
         from mgtui.procedures.sim_workflow import SimRun
 
         session = args.session or Path("sessions") / f"sim-{stamp}"
-        run = SimRun(session, args.seed, args.camera, seconds_per_move=SIM_SECONDS_PER_MOVE)
+        run = SimRun(session, args.seed, GatherSettings(camera_binning=args.camera),
+                     seconds_per_move=SIM_SECONDS_PER_MOVE)
     MgtuiApp(run).run(mouse=False)
     return 0
 

@@ -10,19 +10,23 @@ EXIT_ADJUST = 2
 """`camera orient`: the mount is over the tilt threshold; adjust it and run again."""
 
 
-def _open_sim_session(args, settings=None):
+def _faults(args):
     from mgtui.devices.sim import SimFaults
+
+    kind, n = getattr(args, "fault", None) or (None, None)
+    return SimFaults(alarm_after_moves=n if kind == "alarm" else None,
+                     link_drop_after_moves=n if kind == "link" else None)
+
+
+def _open_sim_session(args, settings=None):
     from mgtui.procedures.sim_workflow import open_sim_session
 
-    faults = SimFaults()
-    if getattr(args, "fault", None):
-        kind, n = args.fault
-        faults = SimFaults(alarm_after_moves=n) if kind == "alarm" else SimFaults(link_drop_after_moves=n)
-    return open_sim_session(args.session, getattr(args, "seed", None), settings, args.command, faults,
+    return open_sim_session(args.session, getattr(args, "seed", None), settings, args.command, _faults(args),
                             getattr(args, "seconds_per_move", 0.0))
 
 
 def cmd_gather(args) -> int:
+    from mgtui.cli_progress import StderrProgress
     from mgtui.procedures.settings import GatherSettings
     from mgtui.station import load_station
 
@@ -32,62 +36,38 @@ def cmd_gather(args) -> int:
                               pitch_mm=args.pitch or (board.pitch_mm if board else 15.0),
                               threshold_mm=args.threshold, max_moves=args.max_moves, planes_dz_mm=args.planes,
                               camera_binning=args.camera)
-    return _gather_on_mg400(args, settings) if args.host else _gather_on_sim(args, settings)
-
-
-def _gather_on_sim(args, settings) -> int:
-    from mgtui.cli_progress import StderrProgress
-    from mgtui.procedures.sim_workflow import sim_gather, sim_probe
-
-    session, cell = _open_sim_session(args, settings)
+    run = _mg400_run(args, settings) if args.host else _sim_run(args, settings)
     cancel = threading.Event()
-    with session:
-        summary = sim_gather(cell, session, cancel, StderrProgress("gathering"))
-        _print_gathered(session, summary)
+    session = run.open()
+    try:
+        summary = run.gather(cancel, StderrProgress("gathering"))
+        print(f"gathered {summary.points} points into {session.path} ({summary.gathered_now} this run, "
+              f"{summary.moves_mean:.2f} landings per point, {summary.not_converged} not converged)")
         if args.repeatability:
-            _repeatability(cell.robot, sim_probe(cell, session, settings, cell.robot.pose()), session, cancel)
+            n = run.repeatability(cancel, StderrProgress("repeatability"))
+            print(f"repeatability pass: {n} points")
+    finally:
+        run.close()
     return 0
 
 
-def _gather_on_mg400(args, settings) -> int:
-    from mgtui.cli_progress import StderrProgress
-    from mgtui.connect import open_probe, open_robot
+def _sim_run(args, settings):
+    from mgtui.procedures.sim_workflow import SimRun
+
+    return SimRun(args.session, args.seed, settings, _faults(args), args.seconds_per_move, args.command)
+
+
+def _mg400_run(args, settings):
+    from mgtui.connect import Mg400Run
     from mgtui.core.kinematics import Pose
-    from mgtui.procedures.cell_workflow import gather_session, mapped_probe, open_cell_session
     from mgtui.station import load_station
 
-    station = load_station(args.config)
-    robot = open_robot(station, args.host, _ports(args))
     guesses = None
     if args.origin or args.x_point:
         if not (args.origin and args.x_point):
             raise MgtuiError("give both --origin and --x-point", "jog over both frame dots and note their poses")
         guesses = (Pose(*args.origin, settings.r_deg), Pose(*args.x_point, settings.r_deg))
-    record = {"kind": "mg400", "host": robot.host, "name": robot.name}
-    session = open_cell_session(args.session, record, settings.to_manifest(), "gather")
-    cancel = threading.Event()
-    with session, robot.connect():
-        robot.enable()
-        probe = open_probe(station, settings.pitch_mm, station.board.dot_diameter_mm / 2)
-        summary = gather_session(robot, lambda pose: mapped_probe(probe, robot, session, pose), session, guesses,
-                                 cancel, StderrProgress("gathering"))
-        _print_gathered(session, summary)
-        if args.repeatability:
-            _repeatability(robot, probe, session, cancel)
-    return 0
-
-
-def _print_gathered(session, summary) -> None:
-    print(f"gathered {summary.points} points into {session.path} ({summary.gathered_now} this run, "
-          f"{summary.moves_mean:.2f} landings per point, {summary.not_converged} not converged)")
-
-
-def _repeatability(robot, probe, session, cancel) -> None:
-    from mgtui.cli_progress import StderrProgress
-    from mgtui.procedures.repeatability import repeatability_pass
-
-    n = repeatability_pass(robot, probe, session, cancel=cancel, progress=StderrProgress("repeatability"))
-    print(f"repeatability pass: {n} points")
+    return Mg400Run(args.session, load_station(args.config), args.host, _ports(args), guesses, settings, args.command)
 
 
 def _ports(args) -> dict:

@@ -20,7 +20,7 @@ def open_robot(station: Station, host: str | None = None, ports: dict | None = N
 def open_camera(station: Station):
     """The image camera of `[camera]` (opencv, folder or genicam)."""
     c = station.camera
-    model = CameraModel().binned(c.binning) if c.binning > 1 else CameraModel()
+    model = CameraModel().binned(c.binning)
     if c.backend == "opencv":
         from mgtui.devices.camera import OpenCVCamera
 
@@ -46,8 +46,7 @@ def open_probe(station: Station, pitch_mm: float, dot_radius_mm: float):
         from mgtui.devices.dvs import DvsLink
 
         link = DvsLink(c.host, c.port, c.trigger, c.delimiter, c.terminator, station.robot.timeout_s).connect()
-        return dvs_probe(link, c.fields, CameraModel().binned(c.binning) if c.binning > 1 else CameraModel(),
-                         pitch_mm, dot_radius_mm)
+        return dvs_probe(link, c.fields, CameraModel().binned(c.binning), pitch_mm, dot_radius_mm)
     if c.backend == "sim":
         raise DeviceError("[camera] backend is sim, but the robot is real",
                           "set [camera] backend in mgtui.toml to the camera on the flange (dvs, genicam, opencv)")
@@ -67,7 +66,7 @@ class Mg400Run:
     poses over the two frame dots, needed for a new session."""
 
     def __init__(self, session_dir, station: Station, host: str | None = None, ports: dict | None = None,
-                 guesses=None, settings=None) -> None:
+                 guesses=None, settings=None, command: str = "tui") -> None:
         from pathlib import Path
 
         from mgtui.procedures.settings import GatherSettings
@@ -79,6 +78,7 @@ class Mg400Run:
         b = station.board
         self.settings = settings or GatherSettings(cols=b.cols, rows=b.rows, pitch_mm=b.pitch_mm)
         self.label = f"{self.robot.name}, {station.camera.backend} camera"
+        self.command = command
         self.session = None
         self._probe = None
 
@@ -86,7 +86,7 @@ class Mg400Run:
         from mgtui.procedures.cell_workflow import open_cell_session
 
         record = {"kind": "mg400", "host": self.robot.host, "name": self.robot.name}
-        self.session = open_cell_session(self.session_dir, record, self.settings.to_manifest(), "tui")
+        self.session = open_cell_session(self.session_dir, record, self.settings.to_manifest(), self.command)
         self.robot.connect()
         self.robot.enable()
         self._probe = open_probe(self.station, self.settings.pitch_mm, self.station.board.dot_diameter_mm / 2)
@@ -113,5 +113,7 @@ class Mg400Run:
 
     def close(self) -> None:
         self.robot.close()
+        if self._probe is not None:
+            self._probe.close()
         if self.session is not None:
             self.session.close()

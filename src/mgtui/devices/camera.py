@@ -22,6 +22,8 @@ class Camera(Protocol):
     def grab(self) -> np.ndarray:
         """One grey frame (uint8 or uint16); raise DeviceError when there is none."""
 
+    def close(self) -> None: ...
+
 
 class SimCamera:
     """Renders what the simulated camera sees from the simulated arm's true pose."""
@@ -52,6 +54,9 @@ class SimCamera:
                 dots.append(Dot(c, rr, p_cam, float(board.radii_mm[c, rr])))
         img, _ = render(self.model, dots, n_cam, self.look, self._rng)
         return img
+
+    def close(self) -> None:
+        pass
 
 
 class OpenCVCamera:
@@ -100,3 +105,6 @@ class FolderCamera:
         if img is None:
             raise DeviceError(f"{self.name}: {path.name} cannot be read as an image", "remove or replace the file")
         return img
+
+    def close(self) -> None:
+        pass

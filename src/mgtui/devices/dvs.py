@@ -91,3 +91,6 @@ class DvsProbe:
     def measure(self) -> DotMeasurement:
         dx, dy, h = reply_numbers(self.link, self.link.ask(), 3)
         return DotMeasurement(dx, dy, h, "dvs")
+
+    def close(self) -> None:
+        self.link.close()

@@ -51,3 +51,6 @@ class DotProbe(Protocol):
 
     def measure(self) -> DotMeasurement:
         """Raise NoDotInView when no usable dot is in view."""
+
+    def close(self) -> None:
+        """Release the camera or the link to the vision software."""

@@ -103,6 +103,9 @@ class CameraProbe:
         self.mapping = AxisMapping(tuple(tuple(float(v) for v in r) for r in Q), pose.r_deg)
         return self.mapping
 
+    def close(self) -> None:
+        self.camera.close()
+
     def measure(self) -> DotMeasurement:
         if self.mapping is None:
             raise ProcedureError(f"{self.name}: the image axes are not mapped to the robot's yet",
@@ -119,9 +122,13 @@ class _DvsView:
     def __init__(self, link: DvsLink, model: CameraModel) -> None:
         self.name = link.name
         self.model = model
+        self.link = link
 
     def grab(self) -> np.ndarray:
         raise DeviceError(f"{self.name}: DVS reports circles, not images", "use the camera directly for image work")
+
+    def close(self) -> None:
+        self.link.close()
 
 
 class DvsPixelProbe(CameraProbe):

@@ -88,18 +88,20 @@ def sim_gather(cell: SimCell, session: Session, cancel: threading.Event | None =
 class SimRun:
     """The simulator as a `CellRun` for the terminal app."""
 
-    def __init__(self, session_dir: Path, seed: int = 0, camera_binning: int = 0, faults: SimFaults | None = None,
-                 seconds_per_move: float = 0.0) -> None:
-        self.session_dir, self.seed, self.camera_binning = Path(session_dir), seed, camera_binning
-        self.faults, self.seconds_per_move = faults, seconds_per_move
-        probe = f"camera {camera_binning}×{camera_binning} binning" if camera_binning else "direct probe"
-        self.label = f"simulated MG400 (seed {seed}), {probe}"
+    def __init__(self, session_dir: Path, seed: int | None = None, settings: GatherSettings | None = None,
+                 faults: SimFaults | None = None, seconds_per_move: float = 0.0, command: str = "tui") -> None:
+        """`seed` and `settings` make a new session (default robot 0, default settings); an
+        existing one keeps its own."""
+        self.session_dir, self.seed, self.settings = Path(session_dir), seed, settings or GatherSettings()
+        self.faults, self.seconds_per_move, self.command = faults, seconds_per_move, command
+        binning = self.settings.camera_binning
+        probe = f"camera {binning}×{binning} binning" if binning else "direct probe"
+        self.label = f"simulated MG400 (seed {0 if seed is None else seed}), {probe}"
         self.session: Session | None = None
         self.cell: SimCell | None = None
 
     def open(self) -> Session:
-        self.session, self.cell = open_sim_session(self.session_dir, self.seed,
-                                                   GatherSettings(camera_binning=self.camera_binning), "tui",
+        self.session, self.cell = open_sim_session(self.session_dir, self.seed, self.settings, self.command,
                                                    self.faults, self.seconds_per_move)
         return self.session
 

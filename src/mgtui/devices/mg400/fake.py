@@ -187,8 +187,8 @@ class FakeMG400:
     def _feedback(self) -> Feedback:
         st = self._state
         x, y, z, r = self.robot.pose()
-        return Feedback(self._mode(), int(time.time() * 1000), self.robot.joints(), (x, y, z - self.faults.stall_mm, r),
-                        bool(st.alarm_ids),
+        pose = (x, y, z - self.faults.stall_mm, r)
+        return Feedback(self._mode(), int(time.time() * 1000), self.robot.joints(), pose, bool(st.alarm_ids),
                         st.mode != codes.MODE_DISABLED)
 
     # --- controller ----------------------------------------------------------------------

@@ -102,3 +102,6 @@ class SimProbe:
             float(d[1] + self.sigma_xy_mm * n[1]),
             float(-d[2] + self.sigma_height_mm * n[2]),
         )
+
+    def close(self) -> None:
+        pass

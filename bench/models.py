@@ -183,16 +183,18 @@ def summarise(runs: list[dict]) -> dict:
         methods = {}
         for m in runs[0][name]["methods"]:
             if any(r[name]["methods"][m]["mean"] is None for r in runs):
-                methods[m] = {"refused": "the gathering tool's equivalent of this tool's points is off the map"}
+                methods[m] = {"refused": "the flange poses for this tool's points are off the mapped area"}
                 continue
             mean = float(np.mean([r[name]["methods"][m]["mean"] for r in runs]))
             methods[m] = {"corrected_mean": round(mean, 4), "over_repeatability": round(mean / rep, 3),
                           "worst_seed_ratio": round(max(r[name]["methods"][m]["mean"] / r[name]["repeatability_mean"]
                                                         for r in runs), 3),
                           "fit_s_max": round(max(r[name]["methods"][m]["fit_s"] for r in runs), 2)}
-        best = min((m for m in methods if "corrected_mean" in methods[m]), key=lambda m: methods[m]["corrected_mean"])
+        tested = [m for m in methods if "corrected_mean" in methods[m]]
+        best = min(tested, key=lambda m: methods[m]["corrected_mean"]) if tested else None
         doc[name] = {"repeatability_mean": round(rep, 4), "best": best,
-                     "best_over_repeatability": methods[best]["over_repeatability"], "methods": methods}
+                     "best_over_repeatability": methods[best]["over_repeatability"] if best else None,
+                     "methods": methods}
         if name == "subsample":
             doc[name]["training_points"] = runs[0][name]["methods"][best]["points"]
         if name in POINTERS:

@@ -32,9 +32,10 @@ from mgtui.runtime import load_profile
 DATASETS = {"1": (0.0,), "2": (-10.0, 0.0), "3": (-10.0, 0.0, 10.0)}
 PROFILES = {"bilinear": ("1", "bilinear"), "hybrid": ("1", "hybrid"), "network 1": ("1", "nn-joint"),
             "network 2": ("2", "nn-joint"), "network 3": ("3", "nn-joint"), "hybrid 3": ("3", "hybrid")}
-THESIS_TOTAL_MEAN = {"uncorrected": 2.443, "bilinear": 0.652, "network 1": 0.682, "network 2": 0.576,
+THESIS_TOTAL_MEAN = {"as drawn": 2.443, "bilinear": 0.652, "network 1": 0.682, "network 2": 0.576,
                      "network 3": 0.275}
-"""§5.12's table (errors against frame zero on the thesis's arm; ours are against the taught plate frame)."""
+"""§5.12's table (the thesis's arm, errors converted to frame zero: "no correction" compares with
+our "as drawn", the two teaching spots against the plate's drawing; the rest with the taught frame)."""
 
 
 def one_robot(seed: int, tmp: Path) -> dict:
@@ -73,7 +74,7 @@ def main() -> int:
         with tempfile.TemporaryDirectory() as tmp:
             runs[seed] = one_robot(seed, Path(tmp))
         print(f"robot {seed} done", file=sys.stderr)
-    methods = ["uncorrected", *PROFILES]
+    methods = ["as drawn", "uncorrected", *PROFILES]
     out = {"seeds": args.seeds, "spots": PlateSpec().cols * PlateSpec().rows,
            "repeatability_mean": round(float(np.mean([r["repeatability_mean"] for r in runs.values()])), 4),
            "methods": {}}

@@ -6,8 +6,8 @@ import pytest
 
 from mgtui.core.plate import PlateSpec, contact
 from mgtui.errors import Cancelled, ProcedureError
-from mgtui.procedures.comparator import (TEACH, UNCORRECTED, ComparatorSettings, comparator_tables, method_frame,
-                                         plan, run_comparator, spot_errors, teach_plate)
+from mgtui.procedures.comparator import (AS_DRAWN, TEACH, UNCORRECTED, ComparatorSettings, comparator_tables,
+                                         method_frame, plan, run_comparator, spot_errors, teach_plate)
 from mgtui.procedures.sim_workflow import open_sim_comparator
 
 PLATE = PlateSpec()
@@ -47,7 +47,8 @@ def test_corrected_readings_beat_the_taught_frame_alone_and_resume_after_a_stop(
         assert {r["method"] for r in readings} == {TEACH, UNCORRECTED, "bilinear"}
         assert len(session.records("dial_zero")) >= 3
         tables = comparator_tables(session)
-        assert set(tables) == {UNCORRECTED, "bilinear"} and tables["bilinear"].n == 8
+        assert set(tables) == {AS_DRAWN, UNCORRECTED, "bilinear"} and tables["bilinear"].n == 8
+        assert tables[AS_DRAWN].n == 2 and tables[AS_DRAWN].total.mean > tables[UNCORRECTED].total.mean
         assert tables["bilinear"].total.mean < 0.5 * tables[UNCORRECTED].total.mean
         e, left = spot_errors(session, "bilinear")
         assert e.shape == (8, 3) and left == {"skipped": 0, "no_contact": 0}
@@ -84,6 +85,6 @@ def test_a_profile_that_cannot_reach_the_plate_is_reported_not_tested(tmp_path, 
     session, cell, gauge = open_sim_comparator(tmp_path / "c", 0, far, SETTINGS, "comparator")
     with session:
         run_comparator(cell.robot, gauge, session, far, SETTINGS, {"bilinear": profile})
-        assert set(comparator_tables(session)) == {UNCORRECTED}
+        assert set(comparator_tables(session)) == {AS_DRAWN, UNCORRECTED}
         assert "bilinear: not tested — the profile cannot place the plate" in comparator_report(session)
         assert all("skipped" in r for r in session.records("reading") if r["method"] == "bilinear")

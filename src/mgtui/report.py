@@ -70,14 +70,14 @@ def test_tables(session: Session, phase: str) -> str:
 
 def comparator_report(session: Session) -> str:
     """The comparator test's tables side by side, one column per method (thesis §5.12 layout)."""
-    from mgtui.procedures.comparator import comparator_tables, spot_errors
+    from mgtui.procedures.comparator import AS_DRAWN, TEACH, comparator_tables, spot_errors
 
     tables = comparator_tables(session)
     if not tables:
         return f"comparator test {session.name}: no spot measured on all three axes yet"
     names = list(tables)
-    lines = [f"comparator test {session.name}: {session.manifest['robot']['name']} "
-             "(errors against the taught plate frame, mm)"]
+    lines = [f"comparator test {session.name}: {session.manifest['robot']['name']} (mm; \"{AS_DRAWN}\": the two "
+             "teaching spots against the plate's drawing position, the rest against the taught plate frame)"]
     for col, label in (("total", "Error tot"), ("x", "Error x"), ("y", "Error y"), ("z", "Error z")):
         lines += ["", f"{label + ' (mm)':<14}" + "".join(f"{n[:13]:>14}" for n in names)]
         for row, title in (("mean", "Average"), ("std", "Std"), ("max", "Max")):
@@ -87,7 +87,7 @@ def comparator_report(session: Session) -> str:
     for n, why in refused.items():
         lines.append(f"  {n}: not tested — {why}")
     for n in names:
-        left = spot_errors(session, n)[1]
+        left = spot_errors(session, TEACH if n == AS_DRAWN else n)[1]
         if left["skipped"] or left["no_contact"]:
             lines.append(f"  {n}: {left['skipped']} reading(s) skipped (off scale or outside the map), "
                          f"{left['no_contact']} without contact")

@@ -312,12 +312,16 @@ def spot_errors(session: Session, method: str) -> tuple[np.ndarray, dict]:
     return np.array(rows).reshape(-1, 3) @ R.T, left
 
 
+AS_DRAWN = "as drawn"
+"""The teaching readings' table: the arm against the plate's drawing position, no frame
+taught — the absolute error the thesis's "no correction" column reports (two spots only)."""
+
+
 def comparator_tables(session: Session) -> dict[str, ErrorTable]:
-    """Thesis-style error tables per method (the teaching readings left out)."""
-    methods = [m for m in dict.fromkeys(r["method"] for r in session.records("reading")) if m != TEACH]
+    """Thesis-style error tables per method, the teaching spots first (as `AS_DRAWN`)."""
     out = {}
-    for m in methods:
+    for m in dict.fromkeys(r["method"] for r in session.records("reading")):
         e, _ = spot_errors(session, m)
         if len(e):
-            out[m] = error_table(e)
+            out[AS_DRAWN if m == TEACH else m] = error_table(e)
     return out

@@ -76,8 +76,8 @@ def comparator_report(session: Session) -> str:
     if not tables:
         return f"comparator test {session.name}: no spot measured on all three axes yet"
     names = list(tables)
-    lines = [f"comparator test {session.name}: {session.manifest['robot']['name']} (mm; \"{AS_DRAWN}\": the two "
-             "teaching spots against the plate's drawing position, the rest against the taught plate frame)"]
+    lines = [f"comparator test {session.name}: {session.manifest['robot']['name']}, errors in mm",
+             f"({AS_DRAWN}: the teaching spots against the plate's drawing; the rest against the taught frame)"]
     for col, label in (("total", "Error tot"), ("x", "Error x"), ("y", "Error y"), ("z", "Error z")):
         lines += ["", f"{label + ' (mm)':<14}" + "".join(f"{n[:13]:>14}" for n in names)]
         for row, title in (("mean", "Average"), ("std", "Std"), ("max", "Max")):

@@ -77,7 +77,7 @@ def comparator_report(session: Session) -> str:
         return f"comparator test {session.name}: no spot measured on all three axes yet"
     names = list(tables)
     lines = [f"comparator test {session.name}: {session.manifest['robot']['name']}, errors in mm",
-             f"({AS_DRAWN}: the teaching spots against the plate's drawing; the rest against the taught frame)"]
+             f"({AS_DRAWN}: teaching spots against the drawing; others against the taught frame)"]
     for col, label in (("total", "Error tot"), ("x", "Error x"), ("y", "Error y"), ("z", "Error z")):
         lines += ["", f"{label + ' (mm)':<14}" + "".join(f"{n[:13]:>14}" for n in names)]
         for row, title in (("mean", "Average"), ("std", "Std"), ("max", "Max")):

@@ -231,6 +231,9 @@ def main(argv: list[str] | None = None) -> int:
         print("mgtui: interrupted — everything recorded is in the session; run the same command to resume",
               file=sys.stderr)
         return EXIT_CANCELLED
+    except BrokenPipeError:          # the reader (e.g. `| head`) has gone: nothing left to tell it
+        sys.stdout = None
+        return EXIT_FAILURE
     except (MgtuiError, ValueError, OSError) as exc:
         print(f"mgtui: error: {exc}", file=sys.stderr)
         return EXIT_FAILURE

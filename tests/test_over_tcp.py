@@ -160,3 +160,13 @@ async def test_after_a_dropped_link_the_app_reconnects_when_asked_to_go_on(tmp_p
         await pilot.pause()
         assert not isinstance(app.screen, ErrorDialog)
         assert 0 < kept < 24 and len(app.gather.session.records("point")) == 24
+
+
+@pytest.mark.parametrize("fake_cell", [{"alarm_after_moves": 3}], indirect=True)   # after the two jogs
+def test_probe_move_test_on_an_alarm_is_one_line_naming_it(fake_cell, capsys):
+    _, station, _ = fake_cell
+    assert main(["probe", "robot", "--config", str(station), "--move-test"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "alarm 112: collision detected" in err[0]
+    assert main(["probe", "robot", "--config", str(station)]) == 1             # the alarm is still there
+    assert "alarms: 112: collision detected" in capsys.readouterr().out

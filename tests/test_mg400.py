@@ -142,6 +142,17 @@ def test_a_move_that_ends_short_of_its_target_is_an_error_and_the_robot_is_stopp
         assert "ResetRobot()" in fake.commands
 
 
+def test_jogging_goes_in_gated_steps(fake):
+    with client(fake) as r:
+        r.enable()
+        r.move_to(Pose(330.0, 0.0, -20.0, 0.0))
+        r.jog("z", 1.0)
+        r.jog("r", -5.0)
+        assert tuple(r.pose()) == pytest.approx((330.0, 0.0, -19.0, -5.0), abs=1e-5)
+        with pytest.raises(MoveRefused, match="longer than the 450 mm allowed|out of the arm's reach"):
+            r.jog("x", 500.0)
+
+
 def test_nothing_answers_is_a_clear_connect_error():
     with pytest.raises(LinkLost, match="cannot connect to the dashboard port 127.0.0.1:9"):
         MG400("127.0.0.1", Ports(9, 9, 9), timeout_s=0.5).connect()

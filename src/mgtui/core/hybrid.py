@@ -79,7 +79,13 @@ class Hybrid(NamedTuple):
     def evaluate(self, p_base_mm, extrapolate: bool = False, tool: kin.Tool | None = None,
                  r_deg: float | None = None, lookup_shift_mm=(0.0, 0.0, 0.0)) -> np.ndarray:
         """`lookup_shift_mm`: from `tool`'s TCP to where the gathering tool's would be for the
-        same flange pose — where the residual grid (measured with that tool) is read."""
+        same flange pose; the mapped area is checked there. The residual is read over the
+        TCP's place on the board (what is left after the kinematics is mostly tied to the
+        board: tried against the flange's place, 1.05× against 0.89× the repeatability with a
+        side pointer, bench/models.py three_planes) at the flange's height."""
         p = np.asarray(p_base_mm, dtype=float).reshape(-1, 3)
-        rest = self.residual.evaluate(p + np.asarray(lookup_shift_mm), extrapolate)
+        shift = np.asarray(lookup_shift_mm, dtype=float)
+        if not extrapolate:
+            self.residual.area.check(p + shift)
+        rest = self.residual.evaluate(p + (0.0, 0.0, shift[2]), True)
         return self.params.command_for(p, tool or kin.FLANGE, 0.0 if r_deg is None else r_deg) - p + rest

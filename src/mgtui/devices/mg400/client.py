@@ -208,9 +208,6 @@ class MG400:
             raise DeviceError(f"{self.name}: EnableRobot() refused ({r.error_id}: {error_meaning(r.error_id)})",
                               "switch the controller to TCP/IP mode in DobotStudio Pro and clear any alarm")
 
-    def disable(self) -> None:
-        self._ok(self.dashboard.call(command("DisableRobot")), "DisableRobot()")
-
     def set_speed(self, percent: int) -> None:
         self.envelope.check_speed(percent, self.name)
         self._ok(self.dashboard.call(command("SpeedFactor", int(percent))), "SpeedFactor")

@@ -90,11 +90,6 @@ class ReplyFramer:
         self._scanned = len(self._buf)
         return out
 
-    @property
-    def pending(self) -> str:
-        """What has arrived of a reply not yet complete."""
-        return self._buf
-
 
 def parse_reply(text: str) -> Reply:
     """Parse one framed reply; raise ValueError naming what is wrong."""

@@ -81,8 +81,8 @@ class Hybrid(NamedTuple):
         """`lookup_shift_mm`: from `tool`'s TCP to where the gathering tool's would be for the
         same flange pose; the mapped area is checked there. The residual is read over the
         TCP's place on the board (what is left after the kinematics is mostly tied to the
-        board: tried against the flange's place, 1.05× against 0.89× the repeatability with a
-        side pointer, bench/models.py three_planes) at the flange's height."""
+        board: read at the flange's place it gave 1.18× the repeatability with a side pointer,
+        this way 0.97×, bench/models.py three_planes) at the flange's height."""
         p = np.asarray(p_base_mm, dtype=float).reshape(-1, 3)
         shift = np.asarray(lookup_shift_mm, dtype=float)
         if not extrapolate:

@@ -31,11 +31,11 @@ from mgtui.core.optics import distance_from_radius, distance_from_spacing, dista
 from mgtui.devices.camera import SimCamera
 from mgtui.devices.sim import SimCell
 from mgtui.procedures.camera_probe import CameraProbe
-from mgtui.procedures.common import CentringSettings
 from mgtui.procedures.camera_setup import board_tcp
+from mgtui.procedures.cell_workflow import train_dots
+from mgtui.procedures.common import CentringSettings
 from mgtui.procedures.orientation import check_orientation, check_orientation_two_heights
 from mgtui.procedures.settings import GatherSettings
-from mgtui.procedures.cell_workflow import train_dots
 from mgtui.procedures.sim_workflow import frame_guesses, sim_manifest
 from mgtui.procedures.tcp import multi_pose_tcp
 from mgtui.storage.session import Session

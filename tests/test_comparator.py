@@ -6,8 +6,18 @@ import pytest
 
 from mgtui.core.plate import PlateSpec, contact
 from mgtui.errors import Cancelled, ProcedureError
-from mgtui.procedures.comparator import (AS_DRAWN, TEACH, UNCORRECTED, ComparatorSettings, comparator_tables,
-                                         method_frame, plan, run_comparator, spot_errors, teach_plate)
+from mgtui.procedures.comparator import (
+    AS_DRAWN,
+    TEACH,
+    UNCORRECTED,
+    ComparatorSettings,
+    comparator_tables,
+    method_frame,
+    plan,
+    run_comparator,
+    spot_errors,
+    teach_plate,
+)
 from mgtui.procedures.sim_workflow import open_sim_comparator
 
 PLATE = PlateSpec()

@@ -108,3 +108,16 @@ def test_repeatability_pass_measures_a_few_hundredths(small_session):
     assert 0.01 < t.total.mean < 0.12
     assert repeatability_pass(cell.robot, cell.probe, session) == 24              # done: nothing re-measured
     assert len(session.records("repeat")) == 24
+
+
+def test_a_frame_taught_on_the_wrong_dot_is_refused(tmp_path):
+    from mgtui.errors import ProcedureError
+    from mgtui.procedures.cell_workflow import gather_session
+    from mgtui.procedures.sim_workflow import frame_guesses
+
+    cell = SimCell.create(0)
+    session = Session.create(tmp_path / "s", sim_manifest(0, SMALL))
+    origin, wrong = frame_guesses(cell, SMALL, ((0, 0), (3, 0)))          # the x axis needs dot (5, 0)
+    with session, pytest.raises(ProcedureError, match=r"found 45.\d mm apart, the board puts them 75.0 mm apart"):
+        gather_session(cell.robot, lambda pose: cell.probe, session, (origin, wrong))
+    assert not Session.open(tmp_path / "s").records("frame")

@@ -7,9 +7,10 @@ import pytest
 
 from mgtui.cli import main
 from mgtui.cli_cell import fake_station_toml
+from mgtui.core.camera import CameraModel, Mount
 from mgtui.devices.mg400.fake import FakeFaults, FakeMG400
-from mgtui.devices.sim import SimCell, SimFaults
-from mgtui.devices.sim.dvs_server import FakeDvs
+from mgtui.devices.sim import CAMERA_MOUNT_MM, SimCell, SimFaults
+from mgtui.devices.sim.dvs_server import FakeDvs, PixelFlow
 from mgtui.procedures.cell_workflow import train_dots
 from mgtui.procedures.settings import GatherSettings
 from mgtui.procedures.sim_workflow import frame_guesses
@@ -19,16 +20,18 @@ SMALL = ["--cols", "6", "--rows", "4"]
 
 @pytest.fixture
 def fake_cell(tmp_path, request):
-    faults = getattr(request, "param", {})
+    faults = dict(getattr(request, "param", {}))
+    pixels = faults.pop("pixels", False)
     cell = SimCell.create(0, faults=SimFaults(**faults), bare=True)
     guesses = frame_guesses(cell, GatherSettings(cols=6, rows=4), train_dots(GatherSettings(cols=6, rows=4)))
     from mgtui.core.kinematics import Tool
 
     cell.robot.set_tool(Tool())
     with FakeMG400(cell, faults=FakeFaults()) as fake:
-        dvs = FakeDvs(cell.probe, fake.lock).start()
+        flow = PixelFlow(cell, CameraModel(), Mount(CAMERA_MOUNT_MM), np.random.default_rng(0)) if pixels else None
+        dvs = FakeDvs(cell.probe, fake.lock, pixels=flow).start()
         station = tmp_path / "mgtui.toml"
-        station.write_text(fake_station_toml(fake, dvs.port, cell))
+        station.write_text(fake_station_toml(fake, dvs, cell))
         yield fake, station, guesses
         dvs.stop()
 
@@ -170,3 +173,21 @@ def test_probe_move_test_on_an_alarm_is_one_line_naming_it(fake_cell, capsys):
     assert len(err) == 1 and "alarm 112: collision detected" in err[0]
     assert main(["probe", "robot", "--config", str(station)]) == 1             # the alarm is still there
     assert "alarms: 112: collision detected" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("fake_cell", [{"pixels": True}], indirect=True)
+def test_camera_set_up_over_tcp_with_the_thesis_dvs_flow(tmp_path, fake_cell, capsys):
+    fake, station, _ = fake_cell
+    full = GatherSettings()                  # the board angle comes from the whole first row
+    origin, x_point = frame_guesses(fake.cell, full, train_dots(full))
+    s = str(tmp_path / "cam")
+    assert main(["camera", "tcp", "--host", "127.0.0.1", "--config", str(station), "--session", s,
+                 "--origin", _xyz(origin), "--x-point", _xyz(x_point)]) == 0
+    assert "condition number" in capsys.readouterr().out
+    tcp = [json.loads(line) for line in (tmp_path / "cam" / "journal.jsonl").read_text().splitlines()
+           if json.loads(line)["type"] == "tcp"][-1]
+    seen = np.array(CAMERA_MOUNT_MM[:2])           # the J4 offset turns it by 0.02–0.08°: ≤ 0.09 mm
+    assert np.hypot(*(np.array(tcp["tool_mm"][:2]) - seen)) < 0.1
+    assert fake.robot.tool.x_mm == pytest.approx(tcp["tool_mm"][0])
+    assert main(["camera", "orient", "--host", "127.0.0.1", "--config", str(station), "--session", s]) in (0, 2)
+    assert "(two heights)" in capsys.readouterr().out

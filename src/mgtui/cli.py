@@ -52,6 +52,7 @@ def _floats(text: str) -> tuple[float, ...]:
 
 def build_parser() -> argparse.ArgumentParser:
     from mgtui.correction.methods import METHODS
+    from mgtui.devices.sim import CAMERA_MOUNT_MM
     from mgtui.procedures.export import AUTO
 
     ap = argparse.ArgumentParser(prog="mgtui", description="Measure and compensate the absolute positioning "
@@ -146,11 +147,18 @@ def build_parser() -> argparse.ArgumentParser:
                          "`tcp` teaches the board frame and measures the camera's TCP at five places and three "
                          "turns, then sets it as the robot's tool. Both are journaled in the session.")
     cam.add_argument("step", choices=("orient", "tcp"))
-    cam.add_argument("--sim", action="store_true", required=True, help="use the built-in simulator")
+    where = cam.add_mutually_exclusive_group(required=True)
+    where.add_argument("--sim", action="store_true", help="use the built-in simulator")
+    where.add_argument("--host", help="the MG400's address (camera from the station file); orient checks where "
+                       "the camera is now, tcp needs --origin and --x-point")
+    _station_options(cam)
+    cam.add_argument("--origin", type=_point, metavar="X,Y,Z", help="tcp on a cell: rough TCP position over dot (0, 0)")
+    cam.add_argument("--x-point", type=_point, metavar="X,Y,Z",
+                     help="tcp on a cell: rough TCP position over the last dot of row 0")
     cam.add_argument("--seed", type=int, default=None, help="simulated robot for a new session (default 0)")
     cam.add_argument("--session", type=Path, required=True, help="session directory (created, or resumed)")
     cam.add_argument("--binning", type=int, default=2, help="camera binning (default 2)")
-    cam.add_argument("--mount", type=_point, default=(60.2, 4.3, 0.0), metavar="X,Y,Z",
+    cam.add_argument("--mount", type=_point, default=CAMERA_MOUNT_MM, metavar="X,Y,Z",
                      help="the simulated camera's true offset from the flange, mm (hidden from the procedure)")
     cam.add_argument("--tilt", type=_pair, default=(0.0, 0.0), metavar="TX,TY",
                      help="the simulated mount's tilt about the flange's x and y axes, degrees")
@@ -180,6 +188,8 @@ def build_parser() -> argparse.ArgumentParser:
     fr.add_argument("--motion-port", type=int, default=30003)
     fr.add_argument("--feedback-port", type=int, default=30004)
     fr.add_argument("--dvs-port", type=int, default=7930)
+    fr.add_argument("--dvs-pixels", action="store_true",
+                    help="the fake DVS reports x;y;radius in pixels (the thesis's flow) instead of millimetres")
     fr.add_argument("--split-replies", action="store_true", help="send every reply in pieces of a few bytes")
     fr.add_argument("--fault", type=_fault, help="simulate a fault on the arm: alarm@N (link@N drops the dashboard)")
     fr.add_argument("--write-config", type=Path, metavar="PATH", help="write a station file for this fake cell")

@@ -105,11 +105,13 @@ def cmd_camera(args) -> int:
     from mgtui.devices.camera import SimCamera
     from mgtui.procedures.camera_probe import CameraProbe
     from mgtui.procedures.camera_setup import board_tcp, orientation_check
-    from mgtui.procedures.settings import GatherSettings
     from mgtui.procedures.cell_workflow import train_dots
+    from mgtui.procedures.settings import GatherSettings
     from mgtui.procedures.sim_workflow import frame_guesses
     from mgtui.report import tcp_report
 
+    if args.host:
+        return _camera_on_mg400(args)
     settings = GatherSettings(camera_binning=args.binning)
     session, cell = _open_sim_session(args, settings)
     with session:
@@ -129,6 +131,50 @@ def cmd_camera(args) -> int:
             return 0 if o.ok else EXIT_ADJUST
         probe.calibrate_axes(cell.robot, origin)
         res = board_tcp(cell.robot, probe, session, settings, (origin, x_point), settings.tool,
+                        progress=StderrProgress("tcp"))
+        print(tcp_report(res, settings.tool))
+    return 0
+
+
+def _camera_on_mg400(args) -> int:
+    from mgtui.cli_progress import StderrProgress
+    from mgtui.connect import open_probe, open_robot
+    from mgtui.core.kinematics import Pose
+    from mgtui.procedures.camera_probe import CameraProbe, DvsPixelProbe
+    from mgtui.procedures.camera_setup import board_tcp, orientation_check
+    from mgtui.procedures.cell_workflow import open_cell_session
+    from mgtui.procedures.settings import GatherSettings
+    from mgtui.report import tcp_report
+    from mgtui.station import load_station
+
+    station = load_station(args.config)
+    b = station.board
+    settings = GatherSettings(cols=b.cols, rows=b.rows, pitch_mm=b.pitch_mm)
+    robot = open_robot(station, args.host, _ports(args))
+    record = {"kind": "mg400", "host": robot.host, "name": robot.name}
+    session = open_cell_session(args.session, record, settings.to_manifest(), args.command)
+    with session, robot.connect():
+        robot.enable()
+        probe = open_probe(station, settings.pitch_mm, b.dot_diameter_mm / 2)
+        if not isinstance(probe, CameraProbe):
+            raise MgtuiError(f"{probe.name}: camera set-up needs the dot's place in the image",
+                             "use a camera back-end, or a DVS flow that reports x, y, radius in pixels")
+        robot.set_tool(settings.tool)
+        if args.step == "orient":
+            here = robot.pose()
+            two_heights = isinstance(probe, DvsPixelProbe)        # DVS reports one circle, no pattern
+            if two_heights:
+                probe.calibrate_axes(robot, here)
+            o = orientation_check(robot, probe, session, here, args.threshold, two_heights)
+            print(f"tilt about the flange's x axis {o.tilt_x_deg:+.3f}°, y axis {o.tilt_y_deg:+.3f}° "
+                  f"({'two heights' if two_heights else 'dot pattern'}): {o.advice}")
+            return 0 if o.ok else EXIT_ADJUST
+        if not (args.origin and args.x_point):
+            raise MgtuiError("camera tcp on a cell needs --origin and --x-point",
+                             "jog the camera over dot (0, 0) and over the last dot of row 0 and note both poses")
+        origin, x_point = (Pose(*p, settings.r_deg) for p in (args.origin, args.x_point))
+        probe.calibrate_axes(robot, origin)
+        res = board_tcp(robot, probe, session, settings, (origin, x_point), settings.tool,
                         progress=StderrProgress("tcp"))
         print(tcp_report(res, settings.tool))
     return 0
@@ -191,14 +237,16 @@ def cmd_comparator(args) -> int:
 def cmd_fake_robot(args) -> int:
     import signal
 
+    import numpy as np
+
+    from mgtui.core.camera import CameraModel, Mount
+    from mgtui.core.kinematics import Tool
     from mgtui.devices.mg400.fake import FakeFaults, FakeMG400
-    from mgtui.devices.sim import SimCell, SimFaults
-    from mgtui.devices.sim.dvs_server import FakeDvs
+    from mgtui.devices.sim import CAMERA_MOUNT_MM, SimCell, SimFaults
+    from mgtui.devices.sim.dvs_server import FakeDvs, PixelFlow
     from mgtui.procedures.cell_workflow import train_dots
     from mgtui.procedures.settings import GatherSettings
     from mgtui.procedures.sim_workflow import frame_guesses
-
-    from mgtui.core.kinematics import Tool
 
     kind, n = args.fault or (None, None)
     cell = SimCell.create(args.seed, faults=SimFaults(alarm_after_moves=n if kind == "alarm" else None), bare=True)
@@ -208,10 +256,12 @@ def cmd_fake_robot(args) -> int:
     faults = FakeFaults(split_replies=args.split_replies, drop_dashboard_after=n if kind == "link" else None)
     ports = (args.dashboard_port, args.motion_port, args.feedback_port)
     with FakeMG400(cell, args.host, ports, faults) as fake:
-        dvs = FakeDvs(cell.probe, fake.lock, args.host, args.dvs_port).start()
+        pixels = PixelFlow(cell, CameraModel(), Mount(CAMERA_MOUNT_MM), np.random.default_rng([args.seed, 7])) \
+            if args.dvs_pixels else None
+        dvs = FakeDvs(cell.probe, fake.lock, args.host, args.dvs_port, pixels=pixels).start()
         try:
             if args.write_config:
-                args.write_config.write_text(fake_station_toml(fake, dvs.port, cell), encoding="utf-8")
+                args.write_config.write_text(fake_station_toml(fake, dvs, cell), encoding="utf-8")
             print(f"fake MG400 (simulated robot {args.seed}) on {args.host}: dashboard {fake.ports[0]}, "
                   f"motion {fake.ports[1]}, feedback {fake.ports[2]}; fake DobotVisionStudio on {dvs.port}")
             print(f"frame dots: --origin {_xyz(origin)} --x-point {_xyz(x_point)}", flush=True)
@@ -230,14 +280,15 @@ def _xyz(p) -> str:
     return f"{p.x_mm:.6f},{p.y_mm:.6f},{p.z_mm:.6f}"
 
 
-def fake_station_toml(fake, dvs_port: int, cell) -> str:
-    """A station file for a fake cell: its ports, its DVS (millimetre replies), its board."""
+def fake_station_toml(fake, dvs, cell) -> str:
+    """A station file for a fake cell: its ports, its DVS (the reply layout it serves), its board."""
     import tomli_w
 
+    fields = ["x", "y", "radius"] if dvs.pixels is not None else ["dx_mm", "dy_mm", "height_mm"]
     return tomli_w.dumps({
         "robot": {"host": fake.host, "dashboard_port": fake.ports[0], "motion_port": fake.ports[1],
                   "feedback_port": fake.ports[2]},
-        "camera": {"backend": "dvs", "host": fake.host, "port": dvs_port, "fields": ["dx_mm", "dy_mm", "height_mm"]},
+        "camera": {"backend": "dvs", "host": fake.host, "port": dvs.port, "fields": fields},
         "board": {"surface_z_mm": float(cell.board.dot_mm(0, 0)[2])},
     })
 

@@ -15,7 +15,12 @@ from mgtui.devices.protocols import Robot
 from mgtui.procedures.camera_probe import CameraProbe
 from mgtui.procedures.common import ProgressFn, no_progress
 from mgtui.procedures.frame import frame_record, teach_frame
-from mgtui.procedures.orientation import DEFAULT_THRESHOLD_DEG, Orientation, check_orientation
+from mgtui.procedures.orientation import (
+    DEFAULT_THRESHOLD_DEG,
+    Orientation,
+    check_orientation,
+    check_orientation_two_heights,
+)
 from mgtui.procedures.settings import GatherSettings
 from mgtui.procedures.tcp import TcpResult, grid_tcp
 from mgtui.storage.session import Session
@@ -28,12 +33,18 @@ TCP_PLACES = ((-4, -2), (0, -2), (4, -2), (0, 1), (-4, 1))
 """Dots (columns, rows from the board's middle) the camera starts over at r = 0."""
 
 
-def orientation_check(robot: Robot, probe: CameraProbe, session: Session, over_cell_centre: Pose,
-                      threshold_deg: float = DEFAULT_THRESHOLD_DEG) -> Orientation:
-    """One check from the dot pattern; the technician adjusts the mount and runs it again."""
-    o = check_orientation(robot, probe, over_cell_centre, threshold_deg)
-    session.append({"type": "orientation", "camera": probe.name, "tilt_x_deg": o.tilt_x_deg,
-                    "tilt_y_deg": o.tilt_y_deg, "threshold_deg": threshold_deg, "ok": o.ok})
+def orientation_check(robot: Robot, probe: CameraProbe, session: Session, pose: Pose,
+                      threshold_deg: float = DEFAULT_THRESHOLD_DEG, two_heights: bool = False) -> Orientation:
+    """One check — from the dot pattern over the middle of a cell at `pose`, or (when the
+    camera reports one circle only) from two heights over a dot at `pose` — journaled; the
+    technician adjusts the mount and runs it again."""
+    if two_heights:
+        o = check_orientation_two_heights(robot, probe, pose, threshold_deg=threshold_deg)
+    else:
+        o = check_orientation(robot, probe, pose, threshold_deg)
+    session.append({"type": "orientation", "camera": probe.name, "method": "two heights" if two_heights else
+                    "dot pattern", "tilt_x_deg": o.tilt_x_deg, "tilt_y_deg": o.tilt_y_deg,
+                    "threshold_deg": threshold_deg, "ok": o.ok})
     return o
 
 

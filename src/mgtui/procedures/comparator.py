@@ -17,8 +17,8 @@ journaled as it is taken, so a stopped test resumes where it stopped.
 from __future__ import annotations
 
 import threading
-from typing import Callable
 from dataclasses import asdict, dataclass, field
+from typing import Callable
 
 import numpy as np
 

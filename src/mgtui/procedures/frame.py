@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import threading
 
 import numpy as np
@@ -9,7 +10,16 @@ import numpy as np
 from mgtui.core.frames import UserFrame, two_point_frame
 from mgtui.core.kinematics import Pose
 from mgtui.devices.protocols import DotProbe, Robot
-from mgtui.procedures.common import CentringSettings, Progress, ProgressFn, centre_on_dot, iteration_journal, no_progress
+from mgtui.errors import ProcedureError
+from mgtui.procedures.common import (
+    CentringSettings,
+    Progress,
+    ProgressFn,
+    centre_on_dot,
+    iteration_journal,
+    no_progress,
+)
+from mgtui.procedures.settings import GatherSettings
 from mgtui.storage.session import Session
 
 RETREAT_MM = 30.0
@@ -42,6 +52,7 @@ def teach_frame(robot: Robot, probe: DotProbe, session: Session, phase: str,
         x_point, _ = _centre_averaged(robot, probe, session, phase, dots[1], x_guess, height_ref,
                                       settings, approaches, cancel, progress, (approaches, steps))
         x_point = list(x_point)
+        _check_separation(session, dots, origin, x_point)
         angle = two_point_frame(origin, x_point).angle_deg
     return session.append({
         "type": "frame", "phase": phase, "dots": [list(d) if d is not None else None for d in dots],
@@ -67,3 +78,15 @@ def _centre_averaged(robot, probe, session, phase, dot, guess: Pose, height_ref,
                           f"of {approaches}, residual {np.linalg.norm(c.residual_mm):.3f} mm"))
     mean = np.mean(estimates, axis=0)
     return tuple(float(v) for v in mean), float(np.mean(heights))
+
+
+def _check_separation(session: Session, dots, origin, x_point) -> None:
+    """The two dots centred must be as far apart as the board says: a frame taught on the
+    wrong dot would tilt or stretch everything after it."""
+    pitch = GatherSettings.from_manifest(session.manifest).pitch_mm
+    expected = math.hypot(dots[1][0] - dots[0][0], dots[1][1] - dots[0][1]) * pitch
+    found = math.dist(origin[:2], x_point[:2])
+    if abs(found - expected) > pitch / 2:
+        raise ProcedureError(f"the frame dots {tuple(dots[0])} and {tuple(dots[1])} were found {found:.1f} mm apart, "
+                             f"the board puts them {expected:.1f} mm apart",
+                             "jog the camera over the right dots (x axis: the last dot of row 0) and teach again")

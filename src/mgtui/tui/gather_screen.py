@@ -18,9 +18,9 @@ from textual.widgets import DataTable, Footer, Header, Label, ProgressBar, RichL
 from textual.worker import Worker, WorkerState
 
 from mgtui.errors import Cancelled, MgtuiError
+from mgtui.procedures.cell_workflow import CellRun
 from mgtui.procedures.common import Progress
 from mgtui.procedures.export import export_profile
-from mgtui.procedures.cell_workflow import CellRun
 from mgtui.report import format_eta, gathering_summary, position_errors, profile_summary, repeatability
 from mgtui.tui.dialogs import ErrorDialog
 from mgtui.tui.messages import LogLine, SessionReady, Tables, WorkFailed, WorkFinished, WorkProgress

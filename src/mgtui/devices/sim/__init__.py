@@ -17,6 +17,10 @@ from mgtui.devices.sim.robot_model import RobotErrorModel
 __all__ = ["BoardSpec", "SimBoard", "SimCell", "SimFaults", "SimProbe", "SimRobot", "RobotErrorModel"]
 
 
+CAMERA_MOUNT_MM = (60.2, 4.3, 0.0)
+"""The simulated camera's true offset from the flange: 0.75 mm from the nominal camera TCP
+(59.45, 4.905) a technician starts from, as a real mount is."""
+
 FLOOR_CLEARANCE_MM = 30.0
 """How close the TCP (the camera, with its tool) may come to the board surface."""
 

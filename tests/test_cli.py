@@ -115,3 +115,14 @@ def test_compare_prints_every_method_side_by_side(capsys, tmp_path):
     header = [line for line in out.splitlines() if line.startswith("Error (mm)")][0]
     assert all(m in header for m in ("trilinear", "nn-cartesian", "nn-joint", "hybrid"))
     assert "Fit (s)" in out and "Total Average" in out
+
+
+def test_gather_takes_the_measured_camera_tcp(tmp_path, capsys):
+    from mgtui.cli import main
+    from mgtui.storage.session import Session
+
+    assert main(["gather", "--sim", "--session", str(tmp_path / "s"), "--cols", "4", "--rows", "3",
+                 "--tool", "60.2,4.3,0"]) == 0
+    with Session.open(tmp_path / "s") as s:
+        g = s.manifest["gather"]
+        assert (g["tool_x_mm"], g["tool_y_mm"], g["tool_z_mm"]) == (60.2, 4.3, 0.0)

@@ -95,6 +95,9 @@ def build_parser() -> argparse.ArgumentParser:
     g.add_argument("--camera", type=int, default=0, metavar="BINNING",
                    help="measure from rendered camera images at this binning (1: the full 2592 × 1944 "
                         "sensor, 2 or 4 for speed); default 0, a direct probe")
+    g.add_argument("--tool", type=_point, metavar="X,Y,Z",
+                   help="camera TCP in the flange frame, mm, as `mgtui camera tcp` measured it "
+                        "(new sessions; default the nominal 59.45,4.905,0)")
     g.add_argument("--fault", type=_fault, help="simulate a fault: alarm@N or link@N")
     g.add_argument("--seconds-per-move", type=float, default=0.0,
                    help="pace the simulated arm like a real one (default: instant)")

@@ -35,7 +35,8 @@ def cmd_gather(args) -> int:
                               rows=args.rows or (board.rows if board else 11),
                               pitch_mm=args.pitch or (board.pitch_mm if board else 15.0),
                               threshold_mm=args.threshold, max_moves=args.max_moves, planes_dz_mm=args.planes,
-                              camera_binning=args.camera)
+                              camera_binning=args.camera,
+                              **(dict(zip(("tool_x_mm", "tool_y_mm", "tool_z_mm"), args.tool)) if args.tool else {}))
     run = _mg400_run(args, settings) if args.host else _sim_run(args, settings)
     cancel = threading.Event()
     session = run.open()

@@ -118,4 +118,5 @@ def tcp_report(res, guess) -> str:
              f"condition number {res.fit.condition:.1f}; residual per pose (mm):"]
     lines += [f"  place {p['group']} r {p['r_deg']:+6.1f}° dot {tuple(p['dot'])}: {r:.4f}"
               for p, r in zip(res.poses, res.fit.residual_mm)]
+    lines.append(f"gather with it: mgtui gather --tool {tx:.3f},{ty:.3f},{guess.z_mm:.3f} ...")
     return "\n".join(lines)

@@ -8,12 +8,15 @@ import pytest
 from mgtui.cli import main
 from mgtui.cli_cell import fake_station_toml
 from mgtui.core.camera import CameraModel, Mount
+from mgtui.core.plate import PlateSpec
 from mgtui.devices.mg400.fake import FakeFaults, FakeMG400
 from mgtui.devices.sim import CAMERA_MOUNT_MM, SimCell, SimFaults
 from mgtui.devices.sim.dvs_server import FakeDvs, PixelFlow
+from mgtui.devices.sim.gauge_server import FakeGaugeServer
 from mgtui.procedures.cell_workflow import train_dots
+from mgtui.procedures.comparator import ComparatorSettings
 from mgtui.procedures.settings import GatherSettings
-from mgtui.procedures.sim_workflow import frame_guesses
+from mgtui.procedures.sim_workflow import frame_guesses, sim_comparator_gauge
 
 SMALL = ["--cols", "6", "--rows", "4"]
 
@@ -30,10 +33,12 @@ def fake_cell(tmp_path, request):
     with FakeMG400(cell, faults=FakeFaults()) as fake:
         flow = PixelFlow(cell, CameraModel(), Mount(CAMERA_MOUNT_MM), np.random.default_rng(0)) if pixels else None
         dvs = FakeDvs(cell.probe, fake.lock, pixels=flow).start()
+        gauge = FakeGaugeServer(sim_comparator_gauge(cell, PlateSpec(), ComparatorSettings()), fake.lock).start()
         station = tmp_path / "mgtui.toml"
-        station.write_text(fake_station_toml(fake, dvs, cell))
+        station.write_text(fake_station_toml(fake, dvs, gauge, cell))
         yield fake, station, guesses
         dvs.stop()
+        gauge.stop()
 
 
 def _xyz(p):
@@ -191,3 +196,16 @@ def test_camera_set_up_over_tcp_with_the_thesis_dvs_flow(tmp_path, fake_cell, ca
     assert fake.robot.tool.x_mm == pytest.approx(tcp["tool_mm"][0])
     assert main(["camera", "orient", "--host", "127.0.0.1", "--config", str(station), "--session", s]) in (0, 2)
     assert "(two heights)" in capsys.readouterr().out
+
+
+def test_the_comparator_over_tcp_with_a_serial_gauge(tmp_path, fake_cell, full_profile, monkeypatch, capsys):
+    fake, station, _ = fake_cell
+    monkeypatch.setattr("builtins.input", lambda prompt: "")          # Enter after each re-mounting
+    _, profile_path, _, _ = full_profile
+    assert main(["comparator", "--host", "127.0.0.1", "--config", str(station), "--session", str(tmp_path / "c"),
+                 "--profile", f"bilinear={profile_path}"]) == 0
+    out = capsys.readouterr().out
+    assert "as drawn" in out and "uncorrected" in out and "bilinear" in out
+    readings = [json.loads(line) for line in (tmp_path / "c" / "journal.jsonl").read_text().splitlines()]
+    readings = [r for r in readings if r["type"] == "reading"]
+    assert len(readings) == 90 and sum("raw_mm" in r for r in readings) >= 85

@@ -191,6 +191,7 @@ def build_parser() -> argparse.ArgumentParser:
     fr.add_argument("--motion-port", type=int, default=30003)
     fr.add_argument("--feedback-port", type=int, default=30004)
     fr.add_argument("--dvs-port", type=int, default=7930)
+    fr.add_argument("--gauge-port", type=int, default=7931, help="the fake dial gauge (socket://host:port)")
     fr.add_argument("--dvs-pixels", action="store_true",
                     help="the fake DVS reports x;y;radius in pixels (the thesis's flow) instead of millimetres")
     fr.add_argument("--split-replies", action="store_true", help="send every reply in pieces of a few bytes")

@@ -242,12 +242,15 @@ def cmd_fake_robot(args) -> int:
 
     from mgtui.core.camera import CameraModel, Mount
     from mgtui.core.kinematics import Tool
+    from mgtui.core.plate import PlateSpec
     from mgtui.devices.mg400.fake import FakeFaults, FakeMG400
     from mgtui.devices.sim import CAMERA_MOUNT_MM, SimCell, SimFaults
     from mgtui.devices.sim.dvs_server import FakeDvs, PixelFlow
+    from mgtui.devices.sim.gauge_server import FakeGaugeServer
     from mgtui.procedures.cell_workflow import train_dots
+    from mgtui.procedures.comparator import ComparatorSettings
     from mgtui.procedures.settings import GatherSettings
-    from mgtui.procedures.sim_workflow import frame_guesses
+    from mgtui.procedures.sim_workflow import frame_guesses, sim_comparator_gauge
 
     kind, n = args.fault or (None, None)
     cell = SimCell.create(args.seed, faults=SimFaults(alarm_after_moves=n if kind == "alarm" else None), bare=True)
@@ -260,11 +263,14 @@ def cmd_fake_robot(args) -> int:
         pixels = PixelFlow(cell, CameraModel(), Mount(CAMERA_MOUNT_MM), np.random.default_rng([args.seed, 7])) \
             if args.dvs_pixels else None
         dvs = FakeDvs(cell.probe, fake.lock, args.host, args.dvs_port, pixels=pixels).start()
+        gauge = FakeGaugeServer(sim_comparator_gauge(cell, PlateSpec(), ComparatorSettings()), fake.lock,
+                                args.host, args.gauge_port).start()
         try:
             if args.write_config:
-                args.write_config.write_text(fake_station_toml(fake, dvs, cell), encoding="utf-8")
+                args.write_config.write_text(fake_station_toml(fake, dvs, gauge, cell), encoding="utf-8")
             print(f"fake MG400 (simulated robot {args.seed}) on {args.host}: dashboard {fake.ports[0]}, "
-                  f"motion {fake.ports[1]}, feedback {fake.ports[2]}; fake DobotVisionStudio on {dvs.port}")
+                  f"motion {fake.ports[1]}, feedback {fake.ports[2]}; fake DobotVisionStudio on {dvs.port}; "
+                  f"dial gauge (ID-H format) at {gauge.url}")
             print(f"frame dots: --origin {_xyz(origin)} --x-point {_xyz(x_point)}", flush=True)
             stop = threading.Event()
             signal.signal(signal.SIGTERM, lambda *_: stop.set())
@@ -274,6 +280,7 @@ def cmd_fake_robot(args) -> int:
                 pass
         finally:
             dvs.stop()
+            gauge.stop()
     return 0
 
 
@@ -281,8 +288,8 @@ def _xyz(p) -> str:
     return f"{p.x_mm:.6f},{p.y_mm:.6f},{p.z_mm:.6f}"
 
 
-def fake_station_toml(fake, dvs, cell) -> str:
-    """A station file for a fake cell: its ports, its DVS (the reply layout it serves), its board."""
+def fake_station_toml(fake, dvs, gauge, cell) -> str:
+    """A station file for a fake cell: its ports, its DVS (the reply layout it serves), its gauge, its board."""
     import tomli_w
 
     fields = ["x", "y", "radius"] if dvs.pixels is not None else ["dx_mm", "dy_mm", "height_mm"]
@@ -290,6 +297,7 @@ def fake_station_toml(fake, dvs, cell) -> str:
         "robot": {"host": fake.host, "dashboard_port": fake.ports[0], "motion_port": fake.ports[1],
                   "feedback_port": fake.ports[2]},
         "camera": {"backend": "dvs", "host": fake.host, "port": dvs.port, "fields": fields},
+        "dial": {"port": gauge.url, "format": "id-h"},
         "board": {"surface_z_mm": float(cell.board.dot_mm(0, 0)[2])},
     })
 

@@ -127,7 +127,11 @@ def open_sim_comparator(path: Path, seed: int | None, plate: PlateSpec, settings
                               "comparator": settings.to_manifest(), "plate": plate.to_manifest()}).close()
     session, cell = open_sim_session(path, seed, None, command)
     cell.robot.envelope = replace(cell.robot.envelope, floor_z_mm=plate.origin_mm[2] + 1.0)
+    return session, cell, sim_comparator_gauge(cell, plate, settings)
+
+
+def sim_comparator_gauge(cell: SimCell, plate: PlateSpec, settings: ComparatorSettings) -> SimComparator:
+    """The simulated dial gauge on the comparator tools, over the plate lying where the board was."""
     tools = settings.tools
-    gauge = SimComparator(cell.robot, plate, {tools["side"]: (1.0, 0.0, 0.0), tools["top"]: (0.0, 0.0, -1.0)},
-                          np.random.default_rng([session.manifest["robot"]["seed"], 6, len(session.records("start"))]))
-    return session, cell, gauge
+    return SimComparator(cell.robot, plate, {tools["side"]: (1.0, 0.0, 0.0), tools["top"]: (0.0, 0.0, -1.0)},
+                         np.random.default_rng([cell.seed, 6, cell.run]))

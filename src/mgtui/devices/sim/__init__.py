@@ -28,7 +28,10 @@ FLOOR_CLEARANCE_MM = 30.0
 class SimCell:
     """Robot, board and probe wired together, all drawn from one seed."""
 
-    def __init__(self, robot: SimRobot, board: SimBoard, probe: SimProbe, rng: np.random.Generator) -> None:
+    def __init__(self, robot: SimRobot, board: SimBoard, probe: SimProbe, rng: np.random.Generator,
+                 seed: int = 0, run: int = 0) -> None:
+        self.seed, self.run = seed, run
+        """The robot drawn, and which run of it (each run draws fresh noise)."""
         self.robot = robot
         self.board = board
         self.probe = probe
@@ -47,7 +50,7 @@ class SimCell:
         robot = SimRobot(RobotErrorModel.from_seed(seed), np.random.default_rng([seed, 2, run]), faults,
                          name=f"simulated MG400 (seed {seed})", seconds_per_move=seconds_per_move, envelope=envelope)
         probe = SimProbe(robot, board, np.random.default_rng([seed, 4, run]))
-        return cls(robot, board, probe, np.random.default_rng([seed, 5, run]))
+        return cls(robot, board, probe, np.random.default_rng([seed, 5, run]), seed, run)
 
     def move_board(self, shift_mm=(0.0, 0.0), rotate_deg: float = 0.0) -> None:
         """The technician slides (and turns) the board between gathering and test."""

@@ -118,7 +118,7 @@ def test_the_comparator_over_tcp_with_typed_readings(tmp_path, fake_cell, full_p
     assert main(["comparator", "--host", "127.0.0.1", "--config", str(station), "--session", str(tmp_path / "c"),
                  "--manual", "--profile", f"bilinear={profile_path}"]) == 0
     out = capsys.readouterr().out
-    assert "uncorrected" in out and "bilinear" in out and len(prompts) == 10 + 80 + 2 * 4
+    assert "uncorrected" in out and "bilinear" in out and len(prompts) == 10 + 80 + 2 * 3   # three mountings, each read at its zero
     assert prompts[0].startswith("mount the dial gauge horizontally") and "empty to skip" in prompts[1]
 
 

@@ -143,12 +143,15 @@ def teach_steps(plate: PlateSpec) -> list[tuple[str, str, tuple[int, int], str]]
 
 def teach_plate(robot: Robot, dial: Dial, session: Session, plate: PlateSpec, settings: ComparatorSettings,
                 cancel: threading.Event | None = None, progress: ProgressFn = no_progress,
-                tally: _Tally | None = None, mount: MountFn = lambda kind: None) -> None:
+                mount: MountFn = lambda kind: None) -> None:
     """Press the first and last spot of the first row where the drawing (`plate`) puts them,
     uncorrected (readings already in the session are kept)."""
-    steps = teach_steps(plate)
-    _run(robot, dial, session, plate, settings, steps, {}, {TEACH: drawing_frame(plate)}, cancel, progress,
-         tally or _Tally(session, steps), mount)
+    presser = _Presser(robot, dial, session, plate, settings, mount)
+    _teach(presser, _Tally(session, teach_steps(plate)), cancel, progress)
+
+
+def _teach(presser: _Presser, tally: _Tally, cancel, progress) -> None:
+    _run(presser, teach_steps(presser.plate), {}, {TEACH: drawing_frame(presser.plate)}, cancel, progress, tally)
 
 
 def drawing_frame(plate: PlateSpec) -> UserFrame:
@@ -194,7 +197,8 @@ def run_comparator(robot: Robot, dial: Dial, session: Session, plate: PlateSpec,
     """Teach the plate frame if needed, then take every reading of the plan not yet in the
     session; returns how many readings are done."""
     tally = _Tally(session, teach_steps(plate) + plan(plate, [UNCORRECTED, *profiles]))
-    teach_plate(robot, dial, session, plate, settings, cancel, progress, tally, mount)
+    presser = _Presser(robot, dial, session, plate, settings, mount)          # one gauge, mounted once per kind
+    _teach(presser, tally, cancel, progress)
     frames: dict[str, UserFrame | str] = {UNCORRECTED: method_frame(session, plate, settings)}
     for name, p in profiles.items():
         try:
@@ -207,8 +211,7 @@ def run_comparator(robot: Robot, dial: Dial, session: Session, plate: PlateSpec,
             session.append({"type": "plate_frame", "method": name, "refused": f} if isinstance(f, str) else
                            {"type": "plate_frame", "method": name, "origin_mm": list(f.origin_mm),
                             "angle_deg": f.angle_deg})
-    return _run(robot, dial, session, plate, settings, plan(plate, list(frames)), profiles, frames, cancel,
-                progress, tally, mount)
+    return _run(presser, plan(plate, list(frames)), profiles, frames, cancel, progress, tally)
 
 
 class _Tally:
@@ -224,12 +227,12 @@ class _Tally:
         return self.eta.report(len(self.done), message)
 
 
-def _run(robot, dial, session, plate, settings, steps, profiles, frames: dict[str, UserFrame | str], cancel,
-         progress, tally: _Tally, mount: MountFn) -> int:
+def _run(presser: _Presser, steps, profiles, frames: dict[str, UserFrame | str], cancel, progress,
+         tally: _Tally) -> int:
     """`frames`: the plate frame each method commands in (or why it has none); the first one
     also places the moves. Returns how many readings of the whole test are done."""
+    session, plate, settings = presser.session, presser.plate, presser.settings
     frame = next(iter(frames.values()))
-    presser = _Presser(robot, dial, session, plate, settings, mount)
     for axis, method, spot, side in steps:
         if _step_key((axis, method, spot, side)) in tally.done:
             continue

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import threading
+from contextlib import closing
 
 from mgtui.errors import MgtuiError
 
@@ -154,9 +155,8 @@ def _camera_on_mg400(args) -> int:
     robot = open_robot(station, args.host, _ports(args))
     record = {"kind": "mg400", "host": robot.host, "name": robot.name}
     session = open_cell_session(args.session, record, settings.to_manifest(), args.command)
-    with session, robot.connect():
+    with session, robot.connect(), closing(open_probe(station, settings.pitch_mm, b.dot_diameter_mm / 2)) as probe:
         robot.enable()
-        probe = open_probe(station, settings.pitch_mm, b.dot_diameter_mm / 2)
         if not isinstance(probe, CameraProbe):
             raise MgtuiError(f"{probe.name}: camera set-up needs the dot's place in the image",
                              "use a camera back-end, or a DVS flow that reports x, y, radius in pixels")
@@ -345,14 +345,14 @@ def _probe_camera(args, station) -> int:
 
     c = station.camera
     if c.backend == "dvs":
-        probe = open_probe(station, station.board.pitch_mm, station.board.dot_diameter_mm / 2)
-        fields = probe.link.ask()
+        with closing(open_probe(station, station.board.pitch_mm, station.board.dot_diameter_mm / 2)) as probe:
+            fields = probe.link.ask()
         print(f"{probe.name}: {c.delimiter.join(fields)} ({', '.join(c.fields)})")
         return 0
     from mgtui.vision.detect import detect_all
 
-    camera = open_camera(station)
-    img = camera.grab()
+    with closing(open_camera(station)) as camera:
+        img = camera.grab()
     m = camera.model
     nominal = m.f_px * station.board.dot_diameter_mm / 2 / m.focus_distance_mm
     found = [d for d in detect_all(img, (0.6 * nominal, 1.6 * nominal)) if d.ok]

@@ -153,6 +153,13 @@ def test_jogging_goes_in_gated_steps(fake):
             r.jog("x", 500.0)
 
 
+def test_an_echo_only_firmware_is_named_not_a_crash(fake, monkeypatch):
+    with client(fake) as r:
+        monkeypatch.setattr(fake, "_cmd_getpose", lambda *a: (0, ""))
+        with pytest.raises(DeviceError, match=r"GetPose\(\) answered '', expected 4 value\(s\).*firmware 1.5.6"):
+            r.pose()
+
+
 def test_nothing_answers_is_a_clear_connect_error():
     with pytest.raises(LinkLost, match="cannot connect to the dashboard port 127.0.0.1:9"):
         MG400("127.0.0.1", Ports(9, 9, 9), timeout_s=0.5).connect()

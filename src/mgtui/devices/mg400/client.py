@@ -148,7 +148,7 @@ class MG400:
     def close(self) -> None:
         """Stop the robot if it is moving, then release every link."""
         try:
-            if self.dashboard.is_open and self.mode() in (codes.MODE_RUNNING, 11):
+            if self.dashboard.is_open and self.mode() in (codes.MODE_RUNNING, codes.MODE_JOG):
                 self.dashboard.call(command("ResetRobot"))
         except (LinkLost, DeviceError):
             pass
@@ -162,9 +162,7 @@ class MG400:
 
     # --- state ----------------------------------------------------------------------------
     def mode(self) -> int:
-        r = self.dashboard.call(command("RobotMode"))
-        self._ok(r, "RobotMode()")
-        return int(r.numbers()[0])
+        return int(self._values("RobotMode", 1)[0])
 
     def alarms(self) -> list[tuple[int, str]]:
         """Every active alarm id with its meaning (empty: none)."""
@@ -173,14 +171,10 @@ class MG400:
         return [(a, codes.alarm_meaning(a)) for a in codes.parse_error_ids(r.values)]
 
     def pose(self) -> Pose:
-        r = self.dashboard.call(command("GetPose"))
-        self._ok(r, "GetPose()")
-        return Pose(*r.numbers()[:4])
+        return Pose(*self._values("GetPose", 4))
 
     def joints(self) -> tuple[float, float, float, float]:
-        r = self.dashboard.call(command("GetAngle"))
-        self._ok(r, "GetAngle()")
-        return tuple(r.numbers()[:4])
+        return tuple(self._values("GetAngle", 4))
 
     def feedback(self) -> Feedback:
         """The latest real-time packet; LinkLost if the feedback link has gone quiet."""
@@ -278,6 +272,16 @@ class MG400:
         self.move_to(Pose(*p))
 
     # --- internals ------------------------------------------------------------------------
+    def _values(self, name: str, n: int) -> list[float]:
+        """The first `n` numbers of a dashboard query's reply (older firmware sends more)."""
+        r = self.dashboard.call(command(name))
+        self._ok(r, f"{name}()")
+        values = r.numbers()
+        if len(values) < n:
+            raise DeviceError(f"{self.name}: {name}() answered {r.values!r}, expected {n} value(s)",
+                              "update the controller to firmware 1.5.6 or later (earlier ones only echo)")
+        return values[:n]
+
     def _ok(self, r: Reply, what: str, todo: str = "") -> None:
         if r.error_id != 0:
             raise DeviceError(f"{self.name}: {what} failed ({r.error_id}: {error_meaning(r.error_id)})",

@@ -8,6 +8,7 @@ MODE_ENABLED = 5
 MODE_RUNNING = 7
 MODE_ERROR = 9
 MODE_DISABLED = 4
+MODE_JOG = 11
 
 ROBOT_MODES = {
     1: "initialising", 2: "brake released", 3: "powered off", 4: "disabled", 5: "enabled",

@@ -53,7 +53,6 @@ class FakeDvs:
         self._listener = socket.create_server((host, port))
         self._listener.settimeout(0.2)
         self.port = self._listener.getsockname()[1]
-        self.triggers = 0
         self._stop = threading.Event()
         self._threads: list[threading.Thread] = []
 
@@ -101,7 +100,6 @@ class FakeDvs:
                     line, _, buf = buf.partition(end)
                     if line.decode(errors="replace").strip() != self.trigger:
                         continue                  # DVS ignores strings that are not its trigger
-                    self.triggers += 1
                     try:
                         conn.sendall(self._reply().encode() + end)
                     except OSError:

@@ -97,7 +97,6 @@ def test_an_emergency_stop_cannot_be_cleared_away(fake):
         with pytest.raises(RobotAlarm, match="emergency stop") as err:
             r.move_to(Pose(330.0, 0.0, -20.0, 0.0))
         assert "release the emergency stop" in err.value.todo
-        fake._state.alarm_ids.append(85)
         with pytest.raises(DeviceError, match="ClearError"):
             r.clear_alarm()
 

@@ -66,10 +66,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="with --sim: measure from rendered camera images at this binning (e.g. 2); "
                          "default 0, a direct probe")
     ap.add_argument("--config", type=Path, help="with --host: station file (default ./mgtui.toml if present)")
-    ap.add_argument("--origin", type=_point, metavar="X,Y,Z",
-                    help="with --host, a new session: rough TCP position over dot (0, 0), mm")
-    ap.add_argument("--x-point", type=_point, metavar="X,Y,Z",
-                    help="with --host, a new session: rough TCP position over the last dot of row 0")
+    _frame_dot_options(ap, "with --host, a new session: ")
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
 
     g = sub.add_parser("gather", help="teach the board frame and gather the grid (or resume a session)",
@@ -80,8 +77,7 @@ def build_parser() -> argparse.ArgumentParser:
     where.add_argument("--sim", action="store_true", help="use the built-in simulator")
     where.add_argument("--host", help="the MG400's address (ports and camera from the station file)")
     _station_options(g)
-    g.add_argument("--origin", type=_point, metavar="X,Y,Z", help="rough TCP position over dot (0, 0), mm")
-    g.add_argument("--x-point", type=_point, metavar="X,Y,Z", help="rough TCP position over the last dot of row 0")
+    _frame_dot_options(g)
     g.add_argument("--seed", type=int, default=None, help="simulated robot for a new session (default 0)")
     g.add_argument("--session", type=Path, required=True, help="session directory (created, or resumed)")
     g.add_argument("--cols", type=int, default=None, help="dot columns (default: the station's board, 26)")
@@ -155,9 +151,7 @@ def build_parser() -> argparse.ArgumentParser:
     where.add_argument("--host", help="the MG400's address (camera from the station file); orient checks where "
                        "the camera is now, tcp needs --origin and --x-point")
     _station_options(cam)
-    cam.add_argument("--origin", type=_point, metavar="X,Y,Z", help="tcp on a cell: rough TCP position over dot (0, 0)")
-    cam.add_argument("--x-point", type=_point, metavar="X,Y,Z",
-                     help="tcp on a cell: rough TCP position over the last dot of row 0")
+    _frame_dot_options(cam, "tcp on a cell: ")
     cam.add_argument("--seed", type=int, default=None, help="simulated robot for a new session (default 0)")
     cam.add_argument("--session", type=Path, required=True, help="session directory (created, or resumed)")
     cam.add_argument("--binning", type=int, default=2, help="camera binning (default 2)")
@@ -219,6 +213,12 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+def _frame_dot_options(p: argparse.ArgumentParser, when: str = "") -> None:
+    p.add_argument("--origin", type=_point, metavar="X,Y,Z", help=f"{when}rough TCP position over dot (0, 0), mm")
+    p.add_argument("--x-point", type=_point, metavar="X,Y,Z",
+                   help=f"{when}rough TCP position over the last dot of row 0, mm")
+
+
 def _station_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", type=Path, help="station file (default ./mgtui.toml if present)")
     p.add_argument("--dashboard-port", type=int, help="override the station's dashboard port (29999)")
@@ -263,12 +263,10 @@ def _tui(args) -> int:
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
     if args.host:
         from mgtui.connect import Mg400Run
-        from mgtui.core.kinematics import Pose
         from mgtui.station import load_station
 
         session = args.session or Path("sessions") / f"cell-{stamp}"
-        guesses = (Pose(*args.origin, 0.0), Pose(*args.x_point, 0.0)) if args.origin and args.x_point else None
-        run = Mg400Run(session, load_station(args.config), args.host, guesses=guesses)
+        run = Mg400Run(session, load_station(args.config), args.host, guesses=cli_cell.frame_dot_guesses(args))
     else:
         from mgtui.procedures.settings import GatherSettings
         from mgtui.procedures.sim_workflow import SimRun

@@ -61,15 +61,21 @@ def _sim_run(args, settings):
 
 def _mg400_run(args, settings):
     from mgtui.connect import Mg400Run
-    from mgtui.core.kinematics import Pose
     from mgtui.station import load_station
 
-    guesses = None
-    if args.origin or args.x_point:
-        if not (args.origin and args.x_point):
-            raise MgtuiError("give both --origin and --x-point", "jog over both frame dots and note their poses")
-        guesses = (Pose(*args.origin, settings.r_deg), Pose(*args.x_point, settings.r_deg))
-    return Mg400Run(args.session, load_station(args.config), args.host, _ports(args), guesses, settings, args.command)
+    return Mg400Run(args.session, load_station(args.config), args.host, _ports(args),
+                    frame_dot_guesses(args, settings.r_deg), settings, args.command)
+
+
+def frame_dot_guesses(args, r_deg: float = 0.0):
+    """The poses jogged over the two frame dots (`--origin`, `--x-point`), or None if neither."""
+    from mgtui.core.kinematics import Pose
+
+    if not (args.origin or args.x_point):
+        return None
+    if not (args.origin and args.x_point):
+        raise MgtuiError("give both --origin and --x-point", "jog over both frame dots and note their poses")
+    return Pose(*args.origin, r_deg), Pose(*args.x_point, r_deg)
 
 
 def _ports(args) -> dict:
@@ -141,7 +147,6 @@ def cmd_camera(args) -> int:
 def _camera_on_mg400(args) -> int:
     from mgtui.cli_progress import StderrProgress
     from mgtui.connect import open_probe, open_robot
-    from mgtui.core.kinematics import Pose
     from mgtui.procedures.camera_probe import CameraProbe, DvsPixelProbe
     from mgtui.procedures.camera_setup import board_tcp, orientation_check
     from mgtui.procedures.cell_workflow import open_cell_session
@@ -170,10 +175,11 @@ def _camera_on_mg400(args) -> int:
             print(f"tilt about the flange's x axis {o.tilt_x_deg:+.3f}°, y axis {o.tilt_y_deg:+.3f}° "
                   f"({'two heights' if two_heights else 'dot pattern'}): {o.advice}")
             return 0 if o.ok else EXIT_ADJUST
-        if not (args.origin and args.x_point):
+        guesses = frame_dot_guesses(args, settings.r_deg)
+        if guesses is None:
             raise MgtuiError("camera tcp on a cell needs --origin and --x-point",
                              "jog the camera over dot (0, 0) and over the last dot of row 0 and note both poses")
-        origin, x_point = (Pose(*p, settings.r_deg) for p in (args.origin, args.x_point))
+        origin, x_point = guesses
         probe.calibrate_axes(robot, origin)
         res = board_tcp(robot, probe, session, settings, (origin, x_point), settings.tool,
                         progress=StderrProgress("tcp"))

@@ -11,13 +11,13 @@ Two flows, as `[camera] fields` names them:
 
 from __future__ import annotations
 
-import socket
 import threading
 
 import numpy as np
 
 from mgtui.core.camera import CameraModel, Mount, camera_pose
 from mgtui.devices.protocols import DotProbe
+from mgtui.devices.sim.line_server import LineServer
 from mgtui.errors import NoDotInView
 
 
@@ -44,68 +44,16 @@ class PixelFlow:
         return f"{u!r};{v!r};{radius!r}"
 
 
-class FakeDvs:
+class FakeDvs(LineServer):
     def __init__(self, probe: DotProbe, lock: threading.RLock, host: str = "127.0.0.1", port: int = 0,
                  trigger: str = "TRIGGER", terminator: str = "\r\n", pixels: PixelFlow | None = None) -> None:
         """`pixels`: answer in pixels with this flow instead of the probe's millimetres."""
-        self.probe, self.lock, self.trigger, self.terminator = probe, lock, trigger, terminator
-        self.pixels = pixels
-        self._listener = socket.create_server((host, port))
-        self._listener.settimeout(0.2)
-        self.port = self._listener.getsockname()[1]
-        self._stop = threading.Event()
-        self._threads: list[threading.Thread] = []
+        super().__init__(self._answer, host, port, terminator)
+        self.probe, self.lock, self.trigger, self.pixels = probe, lock, trigger, pixels
 
-    def start(self) -> "FakeDvs":
-        self._spawn(self._accept)
-        return self
-
-    def stop(self) -> None:
-        self._stop.set()
-        self._listener.close()
-        for t in self._threads:
-            t.join(timeout=2.0)
-
-    def _spawn(self, fn, *args) -> None:
-        t = threading.Thread(target=fn, args=args, daemon=True)
-        t.start()
-        self._threads.append(t)
-
-    def _accept(self) -> None:
-        while not self._stop.is_set():
-            try:
-                conn, _ = self._listener.accept()
-            except (TimeoutError, socket.timeout):
-                continue
-            except OSError:
-                return
-            self._spawn(self._serve, conn)
-
-    def _serve(self, conn: socket.socket) -> None:
-        end = self.terminator.encode()
-        buf = b""
-        conn.settimeout(0.2)
-        with conn:
-            while not self._stop.is_set():
-                try:
-                    data = conn.recv(4096)
-                except (TimeoutError, socket.timeout):
-                    continue
-                except OSError:
-                    return
-                if not data:
-                    return
-                buf += data
-                while end in buf:
-                    line, _, buf = buf.partition(end)
-                    if line.decode(errors="replace").strip() != self.trigger:
-                        continue                  # DVS ignores strings that are not its trigger
-                    try:
-                        conn.sendall(self._reply().encode() + end)
-                    except OSError:
-                        return
-
-    def _reply(self) -> str:
+    def _answer(self, line: str) -> str | None:
+        if line != self.trigger:
+            return None                    # DVS ignores strings that are not its trigger
         with self.lock:
             if self.pixels is not None:
                 return self.pixels.reply()

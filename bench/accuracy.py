@@ -20,16 +20,16 @@ from pathlib import Path
 
 import numpy as np
 
+from mgtui.cell import Simulator, open_cell
+from mgtui.cell.truth import TruthJournal
 from mgtui.core.inverse import invert
 from mgtui.core.stats import error_table
-from mgtui.devices.sim import SimCell
-from mgtui.devices.sim.truth import TruthJournal
+from mgtui.devices.sim.technician import SimTechnician
+from mgtui.procedures import frame, gather, moved_board, repeatability
 from mgtui.procedures.export import export_profile
-from mgtui.procedures.repeatability import repeatability_pass
-from mgtui.procedures.settings import GatherSettings
-from mgtui.procedures.sim_workflow import frame_guesses, sim_gather, sim_manifest, sim_probe
-from mgtui.procedures.test_run import test_run
-from mgtui.storage.session import Session
+from mgtui.procedures.job import Job
+from mgtui.storage.manifest import GatherSettings
+from mgtui.storage.records import TRAIN, BoardLanding, Point, Repeat, moved_board_phase
 
 THESIS = {  # Tables 5.1, 5.7 and 5.8: corrected mean, repeatability mean (mm)
     "translated": {"corrected_mean": 0.153, "repeatability_mean": 0.066, "ratio": 2.32},
@@ -48,39 +48,36 @@ def stats(errors) -> dict:
 
 def run(seed: int, workdir: Path, camera_binning: int = 0) -> dict:
     settings = GatherSettings(camera_binning=camera_binning)
-    cell = SimCell.create(seed)
-    session = Session.create(workdir / "session", sim_manifest(seed, settings))
-    journal = TruthJournal(session, cell)
-    t0 = time.monotonic()
-    sim_gather(cell, journal)
-    gather_s = time.monotonic() - t0
-    repeatability_pass(cell.robot, sim_probe(cell, session, settings, cell.robot.pose()), journal)
-    repeat_truth = [e for r, e in journal.truth if r["type"] == "repeat"]
-    moves = [p["moves"] for p in session.records("point", phase="train")]
-    profile = export_profile(workdir / "session", workdir / "profile.toml")
-    out = {"seed": seed, "points": len(moves), "gather_s": round(gather_s, 2)}
-    base_board = cell.board
-    for name, sc in SCENARIOS.items():
-        cell.board = base_board
-        cell.move_board(sc["shift_mm"])
-        guesses = frame_guesses(cell, settings, sc["frame_dots"])
-        probe = sim_probe(cell, session, settings, guesses[0])
-        journal.truth.clear()
-        test_run(cell.robot, probe, journal, f"test:{name}", profile, guesses, sc["frame_dots"])
-        by_method = {m: [e for r, e in journal.truth if r["method"] == m] for m in ("uncorrected", "corrected")}
-        unc, cor, rep = stats(by_method["uncorrected"]), stats(by_method["corrected"]), stats(repeat_truth)
-        skipped = len([r for r in session.records("test", phase=f"test:{name}") if "skipped" in r])
-        out[name] = {
-            "uncorrected_mean": unc["mean"], "uncorrected_max": unc["max"],
-            "corrected_mean": cor["mean"], "corrected_max": cor["max"],
-            "repeatability_mean": rep["mean"], "repeatability_max": rep["max"],
-            "corrected_over_repeatability": round(cor["mean"] / rep["mean"], 3),
-            "iterations_mean": round(float(np.mean(moves)), 3),
-            "counter_correction": sc["counter"],
-            "points_tested": len(by_method["corrected"]), "points_outside_map": skipped,
-        }
-    out["inverse_schemes"] = inverse_schemes(profile)
-    session.close()
+    with open_cell(Simulator(seed=seed)) as cell, cell.session(workdir / "session", "bench", gather=settings) as session:
+        journal = TruthJournal(session, cell.sim)
+        job = Job(cell, journal)
+        t0 = time.monotonic()
+        frame.run(job)
+        gather.run(job)
+        gather_s = time.monotonic() - t0
+        repeatability.run(job)
+        repeat_truth = [e for r, e in journal.truth if isinstance(r, Repeat)]
+        moves = [p.moves for p in session.records(Point, phase=TRAIN)]
+        profile = export_profile(workdir / "session", workdir / "profile.toml")
+        out = {"seed": seed, "points": len(moves), "gather_s": round(gather_s, 2)}
+        for name, sc in SCENARIOS.items():
+            journal.truth.clear()
+            technician = SimTechnician(cell.sim, sc["shift_mm"])     # slides the board from where it first lay
+            moved_board.run(Job(cell, journal, technician=technician), name, profile, sc["frame_dots"][1])
+            by_method = {m: [e for r, e in journal.truth if r.method == m] for m in ("uncorrected", "corrected")}
+            unc, cor, rep = stats(by_method["uncorrected"]), stats(by_method["corrected"]), stats(repeat_truth)
+            skipped = len([r for r in session.records(BoardLanding, phase=moved_board_phase(name))
+                           if r.skipped is not None])
+            out[name] = {
+                "uncorrected_mean": unc["mean"], "uncorrected_max": unc["max"],
+                "corrected_mean": cor["mean"], "corrected_max": cor["max"],
+                "repeatability_mean": rep["mean"], "repeatability_max": rep["max"],
+                "corrected_over_repeatability": round(cor["mean"] / rep["mean"], 3),
+                "iterations_mean": round(float(np.mean(moves)), 3),
+                "counter_correction": sc["counter"],
+                "points_tested": len(by_method["corrected"]), "points_outside_map": skipped,
+            }
+        out["inverse_schemes"] = inverse_schemes(profile)
     return out
 
 

@@ -20,14 +20,16 @@ from pathlib import Path
 
 import numpy as np
 
-from mgtui.core.plate import PlateSpec
+from mgtui.cell import PLATE, Simulator, open_cell
 from mgtui.core.stats import error_table
-from mgtui.procedures.comparator import ComparatorSettings, comparator_tables, run_comparator, spot_errors
+from mgtui.procedures import comparator, frame, gather, repeatability
+from mgtui.procedures.comparator import comparator_tables, spot_errors
 from mgtui.procedures.export import export_profile
-from mgtui.procedures.repeatability import repeatability_pass
-from mgtui.procedures.settings import GatherSettings
-from mgtui.procedures.sim_workflow import open_sim_comparator, open_sim_session, sim_gather
+from mgtui.procedures.job import Job
 from mgtui.runtime import load_profile
+from mgtui.station import Station
+from mgtui.storage.manifest import GatherSettings
+from mgtui.storage.records import PlateFrame, Repeat
 
 DATASETS = {"1": (0.0,), "2": (-10.0, 0.0), "3": (-10.0, 0.0, 10.0)}
 PROFILES = {"bilinear": ("1", "bilinear"), "hybrid": ("1", "hybrid"), "network 1": ("1", "nn-joint"),
@@ -41,25 +43,26 @@ our "as drawn", the two teaching spots against the plate's drawing; the rest wit
 def one_robot(seed: int, tmp: Path) -> dict:
     repeat = None
     for name, planes in DATASETS.items():
-        session, cell = open_sim_session(tmp / f"g{name}", seed, GatherSettings(planes_dz_mm=planes), "gather")
-        with session:
-            sim_gather(cell, session)
+        with open_cell(Simulator(seed=seed)) as cell, \
+                cell.session(tmp / f"g{name}", "gather", gather=GatherSettings(planes_dz_mm=planes)) as session:
+            job = Job(cell, session)
+            frame.run(job)
+            gather.run(job)
             if name == "1":
-                repeatability_pass(cell.robot, cell.probe, session)
-                repeat = error_table([r["displacement_mm"] for r in session.records("repeat")]).total.mean
+                repeatability.run(job)
+                repeat = error_table([r.displacement_mm for r in session.records(Repeat)]).total.mean
     profiles, fit_s = {}, {}
     for label, (data, method) in PROFILES.items():
         t = time.perf_counter()
         export_profile(tmp / f"g{data}", tmp / f"{label}.toml", method)
         fit_s[label] = time.perf_counter() - t
         profiles[label] = load_profile(tmp / f"{label}.toml")
-    plate, settings = PlateSpec(), ComparatorSettings()
-    session, cell, gauge = open_sim_comparator(tmp / "cmp", seed, plate, settings, "comparator")
-    with session:
-        run_comparator(cell.robot, gauge, session, plate, settings, profiles)
+    with open_cell(Simulator(seed=seed), fixture=PLATE) as cell, \
+            cell.session(tmp / "cmp", "comparator", comparator=Station().comparator_settings()) as session:
+        comparator.run(Job(cell, session), profiles)
         tables = comparator_tables(session)
         left = {m: spot_errors(session, m)[1] for m in tables}
-        refused = {r["method"]: r["refused"] for r in session.records("plate_frame") if "refused" in r}
+        refused = {r.method: r.refused for r in session.records(PlateFrame) if r.refused is not None}
     return {"repeatability_mean": repeat, "fit_s": fit_s, "left_out": left, "refused": refused,
             "tables": {m: t.as_dict() for m, t in tables.items()}}
 
@@ -75,7 +78,8 @@ def main() -> int:
             runs[seed] = one_robot(seed, Path(tmp))
         print(f"robot {seed} done", file=sys.stderr)
     methods = ["as drawn", "uncorrected", *PROFILES]
-    out = {"seeds": args.seeds, "spots": PlateSpec().cols * PlateSpec().rows,
+    plate = Station().plate_spec()
+    out = {"seeds": args.seeds, "spots": plate.cols * plate.rows,
            "repeatability_mean": round(float(np.mean([r["repeatability_mean"] for r in runs.values()])), 4),
            "methods": {}}
     for m in methods:

@@ -22,19 +22,21 @@ from pathlib import Path
 
 import numpy as np
 
+from mgtui.cell import Cell, Simulator, open_cell
 from mgtui.core.kinematics import Tool
 from mgtui.core.stats import error_table
 from mgtui.correction.compare import split, subset
 from mgtui.correction.grid_fit import PlanarLayout
-from mgtui.devices.sim import SimCell
+from mgtui.devices.sim.technician import SimTechnician
 from mgtui.devices.sim.truth import true_error_mm
-from mgtui.procedures.common import land
+from mgtui.procedures import frame, gather, repeatability
+from mgtui.procedures.centring import land
 from mgtui.procedures.export import export_profile, load_source
 from mgtui.procedures.frame import teach_frame
-from mgtui.procedures.repeatability import repeatability_pass
-from mgtui.procedures.settings import GatherSettings
-from mgtui.procedures.sim_workflow import frame_guesses, sim_gather, sim_manifest
+from mgtui.procedures.job import Job
+from mgtui.storage.manifest import GatherSettings
 from mgtui.storage.points_csv import write_points_csv
+from mgtui.storage.records import TRAIN, Frame, Repeat
 from mgtui.storage.session import Session
 
 ONE_PLANE = ("bilinear", "nn-cartesian", "nn-joint", "hybrid")
@@ -44,37 +46,40 @@ SHIFT_MM = (7.3, 4.1)
 THESIS = {"one_plane": 0.119, "three_planes": 0.275, "three_planes_low_tip": 0.275}  # Table 5.5 (camera), §5.12 best (dial gauge)
 
 
-def gather(seed: int, workdir: Path, planes=(0.0,)) -> tuple[Path, SimCell, float]:
-    settings = GatherSettings(planes_dz_mm=tuple(planes))
-    cell = SimCell.create(seed)
-    with Session.create(workdir, sim_manifest(seed, settings)) as s:
-        sim_gather(cell, s)
-        repeatability_pass(cell.robot, cell.probe, s)
-        rep = error_table([r["displacement_mm"] for r in s.records("repeat")]).total.mean
+def gather_board(seed: int, workdir: Path, planes=(0.0,)) -> tuple[Path, Cell, float]:
+    """Gather (and return to every point); the cell stays open for the tests that follow."""
+    cell = open_cell(Simulator(seed=seed))
+    with cell.session(workdir, "bench", gather=GatherSettings(planes_dz_mm=tuple(planes))) as s:
+        job = Job(cell, s)
+        frame.run(job)
+        gather.run(job)
+        repeatability.run(job)
+        rep = error_table([r.displacement_mm for r in s.records(Repeat)]).total.mean
     return workdir, cell, float(rep)
 
 
-def slid_board_errors(cell: SimCell, sdir: Path, profile, label: str) -> np.ndarray:
+def slid_board_errors(cell: Cell, sdir: Path, profile, label: str) -> np.ndarray:
     """Teach the slid board's origin with the camera, then land on every dot corrected."""
     settings = GatherSettings()
     with Session.open(sdir) as s:
-        guess = frame_guesses(cell, settings, ((0, 0), None))[0]
+        cell.robot.set_tool(settings.tool)
+        guess = SimTechnician(cell.sim).frame_poses(((0, 0), None), settings.plane_z_mm, settings.r_deg)[0]
         rec = teach_frame(cell.robot, cell.probe, s, f"bench:{label}", guess, None, ((0, 0), None),
                           settings.centring, settings.frame_approaches)
-    frame = profile.translated_frame(rec["origin_mm"])
+    slid = profile.translated_frame(rec.origin_mm)
     errs = []
     for c in range(settings.cols):
         for r in range(settings.rows):
             try:
-                cmd = frame.correct(c * settings.pitch_mm, r * settings.pitch_mm, 0.0)
+                cmd = slid.correct(c * settings.pitch_mm, r * settings.pitch_mm, 0.0)
             except ValueError:
                 continue
             land(cell.robot, *cmd, settings.r_deg, settings.approach_mm)
-            errs.append(true_error_mm(cell, rec["height_ref_mm"]))
+            errs.append(true_error_mm(cell.sim, rec.height_ref_mm))
     return np.array(errs)
 
 
-def teach_by_truth(cell: SimCell, target_mm: np.ndarray, approaches: int = 8) -> np.ndarray:
+def teach_by_truth(cell: Cell, target_mm: np.ndarray, approaches: int = 8) -> np.ndarray:
     """A technician zeroing a pointer on a plate feature: iterate on the true error, average approaches."""
     estimates = []
     cmd = target_mm.copy()
@@ -82,7 +87,7 @@ def teach_by_truth(cell: SimCell, target_mm: np.ndarray, approaches: int = 8) ->
         land(cell.robot, cmd[0], cmd[1], cmd[2] + 30.0, 0.0, 0.0)
         for _ in range(10):
             land(cell.robot, *cmd, 0.0, 0.3)
-            err = target_mm - cell.robot.true_tcp_mm()
+            err = target_mm - cell.sim.robot.true_tcp_mm()
             if np.linalg.norm(err) < 0.002:
                 break
             cmd = cmd + err
@@ -94,20 +99,21 @@ POINTER_FRAME_DOTS = ((0, 2), (0, 9))
 """Far enough in that the gathering tool's equivalent of the pointer tip stays on the map."""
 
 
-def pointer_errors(cell: SimCell, profile, href_mm: float, pointer: Tool, heights=(5.0, 15.0)) -> np.ndarray | None:
+def pointer_errors(cell: Cell, profile, href_mm: float, pointer: Tool, heights=(5.0, 15.0)) -> np.ndarray | None:
     """With the pointer tool: frame taught on the slid board at +5 mm, landings at +5 and +15 mm.
 
     None if the profile refuses the frame (its taught points are off the mapped area).
     """
     settings = GatherSettings()
     cell.robot.set_tool(pointer)
-    prof = profile.with_tool(pointer.x_mm, pointer.y_mm, pointer.z_mm, settings.r_deg)
+    prof = profile.with_tool(pointer, settings.r_deg)
     lift = np.array([0.0, 0.0, href_mm + heights[0]])
     (c0, r0), x_dot = POINTER_FRAME_DOTS
-    o = teach_by_truth(cell, cell.board.dot_mm(c0, r0) + lift)
-    x = teach_by_truth(cell, cell.board.dot_mm(*x_dot) + lift)
+    board = cell.sim.board
+    o = teach_by_truth(cell, board.dot_mm(c0, r0) + lift)
+    x = teach_by_truth(cell, board.dot_mm(*x_dot) + lift)
     try:
-        frame = prof.frame(o, x)
+        taught = prof.frame(o, x)
     except ValueError:
         cell.robot.set_tool(settings.tool)
         return None
@@ -117,20 +123,20 @@ def pointer_errors(cell: SimCell, profile, href_mm: float, pointer: Tool, height
             for r in range(settings.rows):
                 p_frame = ((r - r0) * settings.pitch_mm, -(c - c0) * settings.pitch_mm, h - heights[0])
                 try:
-                    cmd = frame.correct(*p_frame)
+                    cmd = taught.correct(*p_frame)
                 except ValueError:
                     continue
                 land(cell.robot, *cmd, settings.r_deg, settings.approach_mm)
-                target = cell.board.dot_mm(c, r) + np.array([0.0, 0.0, href_mm + h])
-                errs.append(cell.robot.true_tcp_mm() - target)
+                target = board.dot_mm(c, r) + np.array([0.0, 0.0, href_mm + h])
+                errs.append(cell.sim.robot.true_tcp_mm() - target)
     cell.robot.set_tool(settings.tool)
     return np.array(errs) if errs else None
 
 
 def run(seed: int, tmp: Path) -> dict:
     out = {}
-    sdir, cell, rep = gather(seed, tmp / "one")
-    cell.move_board(SHIFT_MM)
+    sdir, cell, rep = gather_board(seed, tmp / "one")
+    cell.sim.place_board(SHIFT_MM)
     one, sub = {}, {}
     for m in ONE_PLANE:
         prof = export_profile(sdir, tmp / f"one-{m}.toml", m)
@@ -146,10 +152,11 @@ def run(seed: int, tmp: Path) -> dict:
     out["one_plane"] = {"repeatability_mean": rep, "methods": one}
     out["subsample"] = {"repeatability_mean": rep, "methods": sub}
 
-    sdir3, cell3, rep3 = gather(seed, tmp / "three", (0.0, 10.0, 20.0))
+    cell.close()
+    sdir3, cell3, rep3 = gather_board(seed, tmp / "three", (0.0, 10.0, 20.0))
     with Session.open(sdir3) as s:
-        href = s.records("frame", phase="train")[-1]["height_ref_mm"]
-    cell3.move_board(SHIFT_MM)
+        href = s.records(Frame, phase=TRAIN)[-1].height_ref_mm
+    cell3.sim.place_board(SHIFT_MM)
     profiles = {m: export_profile(sdir3, tmp / f"three-{m}.toml", m) for m in SEVERAL_PLANES}
     for name, pointer in POINTERS.items():
         three = {}
@@ -160,6 +167,7 @@ def run(seed: int, tmp: Path) -> dict:
         unc = pointer_errors(cell3, _Uncorrected(), href, pointer)
         out[name] = {"repeatability_mean": rep3, "methods": three, "uncorrected_mean": float(error_table(unc).total.mean),
                      "pointer_mm": [pointer.x_mm, pointer.y_mm, pointer.z_mm]}
+    cell3.close()
     return out
 
 

@@ -17,12 +17,12 @@ from pathlib import Path
 
 import numpy as np
 
-from mgtui.devices.sim import SimCell
+from mgtui.cell import Simulator, open_cell
+from mgtui.procedures import frame, gather
 from mgtui.procedures.export import export_profile
-from mgtui.procedures.settings import GatherSettings
-from mgtui.procedures.sim_workflow import sim_gather, sim_manifest
+from mgtui.procedures.job import Job
 from mgtui.runtime import load_profile
-from mgtui.storage.session import Session
+from mgtui.storage.manifest import GatherSettings
 
 IMPORT_AND_LOAD = """
 import time, sys
@@ -39,8 +39,10 @@ def main() -> int:
     args = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        with Session.create(tmp / "s", sim_manifest(0, GatherSettings())) as session:
-            sim_gather(SimCell.create(0), session)
+        with open_cell(Simulator(seed=0)) as cell, cell.session(tmp / "s", "bench", gather=GatherSettings()) as session:
+            job = Job(cell, session)
+            frame.run(job)
+            gather.run(job)
         path = tmp / "p.toml"
         export_profile(tmp / "s", path)
         loads = [float(subprocess.run([sys.executable, "-c", IMPORT_AND_LOAD, str(path)], capture_output=True,

@@ -29,15 +29,12 @@ from mgtui.core.frames import rot2
 from mgtui.core.kinematics import Pose, Tool
 from mgtui.core.optics import distance_from_radius, distance_from_spacing, distance_thin_lens, px_per_mm_from_grid
 from mgtui.devices.camera import SimCamera
+from mgtui.devices.camera_probe import CameraProbe
 from mgtui.devices.sim import SimCell
-from mgtui.procedures.camera_probe import CameraProbe
-from mgtui.procedures.camera_setup import board_tcp
-from mgtui.procedures.cell_workflow import train_dots
-from mgtui.procedures.common import CentringSettings
+from mgtui.devices.sim.technician import SimTechnician
 from mgtui.procedures.orientation import check_orientation, check_orientation_two_heights
-from mgtui.procedures.settings import GatherSettings
-from mgtui.procedures.sim_workflow import frame_guesses, sim_manifest
-from mgtui.procedures.tcp import multi_pose_tcp
+from mgtui.procedures.tcp import board_tcp, multi_pose_tcp
+from mgtui.storage.manifest import CentringSettings, GatherSettings, Manifest, RobotIdentity
 from mgtui.storage.session import Session
 from mgtui.vision.detect import detect_all, detect_nearest
 from mgtui.vision.render import Dot, Look, render
@@ -137,9 +134,11 @@ def tcp_figures(seed: int = 0) -> dict:
     t = res.fit.tool_xy_mm
     settings = GatherSettings()
     with tempfile.TemporaryDirectory() as tmp:
-        with Session.create(Path(tmp) / "s", sim_manifest(seed, settings)) as session:
-            on_grid = board_tcp(cell.robot, probe, session, settings,
-                                frame_guesses(cell, settings, train_dots(settings)), guess)
+        manifest = Manifest(RobotIdentity("sim", cell.robot.name, seed=seed), settings)
+        with Session.create(Path(tmp) / "s", manifest) as session:
+            cell.robot.set_tool(settings.tool)
+            poses = SimTechnician(cell).frame_poses(settings.frame_dots, settings.plane_z_mm, settings.r_deg)
+            on_grid = board_tcp(cell.robot, probe, session, settings, poses, guess)
     g = on_grid.fit.tool_xy_mm
     # A J4 zero offset turns the camera about the flange axis exactly as a turned mount would:
     # nothing seen through the controller tells them apart, and the tool the controller needs

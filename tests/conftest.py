@@ -1,34 +1,57 @@
 import pytest
+from textual.worker import WorkerFailed
 
-from mgtui.devices.sim import SimCell
-from mgtui.procedures.settings import GatherSettings
-from mgtui.procedures.sim_workflow import sim_gather, sim_manifest
-from mgtui.storage.session import Session
+from mgtui.cell import Simulator, open_cell
+from mgtui.procedures import frame, gather
+from mgtui.procedures.job import Job, no_progress
+from mgtui.storage.manifest import GatherSettings
 
 SMALL = GatherSettings(cols=6, rows=4, frame_approaches=2)
 
 
+def sim_session(path, settings=SMALL, command="test", **target):
+    """A simulated cell (robot 0 unless `seed=`) and a session on it."""
+    cell = open_cell(Simulator(**target))
+    return cell, cell.session(path, command, gather=settings)
+
+
+def gather_board(cell, session, cancel=None, progress=no_progress):
+    """Teach the frame (if needed) and gather the grid, as `mgtui gather` does."""
+    job = Job(cell, session, cancel, progress)
+    frame.run(job)
+    return gather.run(job)
+
+
 @pytest.fixture
 def small_session(tmp_path):
-    """A gathered 6 × 4 session on simulated robot 0."""
-    cell = SimCell.create(0)
-    session = Session.create(tmp_path / "small", sim_manifest(0, SMALL))
-    sim_gather(cell, session)
+    """A gathered 6 × 4 session on simulated robot 0, and its cell."""
+    cell, session = sim_session(tmp_path / "small")
+    gather_board(cell, session)
     yield session, cell
     session.close()
+    cell.close()
 
 
 @pytest.fixture(scope="session")
 def full_profile(tmp_path_factory):
     """A full 26 × 11 gathering on robot 0, its profile, and the cell it was gathered on."""
+    from mgtui.procedures import repeatability
     from mgtui.procedures.export import export_profile
-    from mgtui.procedures.repeatability import repeatability_pass
 
     tmp = tmp_path_factory.mktemp("full")
-    cell = SimCell.create(0)
-    session = Session.create(tmp / "full", sim_manifest(0, GatherSettings()))
-    sim_gather(cell, session)
-    repeatability_pass(cell.robot, cell.probe, session)
+    cell, session = sim_session(tmp / "full", GatherSettings())
+    gather_board(cell, session)
+    repeatability.run(Job(cell, session))
     session.close()
     profile = export_profile(tmp / "full", tmp / "full.toml")
     return tmp / "full", tmp / "full.toml", profile, cell
+
+
+async def settle(app, pilot):
+    """Let the app's running job finish; one that fails is the app's to show (in a dialog), not the test's."""
+    await pilot.pause()
+    try:
+        await app.workers.wait_for_complete()
+    except WorkerFailed:
+        pass
+    await pilot.pause()

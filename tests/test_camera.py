@@ -6,13 +6,14 @@ import pytest
 
 from mgtui.core.camera import CameraModel, Mount
 from mgtui.core.kinematics import Pose, Tool
+from conftest import gather_board, sim_session
+
 from mgtui.devices.camera import FolderCamera, OpenCVCamera, SimCamera
+from mgtui.devices.camera_probe import CameraProbe
 from mgtui.devices.sim import SimCell
 from mgtui.errors import DeviceError, NoDotInView
-from mgtui.procedures.camera_probe import CameraProbe
-from mgtui.procedures.settings import GatherSettings
-from mgtui.procedures.sim_workflow import sim_gather, sim_manifest
-from mgtui.storage.session import Session
+from mgtui.storage.manifest import GatherSettings
+from mgtui.storage.records import Axes, Point
 
 TOOL = Tool(59.45, 4.905)
 
@@ -67,11 +68,11 @@ def test_no_dot_under_the_camera_is_no_dot_in_view():
 
 
 def test_gathering_from_images(tmp_path):
-    s = GatherSettings(cols=4, rows=3, frame_approaches=1, camera_binning=4)
-    with Session.create(tmp_path / "cam", sim_manifest(0, s)) as session:
-        summary = sim_gather(SimCell.create(0), session)
-        assert summary.points == 12 and summary.not_converged == 0
-        assert session.records("axes") and {p["height_method"] for p in session.records("point")} <= {"spacing", "radius"}
+    cell, session = sim_session(tmp_path / "cam", GatherSettings(cols=4, rows=3, frame_approaches=1, camera_binning=4))
+    with cell, session:
+        summary = gather_board(cell, session)
+        assert summary.points == 12 and summary.not_converged == 0 and "camera 4×4 binning" in cell.label
+        assert session.records(Axes) and {p.height_method for p in session.records(Point)} <= {"spacing", "radius"}
 
 
 class ScriptedDvs:
@@ -102,7 +103,8 @@ class ScriptedDvs:
 def test_dvs_pixel_replies_become_millimetres_and_ng_is_no_dot():
     from mgtui.devices.dvs import DvsLink
     from mgtui.errors import LinkLost
-    from mgtui.procedures.camera_probe import AxisMapping, DvsPixelProbe, dvs_probe
+    from mgtui.core.camera import AxisMapping
+    from mgtui.devices.camera_probe import DvsPixelProbe, dvs_probe
 
     model = CameraModel()
     cx, cy = model.centre_px

@@ -117,12 +117,17 @@ def test_compare_prints_every_method_side_by_side(capsys, tmp_path):
     assert "Fit (s)" in out and "Total Average" in out
 
 
-def test_gather_takes_the_measured_camera_tcp(tmp_path, capsys):
-    from mgtui.cli import main
+def test_gather_takes_the_camera_tcp_given_or_kept_in_the_station(tmp_path, capsys):
+    from mgtui.core.kinematics import Tool
     from mgtui.storage.session import Session
 
     assert main(["gather", "--sim", "--session", str(tmp_path / "s"), "--cols", "4", "--rows", "3",
                  "--tool", "60.2,4.3,0"]) == 0
     with Session.open(tmp_path / "s") as s:
-        g = s.manifest["gather"]
-        assert (g["tool_x_mm"], g["tool_y_mm"], g["tool_z_mm"]) == (60.2, 4.3, 0.0)
+        assert s.manifest.gather.tool == Tool(60.2, 4.3, 0.0)
+    station = tmp_path / "mgtui.toml"
+    station.write_text("# the cell by the window\n[camera]\ntcp_mm = [60.1, 4.4, 0.0]   # measured\n")
+    assert main(["gather", "--sim", "--config", str(station), "--session", str(tmp_path / "t"), "--cols", "4",
+                 "--rows", "3"]) == 0
+    with Session.open(tmp_path / "t") as s:
+        assert s.manifest.gather.tool == Tool(60.1, 4.4, 0.0)

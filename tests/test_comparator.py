@@ -4,24 +4,33 @@ import threading
 
 import pytest
 
+from mgtui.cell import PLATE as ON_PLATE
+from mgtui.cell import Simulator, open_cell
 from mgtui.core.plate import PlateSpec, contact
-from mgtui.errors import Cancelled, ProcedureError
+from mgtui.errors import Cancelled, MgtuiError, ProcedureError
+from mgtui.procedures import comparator
 from mgtui.procedures.comparator import (
     AS_DRAWN,
     TEACH,
     UNCORRECTED,
-    ComparatorSettings,
     comparator_tables,
     method_frame,
     plan,
-    run_comparator,
     spot_errors,
     teach_plate,
 )
-from mgtui.procedures.sim_workflow import open_sim_comparator
+from mgtui.procedures.job import Job
+from mgtui.station import PlateConfig, Station
+from mgtui.storage.manifest import ComparatorSettings
+from mgtui.storage.records import DialZero, Reading
 
 PLATE = PlateSpec()
 SETTINGS = ComparatorSettings()
+
+
+def comparator_cell(path, station=Station(), settings=SETTINGS, seed=None):
+    cell = open_cell(Simulator(seed=seed), station, fixture=ON_PLATE)
+    return cell, cell.session(path, "comparator", comparator=settings)
 
 
 def test_faces_and_approach_directions_follow_the_plate():
@@ -35,7 +44,7 @@ def test_faces_and_approach_directions_follow_the_plate():
 
 def test_corrected_readings_beat_the_taught_frame_alone_and_resume_after_a_stop(tmp_path, full_profile):
     _, _, profile, _ = full_profile
-    session, cell, gauge = open_sim_comparator(tmp_path / "c", 0, PLATE, SETTINGS, "comparator")
+    cell, session = comparator_cell(tmp_path / "c", seed=0)
     stop = threading.Event()
     seen = []
 
@@ -44,18 +53,18 @@ def test_corrected_readings_beat_the_taught_frame_alone_and_resume_after_a_stop(
         if p.done == 30:
             stop.set()
 
-    with session, pytest.raises(Cancelled):
-        run_comparator(cell.robot, gauge, session, PLATE, SETTINGS, {"bilinear": profile}, stop, progress)
-    session, cell, gauge = open_sim_comparator(tmp_path / "c", None, PLATE, SETTINGS, "comparator")
-    with session:
-        kept = len(session.records("reading"))
+    with cell, session, pytest.raises(Cancelled):
+        comparator.run(Job(cell, session, stop, progress), {"bilinear": profile})
+    cell, session = comparator_cell(tmp_path / "c")
+    with cell, session:
+        kept = len(session.records(Reading))
         assert kept == 30
-        run_comparator(cell.robot, gauge, session, PLATE, SETTINGS, {"bilinear": profile})
-        readings = session.records("reading")
-        keys = [(r["axis"], r["method"], tuple(r["spot"]), r["side"]) for r in readings]
+        comparator.run(Job(cell, session), {"bilinear": profile})
+        readings = session.records(Reading)
+        keys = [r.key for r in readings]
         assert len(keys) == len(set(keys)) == 10 + 80                 # teaching + plan, nothing twice
-        assert {r["method"] for r in readings} == {TEACH, UNCORRECTED, "bilinear"}
-        assert len(session.records("dial_zero")) >= 3
+        assert {r.method for r in readings} == {TEACH, UNCORRECTED, "bilinear"}
+        assert len(session.records(DialZero)) >= 3
         tables = comparator_tables(session)
         assert set(tables) == {AS_DRAWN, UNCORRECTED, "bilinear"} and tables["bilinear"].n == 8
         assert tables[AS_DRAWN].n == 2 and tables[AS_DRAWN].total.mean > tables[UNCORRECTED].total.mean
@@ -66,14 +75,14 @@ def test_corrected_readings_beat_the_taught_frame_alone_and_resume_after_a_stop(
 
 def test_an_off_scale_gauge_is_recorded_as_skipped_not_as_a_number(tmp_path):
     tight = ComparatorSettings(preload_mm={"x": 2.0, "y": 2.0, "z": 12.0})     # z presses past the stop
-    session, cell, gauge = open_sim_comparator(tmp_path / "c", 0, PLATE, tight, "comparator")
-    with session:
-        teach_plate(cell.robot, gauge, session, PLATE, tight)
+    cell, session = comparator_cell(tmp_path / "c", settings=tight)
+    with cell, session:
+        teach_plate(cell.robot, cell.dial, session, PLATE, tight)
         with pytest.raises(ProcedureError, match="did not read on every face"):
             method_frame(session, PLATE, tight)
-        skipped = [r for r in session.records("reading") if "skipped" in r]
-        assert skipped and all("outside the gauge's range" in r["skipped"] for r in skipped)
-        assert all(r["axis"] == "z" for r in skipped)
+        skipped = [r for r in session.records(Reading) if r.skipped is not None]
+        assert skipped and all("outside the gauge's range" in r.skipped for r in skipped)
+        assert all(r.axis == "z" for r in skipped)
 
 
 def test_the_cli_prints_the_tables_side_by_side(tmp_path, capsys, full_profile):
@@ -91,10 +100,22 @@ def test_a_profile_that_cannot_reach_the_plate_is_reported_not_tested(tmp_path, 
     from mgtui.report import comparator_report
 
     _, _, profile, _ = full_profile
-    far = PlateSpec(cols=2, rows=1, origin_mm=(240.0, -20.0, -120.0))       # nearer the robot than the board
-    session, cell, gauge = open_sim_comparator(tmp_path / "c", 0, far, SETTINGS, "comparator")
-    with session:
-        run_comparator(cell.robot, gauge, session, far, SETTINGS, {"bilinear": profile})
+    far = Station(plate=PlateConfig(cols=2, rows=1, origin_mm=(240.0, -20.0, -120.0)))   # nearer than the board
+    cell, session = comparator_cell(tmp_path / "c", far)
+    with cell, session:
+        comparator.run(Job(cell, session), {"bilinear": profile})
         assert set(comparator_tables(session)) == {AS_DRAWN, UNCORRECTED}
         assert "bilinear: not tested — the profile cannot place the plate" in comparator_report(session)
-        assert all("skipped" in r for r in session.records("reading") if r["method"] == "bilinear")
+        assert all(r.skipped is not None for r in session.records(Reading, method="bilinear"))
+
+
+def test_the_comparator_needs_a_comparator_session_on_the_plate(tmp_path, full_profile):
+    from conftest import sim_session
+
+    cell, session = sim_session(tmp_path / "g")
+    with cell, session, pytest.raises(MgtuiError, match="is a gathering, not a comparator test"):
+        comparator.run(Job(cell, session), {})
+    cell = open_cell(Simulator())
+    session = cell.session(tmp_path / "c", "comparator", comparator=SETTINGS)
+    with cell, session, pytest.raises(MgtuiError, match="needs the cell opened with the plate"):
+        comparator.run(Job(cell, session), {})

@@ -1,31 +1,27 @@
 """The whole path on the simulator: gather, fit, slide the board, test — judged by ground truth."""
 
+from mgtui.cell import Simulator, open_cell
+from mgtui.cell.truth import TruthJournal
 from mgtui.core.stats import error_table
-from mgtui.devices.sim import SimCell
-from mgtui.devices.sim.truth import TruthJournal
-from mgtui.procedures.settings import GatherSettings
-from mgtui.procedures.sim_workflow import frame_guesses
-from mgtui.procedures.test_run import test_run as run_test
-from mgtui.storage.session import Session
+from mgtui.procedures import moved_board
+from mgtui.procedures.job import Job
+from mgtui.storage.records import BoardLanding, Repeat, moved_board_phase
 
 
 def truth_of(journal, method):
-    return error_table([e for r, e in journal.truth if r["method"] == method])
+    return error_table([e for r, e in journal.truth if r.method == method])
 
 
 def test_correction_removes_the_error_on_a_slid_and_on_a_rotated_frame(full_profile):
     sdir, _, profile, _ = full_profile
-    settings = GatherSettings()
-    for dots, shift in ((((0, 0), None), (7.3, 4.1)), (((0, 0), (0, 9)), (6.2, 5.4))):
-        cell = SimCell.create(0, run=7)
-        cell.move_board(shift)
-        with Session.open(sdir) as session:
-            journal = TruthJournal(session, cell)
-            phase = f"test:e2e-{dots[1]}"
-            run_test(cell.robot, cell.probe, journal, phase, profile, frame_guesses(cell, settings, dots), dots)
-            repeat = error_table([r["displacement_mm"] for r in session.records("repeat")])
-            measured = error_table([r["displacement_mm"] for r in session.records("test", phase=phase)
-                                    if r["method"] == "corrected" and "displacement_mm" in r])
+    for x_dot, shift in ((None, (7.3, 4.1)), ((0, 9), (6.2, 5.4))):
+        with open_cell(Simulator(board_shift_mm=shift)) as cell, cell.session(sdir, "test") as session:
+            journal = TruthJournal(session, cell.sim)
+            name = f"e2e-{x_dot}"
+            moved_board.run(Job(cell, journal), name, profile, x_dot)
+            repeat = error_table([r.displacement_mm for r in session.records(Repeat)])
+            measured = error_table([r.displacement_mm for r in session.records(BoardLanding, phase=moved_board_phase(name))
+                                    if r.method == "corrected" and r.displacement_mm is not None])
         before, after = truth_of(journal, "uncorrected"), truth_of(journal, "corrected")
         assert before.total.mean > 1.5 and before.z.mean > before.x.mean      # thesis-like: mm, mostly z
         assert after.total.mean < 0.05 * before.total.mean

@@ -7,60 +7,70 @@ import time
 
 import numpy as np
 import pytest
-from conftest import SMALL
+from conftest import SMALL, gather_board, sim_session
 
 from mgtui.core.stats import error_table
-from mgtui.devices.sim import SimCell, SimFaults
-from mgtui.errors import Cancelled, LinkLost, RobotAlarm
-from mgtui.procedures.repeatability import repeatability_pass
-from mgtui.procedures.sim_workflow import sim_gather, sim_manifest
+from mgtui.devices.sim import SimFaults
+from mgtui.errors import Cancelled, LinkLost, ProcedureError, RobotAlarm
+from mgtui.procedures import frame, repeatability
+from mgtui.procedures.job import Job
+from mgtui.storage.records import TRAIN, Frame, Iteration, Point, Repeat, Start
 from mgtui.storage.session import Session
 
 
 def dots(session):
-    return [tuple(p["dot"]) for p in session.records("point", phase="train")]
+    return [p.dot for p in session.records(Point, phase=TRAIN)]
 
 
 def test_gathering_journals_every_point_and_every_iteration(small_session):
     session, _ = small_session
-    pts = session.records("point", phase="train")
+    pts = session.records(Point, phase=TRAIN)
     assert sorted(dots(session)) == [(c, r) for c in range(6) for r in range(4)]
     for p in pts:
-        its = [i for i in session.records("iteration", phase="train") if i["dot"] == p["dot"]]
-        assert len(its) == p["moves"] >= 1
-        assert p["converged"] and np.linalg.norm(p["residual_mm"]) < 0.02
-        assert its[-1]["commanded_mm"] == p["last_sent_mm"]
-    frame = session.records("frame", phase="train")[0]
-    assert frame["dots"] == [[0, 0], [5, 0]] and frame["height_ref_mm"] > 50
-    assert np.mean([p["moves"] for p in pts]) <= 3
+        its = session.records(Iteration, phase=TRAIN, dot=p.dot)
+        assert len(its) == p.moves >= 1
+        assert p.converged and np.linalg.norm(p.residual_mm) < 0.02
+        assert its[-1].commanded_mm == p.last_sent_mm
+    f = session.records(Frame, phase=TRAIN)[0]
+    assert f.dots == ((0, 0), (5, 0)) and f.height_ref_mm > 50
+    assert np.mean([p.moves for p in pts]) <= 3
 
 
 def test_the_map_holds_the_robot_error_the_thesis_describes(small_session):
     session, _ = small_session
-    pts = session.records("point", phase="train")
-    t = error_table(np.array([p["commanded_mm"] for p in pts]) - np.array([p["desired_mm"] for p in pts]))
+    pts = session.records(Point, phase=TRAIN)
+    t = error_table(np.array([p.commanded_mm for p in pts]) - np.array([p.desired_mm for p in pts]))
     assert t.total.max > 0.3 and t.z.mean > t.x.mean                    # z-dominated, mm-level
 
 
 @pytest.mark.parametrize("fault, error", [(SimFaults(alarm_after_moves=40), RobotAlarm),
                                            (SimFaults(link_drop_after_moves=40), LinkLost)])
 def test_a_fault_mid_gathering_resumes_with_nothing_lost_or_duplicated(tmp_path, fault, error):
-    session = Session.create(tmp_path / "s", sim_manifest(0, SMALL))
+    cell, session = sim_session(tmp_path / "s", faults=fault)
     with pytest.raises(error):
-        sim_gather(SimCell.create(0, faults=fault), session)
-    before = session.records("point", phase="train")
+        gather_board(cell, session)
+    before = session.records(Point, phase=TRAIN)
     assert 0 < len(before) < 24
     session.close()
-    again = Session.open(tmp_path / "s")
-    summary = sim_gather(SimCell.create(0, run=1), again)
+    cell, again = sim_session(tmp_path / "s")
+    summary = gather_board(cell, again)
     assert summary.gathered_now == 24 - len(before)
     assert sorted(dots(again)) == [(c, r) for c in range(6) for r in range(4)]
-    assert again.records("point", phase="train")[:len(before)] == before        # untouched
-    assert len(again.records("frame", phase="train")) == 1                       # not re-taught
+    assert again.records(Point, phase=TRAIN)[:len(before)] == before        # untouched
+    assert len(again.records(Frame, phase=TRAIN)) == 1                       # not re-taught
+
+
+def test_going_on_after_a_dropped_link_reconnects_in_the_same_cell(tmp_path):
+    cell, session = sim_session(tmp_path / "s", faults=SimFaults(link_drop_after_moves=40))
+    with pytest.raises(LinkLost):
+        gather_board(cell, session)
+    assert not cell.state().connected
+    gather_board(cell, session)                                   # the technician asked to go on
+    assert cell.state().connected and len(dots(session)) == 24
 
 
 def test_cancel_keeps_what_was_measured(tmp_path):
-    session = Session.create(tmp_path / "s", sim_manifest(0, SMALL))
+    cell, session = sim_session(tmp_path / "s")
     cancel = threading.Event()
 
     def progress(p):
@@ -68,9 +78,9 @@ def test_cancel_keeps_what_was_measured(tmp_path):
             cancel.set()
 
     with pytest.raises(Cancelled, match="resume"):
-        sim_gather(SimCell.create(0), session, cancel, progress)
+        gather_board(cell, session, cancel, progress)
     assert len(dots(session)) == 5
-    sim_gather(SimCell.create(0, run=1), session)
+    gather_board(cell, session)
     assert len(set(dots(session))) == len(dots(session)) == 24
 
 
@@ -89,35 +99,40 @@ def test_a_killed_gathering_resumes_where_it_stopped(tmp_path):
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
     with Session.open(sdir) as s:
-        before = s.records("point", phase="train")
+        before = s.records(Point, phase=TRAIN)
     assert 6 <= len(before) < 32
     done = subprocess.run(cmd[:-2], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     with Session.open(sdir) as s:
-        after = s.records("point", phase="train")
-        assert len(after) == 32 and len({tuple(p["dot"]) for p in after}) == 32
+        after = s.records(Point, phase=TRAIN)
+        assert len(after) == 32 and len({p.dot for p in after}) == 32
         assert after[:len(before)] == before
-        assert [r["command"] for r in s.records("start")] == ["gather", "gather"]
+        assert [r.command for r in s.records(Start)] == ["gather", "gather"]
 
 
 def test_repeatability_pass_measures_a_few_hundredths(small_session):
     session, cell = small_session
-    n = repeatability_pass(cell.robot, cell.probe, session)
-    assert n == 24
-    t = error_table([r["displacement_mm"] for r in session.records("repeat")])
+    job = Job(cell, session)
+    assert repeatability.run(job) == 24
+    t = error_table([r.displacement_mm for r in session.records(Repeat)])
     assert 0.01 < t.total.mean < 0.12
-    assert repeatability_pass(cell.robot, cell.probe, session) == 24              # done: nothing re-measured
-    assert len(session.records("repeat")) == 24
+    assert repeatability.run(job) == 24                                      # done: nothing re-measured
+    assert len(session.records(Repeat)) == 24
+
+
+class WrongDot:
+    """A technician who jogs over the wrong dot for the frame's x axis."""
+
+    def __init__(self, cell):
+        self.sim = cell.sim
+
+    def frame_poses(self, dots, z_mm, r_deg):
+        return self.sim.jog_over(0, 0, z_mm, r_deg), self.sim.jog_over(3, 0, z_mm, r_deg)   # needs (5, 0)
 
 
 def test_a_frame_taught_on_the_wrong_dot_is_refused(tmp_path):
-    from mgtui.errors import ProcedureError
-    from mgtui.procedures.cell_workflow import gather_session
-    from mgtui.procedures.sim_workflow import frame_guesses
-
-    cell = SimCell.create(0)
-    session = Session.create(tmp_path / "s", sim_manifest(0, SMALL))
-    origin, wrong = frame_guesses(cell, SMALL, ((0, 0), (3, 0)))          # the x axis needs dot (5, 0)
+    cell, session = sim_session(tmp_path / "s")
     with session, pytest.raises(ProcedureError, match=r"found 45.\d mm apart, the board puts them 75.0 mm apart"):
-        gather_session(cell.robot, lambda pose: cell.probe, session, (origin, wrong))
-    assert not Session.open(tmp_path / "s").records("frame")
+        frame.run(Job(cell, session, technician=WrongDot(cell)))
+    assert not Session.open(tmp_path / "s").records(Frame)
+    assert SMALL.frame_dots == ((0, 0), (5, 0))

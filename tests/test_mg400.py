@@ -1,4 +1,5 @@
-"""The MG400 client against the fake controller on loopback, and the wire protocol on its own."""
+"""The MG400 client against the fake controller — in memory, with a clock that only moves when
+waited on — and the wire protocol on its own."""
 
 import math
 
@@ -14,6 +15,7 @@ from mgtui.devices.mg400.fake import FakeFaults, FakeMG400
 from mgtui.devices.mg400.wire import ReplyFramer, command, parse_reply
 from mgtui.devices.safety import Envelope
 from mgtui.devices.sim import SimCell, SimFaults
+from mgtui.devices.sim.memory import FakeClock, MemoryWire
 from mgtui.errors import DeviceError, LinkLost, MoveRefused, RobotAlarm
 
 
@@ -21,12 +23,15 @@ from mgtui.errors import DeviceError, LinkLost, MoveRefused, RobotAlarm
 def fake(request):
     faults = getattr(request, "param", None) or {}
     cell = SimCell.create(0, faults=SimFaults(**faults.get("sim", {})), bare=True)
-    with FakeMG400(cell, faults=FakeFaults(**faults.get("fake", {}))) as f:
-        yield f
+    f = FakeMG400(cell, FakeFaults(**faults.get("fake", {})), FakeClock())
+    f.wire_for_tests = f.wire()
+    yield f
+    f.stop()
 
 
 def client(fake, **kw) -> MG400:
-    return MG400("127.0.0.1", Ports(*fake.ports), timeout_s=2.0, **kw).connect()
+    return MG400("127.0.0.1", Ports(*fake.ports), timeout_s=2.0, connect=fake.wire_for_tests.connect,
+                 clock=fake.clock, **kw).connect()
 
 
 def test_replies_split_and_merged_anywhere_are_framed_on_the_outer_semicolon():
@@ -64,12 +69,12 @@ def test_feedback_packets_round_trip_and_resync_after_garbage():
                          indirect=True, ids=["replies in pieces", "old firmware's six values"])
 def test_connect_enable_tool_and_move(fake):
     with client(fake) as r:
-        assert r.mode() == 4 and r.alarms() == []
+        assert r.state().mode == "disabled" and r.state().alarms == ()
         r.enable()
         r.set_tool(Tool(59.45, 4.9, 0.0))
         r.move_to(Pose(330.0, 0.0, -20.0, 0.0))
         assert r.pose()[:3] == pytest.approx((330.0, 0.0, -20.0), abs=1e-5)
-        assert fake.robot.tool == Tool(59.45, 4.9, 0.0)
+        assert r.tool == Tool(59.45, 4.9, 0.0) and fake.robot.tool == Tool(59.45, 4.9, 0.0)
         assert r.feedback().pose[:3] == pytest.approx((330.0, 0.0, -20.0), abs=1e-5)
     assert "SpeedFactor(10)" in fake.commands                   # the envelope's slow default
 
@@ -82,6 +87,7 @@ def test_an_alarm_mid_move_names_its_id_and_waits_for_the_technician(fake):
         with pytest.raises(RobotAlarm, match="alarm 112: collision detected") as err:
             r.move_to(Pose(331.0, 0.0, -20.0, 0.0))
         assert err.value.alarm_id == 112 and "ClearError" in err.value.todo
+        assert r.state().alarm == (112, "collision detected") and not r.state().enabled
         assert "ClearError()" not in fake.commands                 # never cleared silently
         with pytest.raises(RobotAlarm):
             r.move_to(Pose(331.0, 0.0, -20.0, 0.0))
@@ -103,15 +109,13 @@ def test_an_emergency_stop_cannot_be_cleared_away(fake):
 
 @pytest.mark.parametrize("fake", [{"fake": {"drop_feedback_after_s": 0.3}}], indirect=True)
 def test_a_dropped_feedback_link_is_noticed_and_reconnect_is_offered(fake):
-    import time
-
     with client(fake) as r:
         r.enable()
         r.move_to(Pose(330.0, 0.0, -20.0, 0.0))
-        time.sleep(1.5)
-        with pytest.raises(LinkLost, match="feedback link on port .* is silent") as err:
+        fake.clock.sleep(1.5)
+        with pytest.raises(LinkLost, match="feedback link on port 30004 dropped") as err:
             r.move_to(Pose(331.0, 0.0, -20.0, 0.0))
-        assert "reconnect" in err.value.todo
+        assert "reconnect" in err.value.todo and not r.state().connected
         assert not any(c.startswith("MovL(331") for c in fake.commands)
         fake.faults.drop_feedback_after_s = None
         r.reconnect()
@@ -129,7 +133,22 @@ def test_a_dropped_dashboard_link_is_a_link_lost_naming_the_port(fake):
             r.pose()
         fake.faults.drop_dashboard_after = None
         r.reconnect()
-        assert r.mode() == 5
+        assert r.state().mode_id == 5
+
+
+@pytest.mark.parametrize("fake", [{"sim": {"link_drop_after_moves": 3}}], indirect=True)
+def test_a_pulled_cable_drops_every_link_and_the_move_runs_after_reconnecting(fake):
+    with client(fake) as r:
+        r.enable()
+        r.move_to(Pose(330.0, 0.0, -20.0, 0.0))
+        r.move_to(Pose(331.0, 0.0, -20.0, 0.0))
+        with pytest.raises(LinkLost, match="motion link on port 30003 dropped"):
+            r.move_to(Pose(332.0, 0.0, -20.0, 0.0))
+        assert not r.state().connected
+        r.reconnect()
+        r.enable()
+        r.move_to(Pose(332.0, 0.0, -20.0, 0.0))
+        assert fake.robot.pose().x_mm == pytest.approx(332.0)
 
 
 @pytest.mark.parametrize("fake", [{"fake": {"stall_mm": 0.5}}], indirect=True)
@@ -141,22 +160,10 @@ def test_a_move_that_ends_short_of_its_target_is_an_error_and_the_robot_is_stopp
         assert "ResetRobot()" in fake.commands
 
 
-def test_jogging_goes_in_gated_steps(fake):
-    with client(fake) as r:
-        r.enable()
-        r.move_to(Pose(330.0, 0.0, -20.0, 0.0))
-        r.jog("z", 1.0)
-        r.jog("r", -5.0)
-        assert tuple(r.pose()) == pytest.approx((330.0, 0.0, -19.0, -5.0), abs=1e-5)
-        with pytest.raises(MoveRefused, match="longer than the 450 mm allowed|out of the arm's reach"):
-            r.jog("x", 500.0)
-
-
-def test_an_echo_only_firmware_is_named_not_a_crash(fake, monkeypatch):
-    with client(fake) as r:
-        monkeypatch.setattr(fake, "_cmd_getpose", lambda *a: (0, ""))
-        with pytest.raises(DeviceError, match=r"GetPose\(\) answered '', expected 4 value\(s\).*firmware 1.5.6"):
-            r.pose()
+@pytest.mark.parametrize("fake", [{"fake": {"echo_only": True}}], indirect=True)
+def test_an_echo_only_firmware_is_named_not_a_crash(fake):
+    with pytest.raises(DeviceError, match=r"RobotMode\(\) answered '', expected 1 value\(s\).*firmware 1.5.6"):
+        client(fake).state()
 
 
 def test_nothing_answers_is_a_clear_connect_error():
@@ -170,25 +177,71 @@ def test_a_refused_command_names_the_controllers_error(fake):
             r.set_user(3)
         with pytest.raises(DeviceError, match=r"MovL refused \(-1"):
             r.move_to(Pose(330.0, 0.0, -20.0, 0.0))                 # not enabled yet
-        assert parse_reply(fake._answer("Mov(1,2)")).error_id == -10000
+        assert parse_reply(fake.answer("Mov(1,2)")).error_id == -10000
 
 
-class RecordingChannel:
-    """Stands in for a socket: answers like the controller and keeps every command sent."""
+class Controller:
+    """Stands in for a controller on all three ports: answers every command, keeps every motion
+    command sent, and reports the arm at the last target it was sent."""
 
-    def __init__(self, sent: list):
-        self.sent = sent
+    def __init__(self):
+        self.sent: list[str] = []
+        self.pose = (330.0, 0.0, -20.0, 0.0)
 
-    def call(self, text, timeout_s=None):
-        self.sent.append(text)
+    def port(self, feedback=False):
+        return _Feedback(self) if feedback else _Commands(self)
+
+
+class _Commands:
+    closed = False
+
+    def __init__(self, c):
+        self.c = c
+
+    def feed(self, data):
+        text = data.decode()
+        if text.startswith(("MovL", "MovJ", "JointMovJ")):
+            self.c.sent.append(text)
+            self.c.pose = tuple(float(v) for v in text[text.index("(") + 1:-1].split(","))
         if text.startswith("GetPose"):
-            return parse_reply("0,{330,0,-20,0},GetPose();")
+            return [f"0,{{{','.join(map(str, self.c.pose))}}},GetPose();".encode()]
         if text.startswith("RobotMode"):
-            return parse_reply("0,{5},RobotMode();")
-        return parse_reply(f"0,{{}},{text};")
+            return [b"0,{5},RobotMode();"]
+        return [f"0,{{}},{text};".encode()]
+
+    def push(self, now):
+        return []
+
+    def next_push_s(self, now):
+        return None
+
+
+class _Feedback(_Commands):
+    due = 0.0
+
+    def feed(self, data):
+        return []
+
+    def push(self, now):
+        if now < self.due:
+            return []
+        self.due = now + 0.008
+        return [fb.encode(fb.Feedback(5, 0, (0.0,) * 4, self.c.pose, False, True))]
+
+    def next_push_s(self, now):
+        return max(self.due - now, 0.0)
 
 
 ENVELOPE = Envelope(floor_z_mm=-90.0, max_step_mm=120.0, max_correction_mm=5.0)
+
+
+def _gated():
+    c = Controller()
+    wire = MemoryWire({29999: c.port, 30003: c.port, 30004: lambda: c.port(feedback=True)}, FakeClock())
+    return c, MG400("192.0.2.1", envelope=ENVELOPE, connect=wire.connect, clock=wire.clock).connect(), wire.clock
+
+
+GATED = _gated()
 
 
 @settings(max_examples=1000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -196,12 +249,11 @@ ENVELOPE = Envelope(floor_z_mm=-90.0, max_step_mm=120.0, max_correction_mm=5.0)
        st.one_of(st.none(), st.tuples(st.floats(-8, 8), st.floats(-8, 8), st.floats(-8, 8))),
        st.sampled_from([Tool(), Tool(59.45, 4.9, 0.0), Tool(40.0, -15.0, -30.0)]))
 def test_no_motion_outside_the_envelope_reaches_a_socket(x, y, z, r, correction, tool):
-    sent: list[str] = []
-    robot = MG400("192.0.2.1", envelope=ENVELOPE)
-    robot.dashboard = robot.motion = RecordingChannel(sent)
-    robot._tool = tool
-    robot._feedback, robot._feedback_at = fb.Feedback(5, 0, (0,) * 4, (330, 0, -20, 0), False, True), math.inf
-    robot._await_arrival = lambda target: None          # no feedback port here: only the gate is on trial
+    c, robot, clock = GATED
+    c.sent.clear()
+    c.pose = (330.0, 0.0, -20.0, 0.0)
+    clock.sleep(0.01)                        # the feedback port has reported the arm back there
+    robot.set_tool(tool)
     target = Pose(x, y, z, r)
     desired = None if correction is None else Pose(x - correction[0], y - correction[1], z - correction[2], r)
     try:
@@ -209,19 +261,18 @@ def test_no_motion_outside_the_envelope_reaches_a_socket(x, y, z, r, correction,
         refused = False
     except MoveRefused:
         refused = True
-    motions = [c for c in sent if c.startswith(("MovL", "MovJ", "JointMovJ"))]
-    assert len(motions) == (0 if refused else 1)
-    for c in motions:
-        values = [float(v) for v in c[c.index("(") + 1:-1].split(",")]
+    assert len(c.sent) == (0 if refused else 1)
+    for cmd in c.sent:
+        values = [float(v) for v in cmd[cmd.index("(") + 1:-1].split(",")]
         ENVELOPE.check_move(Pose(*values), tool, Pose(330, 0, -20, 0), desired)   # raises if outside
-        q = np.array(values)
-        assert ENVELOPE.z_mm[0] <= q[2] and q[2] >= ENVELOPE.floor_z_mm
+        assert ENVELOPE.z_mm[0] <= values[2] and values[2] >= ENVELOPE.floor_z_mm
 
 
-def test_a_move_returns_only_once_the_arm_has_arrived():
+def test_over_tcp_a_move_returns_only_once_the_arm_has_arrived():
     cell = SimCell.create(0, bare=True, seconds_per_move=0.05)          # an arm that takes its time
-    with FakeMG400(cell) as fake, client(fake) as r:
+    with FakeMG400(cell) as fake, MG400("127.0.0.1", Ports(*fake.ports), timeout_s=2.0).connect() as r:
         r.enable()
         for x in (330.0, 331.0, 332.0):
             r.move_to(Pose(x, 0.0, -20.0, 0.0))
             assert fake.robot.pose().x_mm == pytest.approx(x)           # Sync() waited for the queue
+    assert math.isfinite(fake.robot.pose().x_mm) and np.isfinite(fake.robot.joints()).all()

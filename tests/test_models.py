@@ -3,14 +3,17 @@
 import numpy as np
 import pytest
 
+from conftest import gather_board, sim_session
+
 from mgtui.core import kinematics as kin
-from mgtui.correction.methods import METHODS
+from mgtui.core.kinematics import Tool
+from mgtui.core.model_kinds import KINDS
 from mgtui.correction.nn_train import torch_forward
 from mgtui.devices.sim import SimCell
 from mgtui.procedures.export import export_profile, load_source
-from mgtui.procedures.settings import GatherSettings
-from mgtui.procedures.sim_workflow import sim_gather, sim_manifest
 from mgtui.runtime import OutsideMappedArea, load_profile
+from mgtui.storage.manifest import GatherSettings
+from mgtui.storage.records import TRAIN, Point
 from mgtui.storage.session import Session
 
 PLANES = GatherSettings(cols=7, rows=5, frame_approaches=2, planes_dz_mm=(0.0, 10.0, 20.0))
@@ -19,15 +22,16 @@ PLANES = GatherSettings(cols=7, rows=5, frame_approaches=2, planes_dz_mm=(0.0, 1
 @pytest.fixture(scope="module")
 def planes_session(tmp_path_factory):
     d = tmp_path_factory.mktemp("planes") / "s"
-    with Session.create(d, sim_manifest(2, PLANES)) as s:
-        sim_gather(SimCell.create(2), s)
+    cell, session = sim_session(d, PLANES, seed=2)
+    with cell, session:
+        gather_board(cell, session)
     return d
 
 
 @pytest.fixture(scope="module")
 def profiles(planes_session, tmp_path_factory):
     out = tmp_path_factory.mktemp("profiles")
-    return {m: export_profile(planes_session, out / f"{m}.toml", m) for m in METHODS if m != "bilinear"}
+    return {m: export_profile(planes_session, out / f"{m}.toml", m) for m in KINDS if m != "bilinear"}
 
 
 def inside_points(profile, n=40, seed=0):
@@ -40,9 +44,9 @@ def inside_points(profile, n=40, seed=0):
 
 def test_multi_plane_gathering_records_each_plane(planes_session):
     with Session.open(planes_session) as s:
-        pts = s.records("point", phase="train")
-        assert sorted({p["plane"] for p in pts}) == [0, 1, 2] and len(pts) == 7 * 5 * 3
-        by_plane = {k: np.mean([p["desired_mm"][2] for p in pts if p["plane"] == k]) for k in range(3)}
+        pts = s.records(Point, phase=TRAIN)
+        assert sorted({p.plane for p in pts}) == [0, 1, 2] and len(pts) == 7 * 5 * 3
+        by_plane = {k: np.mean([p.desired_mm[2] for p in pts if p.plane == k]) for k in range(3)}
         assert by_plane[1] - by_plane[0] == pytest.approx(10.0) and by_plane[2] - by_plane[0] == pytest.approx(20.0)
 
 
@@ -93,8 +97,9 @@ def test_hybrid_identifies_the_simulated_arm_from_three_planes(tmp_path, full_pr
     from mgtui.correction.kinematic import identify
 
     d = tmp_path / "three"
-    with Session.create(d, sim_manifest(0, GatherSettings(frame_approaches=2, planes_dz_mm=(0.0, 10.0, 20.0)))) as s:
-        sim_gather(SimCell.create(0), s)
+    cell, session = sim_session(d, GatherSettings(frame_approaches=2, planes_dz_mm=(0.0, 10.0, 20.0)))
+    with cell, session:
+        gather_board(cell, session)
     src = load_source(d)
     ident = identify(src.points, src.ctx.tool, src.ctx.r_deg)
     truth = SimCell.create(0).robot.model
@@ -111,7 +116,7 @@ def test_hybrid_identifies_the_simulated_arm_from_three_planes(tmp_path, full_pr
 def test_another_tool_moves_cartesian_lookups_to_the_flange_equivalent(profiles):
     p = profiles["trilinear"]
     pts = inside_points(p, seed=3)[:1]
-    shifted = p.with_tool(p.tool.x_mm - 5.0, p.tool.y_mm, p.tool.z_mm)
+    shifted = p.with_tool(Tool(p.tool.x_mm - 5.0, p.tool.y_mm, p.tool.z_mm))
     # the new tool's tip 5 mm closer along base x (r = 0): look up the map 5 mm further on
     expected = pts + p.model.evaluate(pts + np.array([5.0, 0.0, 0.0]))
     assert np.allclose(shifted.correct_many(pts), expected, atol=1e-12)
@@ -133,3 +138,13 @@ def test_auto_picks_by_cross_validation_and_says_why(planes_session, tmp_path):
     assert p.method == sel["chosen"] == min(sel["held_out_mean_mm"], key=sel["held_out_mean_mm"].get)
     assert "held out" in sel["by"] or "testing on the points in between" in sel["by"]
     assert set(sel["held_out_mean_mm"]) == {"trilinear", "nn-cartesian", "nn-joint", "hybrid"}
+
+
+def test_every_registered_kind_resolves_its_fit_and_decodes_its_table(profiles, full_profile):
+    import importlib
+
+    for kind in KINDS.values():
+        module, _, name = kind.fit.partition(":")
+        assert callable(getattr(importlib.import_module(module), name))
+    for p in [*profiles.values(), full_profile[2]]:
+        assert type(load_profile(p.path).model) is KINDS[p.method].model

@@ -1,44 +1,44 @@
-"""The CLI against the fake MG400 and fake DVS on loopback: probe, gather, faults."""
+"""The CLI and the app against the fake cell on loopback TCP (the fake MG400, DVS and serial gauge
+of `mgtui fake-robot`): probe, gather, camera set-up, comparator, faults."""
 
 import json
 
 import numpy as np
 import pytest
+from conftest import SMALL as SMALL_SETTINGS
+from conftest import settle
 
+from mgtui.cell import Mg400, Person
+from mgtui.cell.fake import FakeServers
 from mgtui.cli import main
-from mgtui.cli_cell import fake_station_toml
-from mgtui.core.camera import CameraModel, Mount
-from mgtui.core.plate import PlateSpec
-from mgtui.devices.mg400.fake import FakeFaults, FakeMG400
-from mgtui.devices.sim import CAMERA_MOUNT_MM, SimCell, SimFaults
-from mgtui.devices.sim.dvs_server import FakeDvs, PixelFlow
-from mgtui.devices.sim.gauge_server import FakeGaugeServer
-from mgtui.procedures.cell_workflow import train_dots
-from mgtui.procedures.comparator import ComparatorSettings
-from mgtui.procedures.settings import GatherSettings
-from mgtui.procedures.sim_workflow import frame_guesses, sim_comparator_gauge
+from mgtui.devices.sim import CAMERA_MOUNT_MM, SimFaults
+from mgtui.devices.sim.gauge import plate_gauge
+from mgtui.station import Station, load_station
+from mgtui.storage.manifest import GatherSettings
+from mgtui.storage.records import Point
 
 SMALL = ["--cols", "6", "--rows", "4"]
+
+
+class Fake:
+    """The served fake cell, as the tests look at it."""
+
+    def __init__(self, servers: FakeServers):
+        self.servers, self.mg400 = servers, servers.mg400
+        self.commands, self.robot, self.cell = servers.mg400.commands, servers.sim.robot, servers.sim
 
 
 @pytest.fixture
 def fake_cell(tmp_path, request):
     faults = dict(getattr(request, "param", {}))
     pixels = faults.pop("pixels", False)
-    cell = SimCell.create(0, faults=SimFaults(**faults), bare=True)
-    guesses = frame_guesses(cell, GatherSettings(cols=6, rows=4), train_dots(GatherSettings(cols=6, rows=4)))
-    from mgtui.core.kinematics import Tool
-
-    cell.robot.set_tool(Tool())
-    with FakeMG400(cell, faults=FakeFaults()) as fake:
-        flow = PixelFlow(cell, CameraModel(), Mount(CAMERA_MOUNT_MM), np.random.default_rng(0)) if pixels else None
-        dvs = FakeDvs(cell.probe, fake.lock, pixels=flow).start()
-        gauge = FakeGaugeServer(sim_comparator_gauge(cell, PlateSpec(), ComparatorSettings()), fake.lock).start()
-        station = tmp_path / "mgtui.toml"
-        station.write_text(fake_station_toml(fake, dvs, gauge, cell))
-        yield fake, station, guesses
-        dvs.stop()
-        gauge.stop()
+    servers = FakeServers(0, Station(), SimFaults(**faults), dvs_pixels=pixels)
+    guesses = servers.frame_poses(SMALL_SETTINGS.frame_dots)
+    servers.serve()
+    station = tmp_path / "mgtui.toml"
+    station.write_text(servers.station_toml())
+    yield Fake(servers), station, guesses
+    servers.stop()
 
 
 def _xyz(p):
@@ -103,14 +103,9 @@ def test_a_bad_station_file_names_the_file_and_the_key(tmp_path, capsys):
 
 
 def test_the_comparator_over_tcp_with_typed_readings(tmp_path, fake_cell, full_profile, monkeypatch, capsys):
-    from mgtui.core.plate import PlateSpec
-    from mgtui.devices.sim.gauge import SimComparator
-    from mgtui.procedures.comparator import ComparatorSettings
-
     fake, station, _ = fake_cell
-    tools = ComparatorSettings().tools
-    gauge = SimComparator(fake.robot, PlateSpec(), {tools["side"]: (1, 0, 0), tools["top"]: (0, 0, -1)},
-                          np.random.default_rng(0))
+    c = Station().comparator_settings()
+    gauge = plate_gauge(fake.cell, Station().plate_spec(), c.side_tool, c.top_tool)
     prompts = []
     monkeypatch.setattr("builtins.input",
                         lambda p: prompts.append(p) or ("" if p.startswith("mount") else f"{gauge.read_mm():.2f}"))
@@ -122,52 +117,24 @@ def test_the_comparator_over_tcp_with_typed_readings(tmp_path, fake_cell, full_p
     assert prompts[0].startswith("mount the dial gauge horizontally") and "empty to skip" in prompts[1]
 
 
+def cell_app(tmp_path, station, guesses):
+    from mgtui.tui.app import MgtuiApp
+
+    person = Person(frame_poses=tuple(p.xyz for p in guesses))
+    return MgtuiApp(Mg400(), load_station(station), tmp_path / "s", GatherSettings(cols=6, rows=4), person,
+                    tmp_path / "profiles")
+
+
 async def test_the_terminal_app_gathers_over_tcp(tmp_path, fake_cell):
-    from mgtui.connect import Mg400Run
-    from mgtui.station import load_station
-    from mgtui.tui.app import MgtuiApp
-
     fake, station, guesses = fake_cell
-    run = Mg400Run(tmp_path / "s", load_station(station), guesses=guesses, settings=GatherSettings(cols=6, rows=4))
-    app = MgtuiApp(run, profiles_dir=tmp_path / "profiles")
+    app = cell_app(tmp_path, station, guesses)
     async with app.run_test(size=(80, 24)) as pilot:
-        await pilot.pause()
-        await app.workers.wait_for_complete()
+        await settle(app, pilot)
         await pilot.press("g")
-        await pilot.pause()
-        await app.workers.wait_for_complete()
-        await pilot.pause()
+        await settle(app, pilot)
         assert "MG400 at 127.0.0.1" in app.gather.sub_title
-        assert len(app.gather.session.records("point")) == 24
+        assert len(app.gather.session.records(Point)) == 24
     assert any(c == "RobotMode()" for c in fake.commands[-3:])          # closing checked the robot is still
-
-
-async def test_after_a_dropped_link_the_app_reconnects_when_asked_to_go_on(tmp_path, fake_cell):
-    from mgtui.connect import Mg400Run
-    from mgtui.station import load_station
-    from mgtui.tui.app import MgtuiApp
-    from mgtui.tui.dialogs import ErrorDialog
-
-    fake, station, guesses = fake_cell
-    fake.faults.drop_dashboard_after = 450                             # after the frame, mid-grid
-    run = Mg400Run(tmp_path / "s", load_station(station), guesses=guesses, settings=GatherSettings(cols=6, rows=4))
-    app = MgtuiApp(run, profiles_dir=tmp_path / "profiles")
-    async with app.run_test(size=(80, 24)) as pilot:
-        for key in ("", "g"):
-            if key:
-                await pilot.press(key)
-            await pilot.pause()
-            await app.workers.wait_for_complete()
-            await pilot.pause()
-        assert isinstance(app.screen, ErrorDialog) and "dashboard" in str(app.screen.query_one("#text").render())
-        kept = len(app.gather.session.records("point"))
-        await pilot.press("enter")
-        await pilot.press("g")
-        await pilot.pause()
-        await app.workers.wait_for_complete()
-        await pilot.pause()
-        assert not isinstance(app.screen, ErrorDialog)
-        assert 0 < kept < 24 and len(app.gather.session.records("point")) == 24
 
 
 @pytest.mark.parametrize("fake_cell", [{"alarm_after_moves": 3}], indirect=True)   # after the two jogs
@@ -183,8 +150,8 @@ def test_probe_move_test_on_an_alarm_is_one_line_naming_it(fake_cell, capsys):
 @pytest.mark.parametrize("fake_cell", [{"pixels": True}], indirect=True)
 def test_camera_set_up_over_tcp_with_the_thesis_dvs_flow(tmp_path, fake_cell, capsys):
     fake, station, _ = fake_cell
-    full = GatherSettings()                  # the board angle comes from the whole first row
-    origin, x_point = frame_guesses(fake.cell, full, train_dots(full))
+    with fake.mg400.lock:                    # the board angle comes from the whole first row
+        origin, x_point = fake.servers.frame_poses(GatherSettings().frame_dots)
     s = str(tmp_path / "cam")
     assert main(["camera", "tcp", "--host", "127.0.0.1", "--config", str(station), "--session", s,
                  "--origin", _xyz(origin), "--x-point", _xyz(x_point)]) == 0

@@ -2,39 +2,50 @@ import json
 
 import pytest
 
+from mgtui.core.kinematics import Tool
 from mgtui.errors import FileFormatError, MgtuiError
+from mgtui.storage.manifest import GatherSettings, Manifest, RobotIdentity
+from mgtui.storage.records import TRAIN, Frame, Point, Start, from_json
 from mgtui.storage.session import JOURNAL, MANIFEST, Session
 
+SIM = RobotIdentity("sim", "simulated MG400 (seed 0)", seed=0)
 
-def test_records_survive_reopening(tmp_path):
-    s = Session.create(tmp_path / "s", {"robot": {"kind": "sim"}})
-    s.append({"type": "point", "dot": [0, 0]})
-    s.append({"type": "point", "dot": [1, 0]})
+
+def new(path, gather=None):
+    return Session.create(path, Manifest(SIM, gather))
+
+
+def test_records_survive_reopening_typed(tmp_path):
+    s = new(tmp_path / "s")
+    s.append(Start(command="gather"))
+    s.append(Frame(phase=TRAIN, dots=((0, 0), None), origin_mm=(1.0, 2.0, 3.0), x_point_mm=None, angle_deg=None,
+                   r_deg=0.0, height_ref_mm=100.0))
     s.close()
     again = Session.open(tmp_path / "s")
-    assert [r["dot"] for r in again.records("point")] == [[0, 0], [1, 0]]
-    assert [r["seq"] for r in again.records()] == [0, 1]
-    assert again.manifest["format"] == "mgtui-session"
+    frame = again.records(Frame, phase=TRAIN)[0]
+    assert frame.origin_mm == (1.0, 2.0, 3.0) and frame.dots == ((0, 0), None) and frame.x_point_mm is None
+    assert [r.seq for r in again.records()] == [0, 1] and again.manifest.robot == SIM
+    assert again.records(Start)[0].command == "gather" and again.records(Point) == []
 
 
 def test_a_torn_last_line_is_dropped_and_the_journal_goes_on(tmp_path):
-    s = Session.create(tmp_path / "s", {})
-    s.append({"type": "point", "dot": [0, 0]})
+    s = new(tmp_path / "s")
+    s.append(Start(command="a"))
     s.close()
     with open(tmp_path / "s" / JOURNAL, "a") as fh:
-        fh.write('{"type": "point", "dot": [1,')          # killed mid-write
+        fh.write('{"type": "start", "comm')          # killed mid-write
     again = Session.open(tmp_path / "s")
-    assert len(again.records("point")) == 1
-    again.append({"type": "point", "dot": [1, 0]})
+    assert len(again.records(Start)) == 1
+    again.append(Start(command="b"))
     again.close()
     lines = (tmp_path / "s" / JOURNAL).read_text().splitlines()
-    assert [json.loads(line)["dot"] for line in lines] == [[0, 0], [1, 0]]
+    assert [json.loads(line)["command"] for line in lines] == ["a", "b"]
 
 
 def test_a_damaged_middle_line_names_the_file_and_line(tmp_path):
-    s = Session.create(tmp_path / "s", {})
+    s = new(tmp_path / "s")
     for k in range(3):
-        s.append({"type": "point", "dot": [k, 0]})
+        s.append(Start(command=str(k)))
     s.close()
     path = tmp_path / "s" / JOURNAL
     lines = path.read_text().splitlines()
@@ -44,12 +55,31 @@ def test_a_damaged_middle_line_names_the_file_and_line(tmp_path):
         Session.open(tmp_path / "s")
 
 
+def test_a_record_with_a_bad_field_names_the_line_and_the_field(tmp_path):
+    s = new(tmp_path / "s")
+    s.append(Frame(phase=TRAIN, dots=((0, 0), (5, 0)), origin_mm=(1.0, 2.0, 3.0), x_point_mm=(4.0, 5.0, 6.0),
+                   angle_deg=90.0, r_deg=0.0, height_ref_mm=100.0))
+    s.close()
+    path = tmp_path / "s" / JOURNAL
+    rec = json.loads(path.read_text())
+    for field, value, why in (("origin_mm", [1, 2], "expected 3 numbers"), ("r_deg", "0", "expected a finite number"),
+                              ("dots", [[0, 0]], "expected \\[origin dot")):
+        path.write_text(json.dumps({**rec, field: value}) + "\n")
+        with pytest.raises(FileFormatError, match=rf"line 1: frame.{field}: {why}"):
+            Session.open(tmp_path / "s")
+    path.write_text(json.dumps({k: v for k, v in rec.items() if k != "height_ref_mm"}) + "\n")
+    with pytest.raises(FileFormatError, match="frame.height_ref_mm: missing"):
+        Session.open(tmp_path / "s")
+    with pytest.raises(FileFormatError, match="unknown record type 'shiny'"):
+        from_json({"type": "shiny"}, "here")
+
+
 def test_manifest_problems_are_named(tmp_path):
     with pytest.raises(MgtuiError, match="no session here"):
         Session.open(tmp_path)
-    Session.create(tmp_path / "s", {}).close()
+    new(tmp_path / "s").close()
     with pytest.raises(MgtuiError, match="already exists"):
-        Session.create(tmp_path / "s", {})
+        new(tmp_path / "s")
     m = tmp_path / "s" / MANIFEST
     m.write_text(m.read_text().replace("version = 1", "version = 7"))
     with pytest.raises(FileFormatError, match="manifest.toml: version"):
@@ -60,22 +90,24 @@ def test_manifest_problems_are_named(tmp_path):
 
 
 def test_bad_gathering_settings_are_named(tmp_path):
-    from mgtui.procedures.settings import GatherSettings
-
-    s = Session.create(tmp_path / "s", GatherSettings().to_manifest())
-    s.close()
+    new(tmp_path / "s", GatherSettings(tool=Tool(60.0, 4.0, 0.0))).close()
     m = tmp_path / "s" / MANIFEST
-    m.write_text(m.read_text().replace("threshold_mm = 0.02", 'threshold_mm = "small"'))
+    text = m.read_text()
+    assert Session.open(tmp_path / "s").manifest.gather.tool == Tool(60.0, 4.0, 0.0)
+    m.write_text(text.replace("threshold_mm = 0.02", 'threshold_mm = "small"'))
     with pytest.raises(FileFormatError, match="gather.threshold_mm: expected a number"):
-        GatherSettings.from_manifest(Session.open(tmp_path / "s").manifest)
-    m.write_text(m.read_text().replace('threshold_mm = "small"\n', ""))
+        Session.open(tmp_path / "s")
+    m.write_text(text.replace("threshold_mm = 0.02\n", ""))
     with pytest.raises(FileFormatError, match="gather.threshold_mm: missing"):
-        GatherSettings.from_manifest(Session.open(tmp_path / "s").manifest)
+        Session.open(tmp_path / "s")
+    m.write_text(text.replace('kind = "sim"', 'kind = "sim"\nseeed = 1').replace("seed = 0\n", ""))
+    with pytest.raises(FileFormatError, match="robot.seed: missing"):
+        Session.open(tmp_path / "s")
 
 
 def test_a_complete_but_damaged_last_line_is_an_error_not_a_silent_loss(tmp_path):
-    s = Session.create(tmp_path / "s", {})
-    s.append({"type": "point", "dot": [0, 0]})
+    s = new(tmp_path / "s")
+    s.append(Start(command="a"))
     s.close()
     with open(tmp_path / "s" / JOURNAL, "a") as fh:
         fh.write("{not json}\n")

@@ -10,9 +10,9 @@ from mgtui.core.kinematics import NOMINAL, Pose, Tool
 from mgtui.core.tcp import solve_tcp, two_pose_tcp
 from mgtui.devices.camera import SimCamera
 from mgtui.devices.sim import SimCell
-from mgtui.procedures.camera_probe import CameraProbe
-from mgtui.procedures.common import CentringSettings
+from mgtui.devices.camera_probe import CameraProbe
 from mgtui.procedures.tcp import multi_pose_tcp
+from mgtui.storage.manifest import CentringSettings
 
 
 def rz(deg):
@@ -109,7 +109,7 @@ def test_two_heights_read_the_tilt_on_a_perfect_arm():
 @given(st.floats(30, 90), st.floats(-20, 20), st.floats(-180, 180))
 def test_the_chosen_turns_land_the_camera_no_further_from_a_dot_than_thirty_degrees(tx, ty, board_deg):
     from mgtui.core.frames import rot2
-    from mgtui.procedures.camera_setup import tcp_turns_deg
+    from mgtui.procedures.tcp import tcp_turns_deg
 
     t = np.array([tx, ty])
 
@@ -126,16 +126,22 @@ def test_camera_commands_journal_the_tilt_and_set_the_measured_tool(tmp_path, ca
     import json
 
     from mgtui.cli import main
-    from mgtui.cli_cell import EXIT_ADJUST
+    from mgtui.cli.camera import EXIT_ADJUST
+    from mgtui.storage.session import Session
 
     s = tmp_path / "cam"
-    assert main(["camera", "orient", "--sim", "--session", str(s), "--binning", "1", "--tilt", "0.4,0"]) == EXIT_ADJUST
+    assert main(["camera", "orient", "--sim", "--session", str(tmp_path / "o"), "--binning", "1",
+                 "--tilt", "0.4,0"]) == EXIT_ADJUST
     assert "about the flange's x axis" in capsys.readouterr().out
     assert main(["camera", "tcp", "--sim", "--session", str(s), "--binning", "4", "--mount", "60.2,4.3,0"]) == 0
     out = capsys.readouterr().out
     records = [json.loads(line) for line in (s / "journal.jsonl").read_text().splitlines()]
-    orient = [r for r in records if r["type"] == "orientation"]
+    orient = [json.loads(line) for line in (tmp_path / "o" / "journal.jsonl").read_text().splitlines()
+              if json.loads(line)["type"] == "orientation"]
     tcp = [r for r in records if r["type"] == "tcp"]
     assert len(orient) == 1 and orient[0]["tilt_x_deg"] == pytest.approx(0.4, abs=0.06) and not orient[0]["ok"]
     assert len(tcp) == 1 and tcp[0]["tool_mm"][:2] == pytest.approx([60.2, 4.3], abs=0.1)
     assert len(tcp[0]["poses"]) == 15 and "condition number" in out and "two-pose" in out
+    assert "this session gathers with it" in out
+    with Session.open(s) as session:                    # the session's tool: gather uses it without --tool
+        assert session.manifest.gather.tool == Tool(*tcp[0]["tool_mm"])

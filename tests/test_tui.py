@@ -1,21 +1,18 @@
 """The terminal app driven with Pilot at 80 × 24, keyboard only."""
 
 from textual.widgets import DataTable, RichLog
+from conftest import settle
 
+from mgtui.cell import Simulator
 from mgtui.devices.sim import SimFaults
-from mgtui.procedures.sim_workflow import SimRun
+from mgtui.station import Station
+from mgtui.storage.records import Point
 from mgtui.tui.app import MgtuiApp
 from mgtui.tui.dialogs import ErrorDialog
 
 
-async def settle(app, pilot):
-    await pilot.pause()
-    await app.workers.wait_for_complete()
-    await pilot.pause()
-
-
 def small_app(tmp_path, **kw):
-    return MgtuiApp(SimRun(tmp_path / "s", 0, **kw), profiles_dir=tmp_path / "profiles")
+    return MgtuiApp(Simulator(seed=0, **kw), Station(), tmp_path / "s", profiles_dir=tmp_path / "profiles")
 
 
 async def test_gather_then_fit_and_export(tmp_path):
@@ -35,7 +32,7 @@ async def test_gather_then_fit_and_export(tmp_path):
         await pilot.press("f")
         await settle(app, pilot)
         assert app.gather.exported == tmp_path / "profiles" / "s.toml" and app.gather.exported.exists()
-    assert len(app.gather.session.records("point")) == 286
+    assert len(app.gather.session.records(Point)) == 286
 
 
 async def test_a_robot_fault_opens_a_dialog_and_resuming_keeps_the_points(tmp_path):
@@ -51,14 +48,11 @@ async def test_a_robot_fault_opens_a_dialog_and_resuming_keeps_the_points(tmp_pa
         await pilot.press("enter")
         await pilot.pause()
         assert not isinstance(app.screen, ErrorDialog)
-        kept = len(app.gather.session.records("point"))
-    assert kept > 0
-    again = small_app(tmp_path)
-    async with again.run_test(size=(80, 24)) as pilot:
-        await settle(again, pilot)
-        await pilot.press("g")
-        await settle(again, pilot)
-    assert len({tuple(p["dot"]) for p in again.gather.session.records("point")}) == 286
+        kept = len(app.gather.session.records(Point))
+        await pilot.press("g")                       # going on reconnects the dropped link
+        await settle(app, pilot)
+        assert not isinstance(app.screen, ErrorDialog)
+    assert 0 < kept < 286 and len({p.dot for p in app.gather.session.records(Point)}) == 286
 
 
 async def test_escape_cancels_a_running_gathering(tmp_path):
@@ -71,4 +65,24 @@ async def test_escape_cancels_a_running_gathering(tmp_path):
         await settle(app, pilot)
         log = app.gather.query_one("#log", RichLog)
         assert any("cancelled" in str(line.text) for line in log.lines)
-        assert not app.gather.busy and 0 < len(app.gather.session.records("point")) < 286
+        assert not app.gather.busy and 0 < len(app.gather.session.records(Point)) < 286
+
+
+async def test_after_a_dropped_link_the_app_reconnects_when_asked_to_go_on(tmp_path):
+    from mgtui.cell import FakeCell
+    from mgtui.devices.mg400.fake import FakeFaults
+    from mgtui.storage.manifest import GatherSettings
+
+    target = FakeCell(fake_faults=FakeFaults(drop_dashboard_after=100))       # after the frame, mid-grid
+    app = MgtuiApp(target, Station(), tmp_path / "s", GatherSettings(cols=6, rows=4), profiles_dir=tmp_path)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await settle(app, pilot)
+        await pilot.press("g")
+        await settle(app, pilot)
+        assert isinstance(app.screen, ErrorDialog) and "dashboard" in str(app.screen.query_one("#text").render())
+        kept = len(app.gather.session.records(Point))
+        await pilot.press("enter")
+        await pilot.press("g")
+        await settle(app, pilot)
+        assert not isinstance(app.screen, ErrorDialog) and "fake cell" in app.gather.sub_title
+        assert 0 < kept < 24 and len(app.gather.session.records(Point)) == 24

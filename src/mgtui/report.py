@@ -5,40 +5,39 @@ from __future__ import annotations
 import numpy as np
 
 from mgtui.core.stats import ErrorTable, error_table
-from mgtui.storage.session import Session
+from mgtui.procedures.moved_board import METHODS as TEST_METHODS
+from mgtui.storage.records import TRAIN, BoardLanding, PlateFrame, Point, Repeat
+from mgtui.storage.session import Journal
 
-TEST_METHODS = ("uncorrected", "corrected")
 
-
-def gathering_summary(session: Session) -> str:
+def gathering_summary(session: Journal) -> str:
     m = session.manifest
-    g = m["gather"]
-    pts = session.records("point", phase="train")
-    planes = g["planes_dz_mm"]
-    total = g["cols"] * g["rows"] * len(planes)
+    g = m.needs_gather()
+    pts = session.records(Point, phase=TRAIN)
+    planes = g.planes_dz_mm
     on = f" on {len(planes)} planes ({', '.join(f'{d:+g}' for d in planes)} mm)" if len(planes) > 1 else ""
-    lines = [f"session {session.name}: {m['robot']['name']}, created {m['created']}",
-             f"gathered {len(pts)} of {total} dots ({g['cols']} × {g['rows']} at {g['pitch_mm']:g} mm{on}), "
-             f"threshold {g['threshold_mm']:g} mm"]
+    lines = [f"session {session.name}: {m.robot.name}, created {m.created}",
+             f"gathered {len(pts)} of {g.total_points} dots ({g.cols} × {g.rows} at {g.pitch_mm:g} mm{on}), "
+             f"threshold {g.threshold_mm:g} mm"]
     if pts:
-        moves = [p["moves"] for p in pts]
+        moves = [p.moves for p in pts]
         lines.append(f"landings per dot: mean {np.mean(moves):.2f}, max {max(moves)}; "
-                     f"not converged: {sum(not p['converged'] for p in pts)}")
+                     f"not converged: {sum(not p.converged for p in pts)}")
     return "\n".join(lines)
 
 
-def position_errors(session: Session) -> ErrorTable | None:
+def position_errors(session: Journal) -> ErrorTable | None:
     """Command needed − desired over the gathered points (thesis Table 5.3)."""
-    pts = session.records("point", phase="train")
+    pts = session.records(Point, phase=TRAIN)
     if not pts:
         return None
-    return error_table(np.array([p["commanded_mm"] for p in pts]) - np.array([p["desired_mm"] for p in pts]))
+    return error_table(np.array([p.commanded_mm for p in pts]) - np.array([p.desired_mm for p in pts]))
 
 
-def repeatability(session: Session) -> ErrorTable | None:
+def repeatability(session: Journal) -> ErrorTable | None:
     """The miss on returning to each gathered point (thesis Table 5.1)."""
-    reps = session.records("repeat", phase="train")
-    return error_table([r["displacement_mm"] for r in reps]) if reps else None
+    reps = session.records(Repeat, phase=TRAIN)
+    return error_table([r.displacement_mm for r in reps]) if reps else None
 
 
 def format_eta(seconds: float | None) -> str:
@@ -55,12 +54,12 @@ def profile_summary(profile) -> str:
             f"{a['extent_mm'][0]:g} × {a['extent_mm'][1]:g} mm, {z[0]:+g}…{z[1]:+g} mm in height")
 
 
-def test_tables(session: Session, phase: str) -> str:
-    recs = session.records("test", phase=phase)
+def moved_board_tables(session: Journal, phase: str) -> str:
+    recs = session.records(BoardLanding, phase=phase)
     out = [f"test {phase.removeprefix('test:')} (single landings, as the camera measured them)"]
     for method in TEST_METHODS:
-        measured = [r["displacement_mm"] for r in recs if r["method"] == method and "displacement_mm" in r]
-        skipped = sum(1 for r in recs if r["method"] == method and "skipped" in r)
+        measured = [r.displacement_mm for r in recs if r.method == method and r.displacement_mm is not None]
+        skipped = sum(1 for r in recs if r.method == method and r.skipped is not None)
         if measured:
             out.append(error_table(measured).format(method.capitalize()[:12]))
         if skipped:
@@ -68,7 +67,7 @@ def test_tables(session: Session, phase: str) -> str:
     return "\n".join(out)
 
 
-def comparator_report(session: Session) -> str:
+def comparator_report(session: Journal) -> str:
     """The comparator test's tables side by side, one column per method (thesis §5.12 layout)."""
     from mgtui.procedures.comparator import AS_DRAWN, TEACH, comparator_tables, spot_errors
 
@@ -76,14 +75,14 @@ def comparator_report(session: Session) -> str:
     if not tables:
         return f"comparator test {session.name}: no spot measured on all three axes yet"
     names = list(tables)
-    lines = [f"comparator test {session.name}: {session.manifest['robot']['name']}, errors in mm",
+    lines = [f"comparator test {session.name}: {session.manifest.robot.name}, errors in mm",
              f"({AS_DRAWN}: teaching spots against the drawing; others against the taught frame)"]
     for col, label in (("total", "Error tot"), ("x", "Error x"), ("y", "Error y"), ("z", "Error z")):
         lines += ["", f"{label + ' (mm)':<14}" + "".join(f"{n[:13]:>14}" for n in names)]
         for row, title in (("mean", "Average"), ("std", "Std"), ("max", "Max")):
             lines.append(f"{title:<14}" + "".join(f"{getattr(getattr(tables[n], col), row):>14.3f}" for n in names))
     lines += ["", f"{'spots':<14}" + "".join(f"{tables[n].n:>14d}" for n in names)]
-    refused = {r["method"]: r["refused"] for r in session.records("plate_frame") if "refused" in r}
+    refused = {r.method: r.refused for r in session.records(PlateFrame) if r.refused is not None}
     for n, why in refused.items():
         lines.append(f"  {n}: not tested — {why}")
     for n in names:
@@ -94,8 +93,8 @@ def comparator_report(session: Session) -> str:
     return "\n".join(lines)
 
 
-def session_report(session: Session) -> str:
-    if "comparator" in session.manifest:
+def session_report(session: Journal) -> str:
+    if session.manifest.comparator is not None:
         return comparator_report(session)
     parts = [gathering_summary(session)]
     for title, label, table in (
@@ -103,20 +102,25 @@ def session_report(session: Session) -> str:
             ("Repeatability: miss on returning to each point (thesis Table 5.1)", "Repeat. (mm)", repeatability(session))):
         if table:
             parts += ["", title, table.format(label)]
-    for phase in sorted({r["phase"] for r in session.records("test")}):
-        parts += ["", test_tables(session, phase)]
+    for phase in sorted({r.phase for r in session.records(BoardLanding)}):
+        parts += ["", moved_board_tables(session, phase)]
     return "\n".join(parts)
 
 
-def tcp_report(res, guess) -> str:
-    """What `mgtui camera tcp` prints: the tool, the two-pose comparison, and the fit per pose."""
-    tx, ty = res.fit.tool_xy_mm
-    lines = [f"camera TCP x {tx:.3f} y {ty:.3f} z {guess.z_mm:.3f} mm (set as the robot's tool; "
+def tcp_report(step, guess) -> str:
+    """What `mgtui camera tcp` prints: the tool, where it is kept, the two-pose comparison, the fit per pose."""
+    res, tool = step.result, step.tool
+    tx, ty = tool.x_mm, tool.y_mm
+    lines = [f"camera TCP x {tx:.3f} y {ty:.3f} z {tool.z_mm:.3f} mm (set as the robot's tool; "
              f"was {guess.x_mm:.3f}, {guess.y_mm:.3f})",
+             "this session gathers with it" if step.session_tool else
+             "this session gathered with another tool already: gather in a new session to use it",
+             f"kept in {step.station_file} ([camera] tcp_mm): new gatherings on this cell use it"
+             if step.station_file else
+             f"new sessions elsewhere: mgtui gather --tool {tx:.3f},{ty:.3f},{tool.z_mm:.3f} ...",
              f"two-pose method (DobotStudio) would give {res.two_pose_mm[0]:.3f}, {res.two_pose_mm[1]:.3f}: "
              f"{float(np.hypot(res.two_pose_mm[0] - tx, res.two_pose_mm[1] - ty)):.3f} mm off",
              f"condition number {res.fit.condition:.1f}; residual per pose (mm):"]
     lines += [f"  place {p['group']} r {p['r_deg']:+6.1f}° dot {tuple(p['dot'])}: {r:.4f}"
               for p, r in zip(res.poses, res.fit.residual_mm)]
-    lines.append(f"gather with it: mgtui gather --tool {tx:.3f},{ty:.3f},{guess.z_mm:.3f} ...")
     return "\n".join(lines)

@@ -7,7 +7,7 @@
     slid = profile.translated_frame(taught_origin)         # the board slid, axes unchanged
     x, y, z = pallet.correct(30.0, 15.0, 0.0)               # pallet coords → base command
 
-    pointer = profile.with_tool(40.0, -15.0, -30.0)        # the same correction for another tool
+    pointer = profile.with_tool(Tool(40.0, -15.0, -30.0))  # the same correction for another tool
 
 All coordinates are millimetres; `correct` takes desired TCP positions in the robot base
 frame (or, on a frame, in that frame) and returns base-frame coordinates to send with
@@ -22,16 +22,14 @@ from pathlib import Path
 
 import numpy as np
 
+from mgtui.core.correction_model import Lookup
 from mgtui.core.frames import UserFrame, two_point_frame
-from mgtui.core.grid_map import GridMap
 from mgtui.core.inverse import invert
 from mgtui.core.kinematics import Tool, tool_shift_mm
 from mgtui.errors import OutsideMappedArea
 from mgtui.storage.profile_format import read_profile
 
-__all__ = ["FrameCorrection", "OutsideMappedArea", "Profile", "load_profile"]
-
-CARTESIAN_KINDS = ("bilinear", "trilinear", "nn-cartesian")
+__all__ = ["FrameCorrection", "OutsideMappedArea", "Profile", "Tool", "load_profile"]
 
 
 class Profile:
@@ -50,17 +48,15 @@ class Profile:
         gathered_tool = Tool(*meta["gathered"]["tool_mm"])
         self.tool = tool or gathered_tool
         self.r_deg = float(meta["gathered"]["r_deg"] if r_deg is None else r_deg)
-        self._grid = model if isinstance(model, GridMap) else None
-        self._cartesian = model.kind in CARTESIAN_KINDS
-        self._shift = tool_shift_mm(gathered_tool, self.tool, self.r_deg)
+        shift = tool_shift_mm(gathered_tool, self.tool, self.r_deg)
+        self._lookup = Lookup(self.tool, self.r_deg, tuple(float(v) for v in shift))
         """Maps describe the gathering tool's TCP; another tool's point is looked up (and its
-        mapped area checked) where the gathering tool's TCP would be for the same flange
-        pose (thesis §3.1). Joint-space models also need the tool itself."""
-        self._shift_floats = tuple(float(v) for v in self._shift)
+        mapped area checked) where the gathering tool's TCP would be for the same flange pose
+        (thesis §3.1). Joint-space models also need the tool itself."""
 
-    def with_tool(self, x_mm: float, y_mm: float, z_mm: float, r_deg: float | None = None) -> "Profile":
-        """The same correction for another tool (offset from the flange, mm) and orientation."""
-        return Profile(self.meta, self.model, self.path, Tool(x_mm, y_mm, z_mm), self.r_deg if r_deg is None else r_deg)
+    def with_tool(self, tool: Tool, r_deg: float | None = None) -> "Profile":
+        """The same correction for another tool (its offset from the flange) and orientation."""
+        return Profile(self.meta, self.model, self.path, tool, self.r_deg if r_deg is None else r_deg)
 
     @property
     def name(self) -> str:
@@ -72,19 +68,13 @@ class Profile:
 
     def correct(self, x: float, y: float, z: float, *, extrapolate: bool = False) -> tuple[float, float, float]:
         """Desired TCP position (base frame, mm) → coordinates to send."""
-        if self._grid is None:
-            c = self.correct_many([[x, y, z]], extrapolate=extrapolate)[0]
-            return (float(c[0]), float(c[1]), float(c[2]))
-        s = self._shift_floats
-        e = self._grid.evaluate_one(float(x) + s[0], float(y) + s[1], float(z) + s[2], extrapolate)
+        e = self.model.evaluate_one(x, y, z, extrapolate, self._lookup)
         return (x + e[0], y + e[1], z + e[2])
 
     def correct_many(self, points, *, extrapolate: bool = False) -> np.ndarray:
         """(N, 3) desired positions → (N, 3) commands."""
         p = np.asarray(points, dtype=float).reshape(-1, 3)
-        if self._cartesian:
-            return p + self.model.evaluate(p + self._shift, extrapolate)
-        return p + self.model.evaluate(p, extrapolate, self.tool, self.r_deg, self._shift)
+        return p + self.model.evaluate(p, extrapolate, self._lookup)
 
     def landing(self, commands, *, extrapolate: bool = False, scheme: str = "fixed-point") -> np.ndarray:
         """Inverse of `correct_many`: where in the map's terms each command really lands."""

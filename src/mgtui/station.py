@@ -12,9 +12,17 @@ import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
-from mgtui.errors import FileFormatError
+from mgtui.core.camera import NOMINAL_CAMERA_TOOL
+from mgtui.core.kinematics import Tool
+from mgtui.core.plate import PlateSpec
+from mgtui.devices.safety import Envelope
+from mgtui.errors import FileFormatError, MgtuiError
+from mgtui.storage.manifest import ComparatorSettings, GatherSettings
 
 DEFAULT_PATH = Path("mgtui.toml")
+BOARD, PLATE = "board", "plate"
+"""What lies on the table: the dot board (gathering, camera set-up, tests) or the milled plate
+(the comparator test). It sets the floor of the safety envelope."""
 
 
 def _check(rule: str):
@@ -52,6 +60,12 @@ class CameraConfig:
     serial: str = ""
     """genicam: the camera's serial number (empty: the first one found)."""
     binning: int = field(default=1, metadata=_check("positive"))
+    tcp_mm: tuple = (NOMINAL_CAMERA_TOOL.x_mm, NOMINAL_CAMERA_TOOL.y_mm, NOMINAL_CAMERA_TOOL.z_mm)
+    """The camera's TCP in the flange frame: new gatherings use it; `mgtui camera tcp` writes it."""
+
+    @property
+    def tool(self) -> Tool:
+        return Tool(*self.tcp_mm)
 
 
 @dataclass(frozen=True)
@@ -130,28 +144,31 @@ class Station:
     path: str = ""
     """The file it was read from ("" for the defaults)."""
 
-    def envelope(self, surface_z_mm: float | None = None, clearance_mm: float | None = None):
-        """The safety envelope over a surface (the board's, and `[safety] floor_clearance_mm`
-        above it, unless others are given)."""
-        from mgtui.devices.safety import Envelope
-
+    def envelope(self, fixture: str = BOARD) -> Envelope:
+        """The safety envelope over what lies on the table: the board, with `[safety]
+        floor_clearance_mm` above its surface, or the plate, with `[comparator] floor_clearance_mm`."""
         s = self.safety
-        z = self.board.surface_z_mm if surface_z_mm is None else surface_z_mm
-        floor = z + (s.floor_clearance_mm if clearance_mm is None else clearance_mm)
+        if fixture == PLATE:
+            floor = self.plate.origin_mm[2] + self.comparator.floor_clearance_mm
+        else:
+            floor = self.board.surface_z_mm + s.floor_clearance_mm
         return Envelope(x_mm=s.x_mm, y_mm=s.y_mm, z_mm=s.z_mm, floor_z_mm=floor,
                         reach_mm=s.reach_mm, max_step_mm=s.max_step_mm, max_correction_mm=s.max_correction_mm,
                         max_speed_percent=s.max_speed_percent, default_speed_percent=s.default_speed_percent)
 
-    def comparator_settings(self):
-        from mgtui.procedures.comparator import ComparatorSettings
+    def gather_settings(self, **overrides) -> GatherSettings:
+        """A new gathering on this station's board with its camera TCP; `overrides` (those not None) win."""
+        b = self.board
+        given = {k: v for k, v in overrides.items() if v is not None}
+        return GatherSettings(**{"cols": b.cols, "rows": b.rows, "pitch_mm": b.pitch_mm, "tool": self.camera.tool,
+                                 **given})
 
+    def comparator_settings(self) -> ComparatorSettings:
         c = self.comparator
-        return ComparatorSettings(tuple(c.side_tool_mm), tuple(c.top_tool_mm), dict(zip("xyz", c.preload_mm)),
+        return ComparatorSettings(Tool(*c.side_tool_mm), Tool(*c.top_tool_mm), dict(zip("xyz", c.preload_mm)),
                                   c.standoff_mm, c.clearance_mm)
 
-    def plate_spec(self):
-        from mgtui.core.plate import PlateSpec
-
+    def plate_spec(self) -> PlateSpec:
         p = self.plate
         return PlateSpec(p.cols, p.rows, p.pitch_mm, p.side_mm, p.boss_height_mm, tuple(p.origin_mm), p.angle_deg)
 
@@ -246,3 +263,47 @@ def _rule_ok(rule: str, value) -> bool:
     if rule.startswith("one of "):
         return value in rule.removeprefix("one of ").split(", ")
     raise AssertionError(rule)
+
+
+def keep_camera_tcp(path: str | Path, tool: Tool) -> None:
+    """Write `[camera] tcp_mm` into the station file at `path`, leaving every other line as it is."""
+    path = Path(path)
+    value = f"tcp_mm = [{tool.x_mm!r}, {tool.y_mm!r}, {tool.z_mm!r}]"
+    old = path.read_text(encoding="utf-8") if path.exists() else ""
+    lines = old.splitlines()
+    section = None
+    where = None
+    for i, line in enumerate(lines):
+        head = line.split("#", 1)[0].strip()
+        if head.startswith("["):
+            if section == "camera" and where is None:
+                where = ("insert", i)
+            section = head.strip("[] ")
+        elif section == "camera" and head.split("=", 1)[0].strip() == "tcp_mm":
+            where = ("replace", i)
+            break
+    if where is None and section == "camera":
+        where = ("insert", len(lines))
+    if where is None:
+        lines += ([""] if lines else []) + ["[camera]", value]
+    elif where[0] == "replace":
+        lines[where[1]] = value
+    else:
+        k = where[1]
+        while k > 0 and not lines[k - 1].strip():
+            k -= 1
+        lines.insert(k, value)
+    text = "\n".join(lines) + "\n"
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text, encoding="utf-8")
+    try:
+        kept = load_station(tmp).camera.tcp_mm
+    except FileFormatError as exc:
+        tmp.unlink()
+        raise MgtuiError(f"{path}: the camera TCP could not be written in ({exc.what})",
+                         f"add `{value}` under [camera] by hand") from None
+    if tuple(kept) != (tool.x_mm, tool.y_mm, tool.z_mm):
+        tmp.unlink()
+        raise MgtuiError(f"{path}: [camera] tcp_mm did not read back as written",
+                         f"add `{value}` under [camera] by hand")
+    tmp.replace(path)

@@ -7,7 +7,7 @@ from typing import NamedTuple
 import numpy as np
 
 from mgtui.core.frames import UserFrame
-from mgtui.errors import OutsideMappedArea
+from mgtui.errors import FileFormatError, OutsideMappedArea
 
 EDGE_TOL_MM = 1e-6
 
@@ -56,3 +56,16 @@ class MappedArea(NamedTuple):
             f"({wx:g} × {wy:g} mm, {lo:+g}…{hi:+g} mm in height)",
             "keep points on the gathered board area, or ask for extrapolate=True explicitly",
         )
+
+    def to_table(self) -> dict:
+        return {"area_origin_mm": list(self.frame.origin_mm), "area_angle_deg": self.frame.angle_deg,
+                "extent_mm": list(self.extent_mm), "z_range_mm": list(self.z_range_mm)}
+
+    @classmethod
+    def from_table(cls, f, key: str) -> "MappedArea":
+        frame = UserFrame(tuple(f.floats(f"{key}.area_origin_mm", 3)), f.number(f"{key}.area_angle_deg"))
+        extent = f.floats(f"{key}.extent_mm", 2)
+        z = f.floats(f"{key}.z_range_mm", 2)
+        if min(extent) <= 0 or z[1] < z[0]:
+            raise FileFormatError(f.path, f"{key}.extent_mm", f"empty area: extent {extent}, heights {z}")
+        return cls(frame, tuple(extent), tuple(z))

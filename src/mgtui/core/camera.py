@@ -12,6 +12,13 @@ from typing import NamedTuple
 
 import numpy as np
 
+from mgtui.core.frames import rot2
+from mgtui.core.kinematics import Tool
+
+NOMINAL_CAMERA_TOOL = Tool(59.45, 4.905, 0.0)
+"""The vision kit's camera TCP in the flange frame as drawn (thesis Fig. 4.34): where a
+technician starts before `mgtui camera tcp` measures the real one."""
+
 
 class CameraModel(NamedTuple):
     width_px: int = 2592
@@ -68,8 +75,9 @@ class CameraModel(NamedTuple):
 class Mount(NamedTuple):
     """Where the camera sits on the flange: the projection centre's offset and a small tilt."""
 
-    offset_mm: tuple[float, float, float] = (59.45, 4.905, 0.0)
-    """Projection centre in the flange frame (the thesis's camera TCP, Fig. 4.34)."""
+    offset_mm: tuple[float, float, float] = (NOMINAL_CAMERA_TOOL.x_mm, NOMINAL_CAMERA_TOOL.y_mm,
+                                             NOMINAL_CAMERA_TOOL.z_mm)
+    """Projection centre in the flange frame (default: the nominal camera TCP)."""
     tilt_x_deg: float = 0.0
     """Rotation of the optical axis about the flange's x axis."""
     tilt_y_deg: float = 0.0
@@ -103,3 +111,24 @@ def camera_pose(flange_xyz_mm, r_deg: float, mount: Mount) -> tuple[np.ndarray, 
     R = R_base_flange @ mount.R_flange_cam()
     t = np.asarray(flange_xyz_mm, dtype=float) + R_base_flange @ np.asarray(mount.offset_mm)
     return R, t
+
+
+class AxisMapping(NamedTuple):
+    """The image axes in the base frame: an orthogonal 2 × 2 matrix (a reflection included)."""
+
+    image_from_base: tuple[tuple[float, float], tuple[float, float]]
+    """Direction in the image a dot moves when the camera moves along base x (column 0) and y."""
+    r_deg: float = 0.0
+    """The tool orientation it was measured at."""
+
+    def at(self, r_deg: float) -> "AxisMapping":
+        """The mapping after the flange turned to `r_deg` (the camera turns with it)."""
+        Q = np.array(self.image_from_base) @ rot2(self.r_deg - r_deg)
+        return AxisMapping(tuple(tuple(float(v) for v in row) for row in Q), r_deg)
+
+    def to_dict(self) -> dict:
+        return {"image_from_base": [list(r) for r in self.image_from_base], "r_deg": self.r_deg}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "AxisMapping":
+        return cls(tuple(tuple(float(v) for v in r) for r in d["image_from_base"]), float(d["r_deg"]))

@@ -14,10 +14,12 @@ import math
 import numpy as np
 
 from mgtui.core.area import EDGE_TOL_MM, MappedArea
+from mgtui.core.correction_model import CorrectionModel, Lookup
 from mgtui.core.frames import UserFrame
+from mgtui.errors import FileFormatError
 
 
-class GridMap:
+class GridMap(CorrectionModel):
     """Corrections (commanded − desired, base axes, mm) at the nodes of planes × rows × cols."""
 
     def __init__(self, frame: UserFrame, pitch_mm: tuple[float, float], plane_z_mm, values_mm: np.ndarray,
@@ -54,15 +56,13 @@ class GridMap:
     def extent_mm(self) -> tuple[float, float]:
         return self.area.extent_mm
 
-    def evaluate(self, p_base_mm, extrapolate: bool = False, tool=None, r_deg=None) -> np.ndarray:
-        """Corrections at (N, 3) base-frame points; edge cells extend linearly if allowed.
-
-        `tool` and `r_deg` are accepted like every model's and not used: a Cartesian map
-        applies to whatever TCP the desired points are given for.
-        """
-        g = self.area.to_grid(p_base_mm)
+    def evaluate(self, p_base_mm, extrapolate: bool = False, lookup: Lookup = Lookup()) -> np.ndarray:
+        """Corrections at (N, 3) base-frame points, read `lookup.shift_mm` further on (where the
+        gathering tool's TCP would be); edge cells extend linearly if allowed."""
+        p = np.asarray(p_base_mm, dtype=float).reshape(-1, 3) + np.asarray(lookup.shift_mm)
+        g = self.area.to_grid(p)
         if not extrapolate:
-            self.area.check(p_base_mm, g)
+            self.area.check(p, g)
         rows, cols = self.shape
         u = g[:, 0] / self.pitch_mm[0]
         v = g[:, 1] / self.pitch_mm[1]
@@ -80,8 +80,11 @@ class GridMap:
         upper = _bilerp(planes, k + 1, i, j, fu, fv)
         return (1 - fz) * lower + fz * upper
 
-    def evaluate_one(self, x: float, y: float, z: float, extrapolate: bool = False) -> tuple[float, float, float]:
+    def evaluate_one(self, x: float, y: float, z: float, extrapolate: bool = False,
+                     lookup: Lookup = Lookup()) -> tuple[float, float, float]:
         """`evaluate` for one point in plain floats: the pallet program's hot path."""
+        s = lookup.shift_mm
+        x, y, z = x + s[0], y + s[1], z + s[2]
         a, b, tx, c, d, ty, tz = self._affine
         gx, gy, gz = a * x + b * y + tx, c * x + d * y + ty, z + tz
         if not extrapolate:
@@ -109,6 +112,37 @@ class GridMap:
         return (w00 * n00[0] + w01 * n01[0] + w10 * n10[0] + w11 * n11[0],
                 w00 * n00[1] + w01 * n01[1] + w10 * n10[1] + w11 * n11[1],
                 w00 * n00[2] + w01 * n01[2] + w10 * n10[2] + w11 * n11[2])
+
+
+    def to_table(self) -> dict:
+        return {"kind": self.kind, "grid_origin_mm": list(self.frame.origin_mm), "grid_angle_deg": self.frame.angle_deg,
+                "pitch_mm": list(self.pitch_mm), "shape": [len(self.plane_z_mm), *self.shape],
+                "plane_z_mm": list(self.plane_z_mm), "height_band_mm": self.height_band_mm,
+                "corrections_mm": self.values_mm.reshape(-1, 3).tolist()}
+
+    @classmethod
+    def from_table(cls, f, key: str) -> "GridMap":
+        kind = f.get(f"{key}.kind", str)
+        frame = UserFrame(tuple(f.floats(f"{key}.grid_origin_mm", 3)), f.number(f"{key}.grid_angle_deg"))
+        pitch = f.floats(f"{key}.pitch_mm", 2)
+        if min(pitch) <= 0:
+            raise FileFormatError(f.path, f"{key}.pitch_mm", f"must be positive, found {pitch}")
+        shape = f.get(f"{key}.shape", list)
+        if len(shape) != 3 or not all(isinstance(v, int) and not isinstance(v, bool) for v in shape) \
+                or shape[0] < 1 or min(shape[1:]) < 2:
+            raise FileFormatError(f.path, f"{key}.shape",
+                                  f"expected [planes, rows, cols] with rows, cols ≥ 2, found {shape!r}")
+        planes, rows, cols = shape
+        if kind not in ("bilinear", "trilinear") or (kind == "bilinear") != (planes == 1):
+            raise FileFormatError(f.path, f"{key}.shape", f"a {kind} map cannot have {planes} plane(s)")
+        heights = f.floats(f"{key}.plane_z_mm", planes)
+        if any(b <= a for a, b in zip(heights, heights[1:], strict=False)):
+            raise FileFormatError(f.path, f"{key}.plane_z_mm", f"must increase, found {heights}")
+        band = f.number(f"{key}.height_band_mm")
+        if band < 0:
+            raise FileFormatError(f.path, f"{key}.height_band_mm", f"must not be negative, found {band}")
+        values = f.matrix(f"{key}.corrections_mm", planes * rows * cols, 3).reshape(planes, rows, cols, 3)
+        return cls(frame, tuple(pitch), heights, values, band)
 
 
 def _bilerp(P: np.ndarray, k, i, j, fu, fv) -> np.ndarray:

@@ -7,12 +7,14 @@ holds between planes, with another tool and with far fewer points; the grid take
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
 from mgtui.core import kinematics as kin
 from mgtui.core.area import MappedArea
+from mgtui.core.correction_model import CorrectionModel, Lookup
 from mgtui.core.frames import rz_transform
 from mgtui.core.grid_map import GridMap
 
@@ -65,27 +67,47 @@ class KinematicParams(NamedTuple):
         q[:, 2] -= self.j3_offset_deg
         return kin.forward(q, tool=tool)[:, :3]
 
+    def to_table(self) -> dict:
+        g = self.geometry
+        return {"j2_offset_deg": self.j2_offset_deg, "j3_offset_deg": self.j3_offset_deg,
+                "l1x_mm": g.l1x_mm, "l1z_mm": g.l1z_mm, "l2_mm": g.l2_mm, "l3_mm": g.l3_mm, "sag_mm": self.sag_mm,
+                "map_rotation_deg": self.map_rotation_deg, "map_translation_mm": list(self.map_translation_mm)}
 
-class Hybrid(NamedTuple):
+    @classmethod
+    def from_table(cls, f, key: str) -> "KinematicParams":
+        return cls(f.number(f"{key}.j2_offset_deg"), f.number(f"{key}.j3_offset_deg"),
+                   kin.Geometry(f.number(f"{key}.l1x_mm"), f.number(f"{key}.l1z_mm"), f.number(f"{key}.l2_mm"),
+                                f.number(f"{key}.l3_mm")),
+                   f.number(f"{key}.sag_mm"), f.number(f"{key}.map_rotation_deg"),
+                   tuple(f.floats(f"{key}.map_translation_mm", 3)))
+
+
+@dataclass(frozen=True)
+class Hybrid(CorrectionModel):
     params: KinematicParams
     residual: GridMap
     """commanded − kinematic command, interpolated over the gathered grid."""
-    kind: str = "hybrid"
+    kind = "hybrid"
 
     @property
     def area(self) -> MappedArea:
         return self.residual.area
 
-    def evaluate(self, p_base_mm, extrapolate: bool = False, tool: kin.Tool | None = None,
-                 r_deg: float | None = None, lookup_shift_mm=(0.0, 0.0, 0.0)) -> np.ndarray:
-        """`lookup_shift_mm`: from `tool`'s TCP to where the gathering tool's would be for the
-        same flange pose; the mapped area is checked there. The residual is read over the
-        TCP's place on the board (what is left after the kinematics is mostly tied to the
-        board: read at the flange's place it gave 1.18× the repeatability with a side pointer,
-        this way 0.97×, bench/models.py three_planes) at the flange's height."""
+    def evaluate(self, p_base_mm, extrapolate: bool = False, lookup: Lookup = Lookup()) -> np.ndarray:
+        """The mapped area is checked where the gathering tool's TCP would be. The residual is
+        read over the TCP's place on the board (what is left after the kinematics is mostly tied
+        to the board: read at the flange's place it gave 1.18× the repeatability with a side
+        pointer, this way 0.97×, bench/models.py three_planes) at the flange's height."""
         p = np.asarray(p_base_mm, dtype=float).reshape(-1, 3)
-        shift = np.asarray(lookup_shift_mm, dtype=float)
+        shift = np.asarray(lookup.shift_mm, dtype=float)
         if not extrapolate:
             self.residual.area.check(p + shift)
         rest = self.residual.evaluate(p + (0.0, 0.0, shift[2]), True)
-        return self.params.command_for(p, tool or kin.FLANGE, 0.0 if r_deg is None else r_deg) - p + rest
+        return self.params.command_for(p, lookup.tool, lookup.r_deg) - p + rest
+
+    def to_table(self) -> dict:
+        return {"kind": self.kind, "kinematics": self.params.to_table(), "residual": self.residual.to_table()}
+
+    @classmethod
+    def from_table(cls, f, key: str) -> "Hybrid":
+        return cls(KinematicParams.from_table(f, f"{key}.kinematics"), GridMap.from_table(f, f"{key}.residual"))

@@ -8,46 +8,58 @@ turns the corrected joints into the Cartesian command.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from dataclasses import dataclass
 
 import numpy as np
 
 from mgtui.core import kinematics as kin
 from mgtui.core.area import MappedArea
+from mgtui.core.correction_model import CorrectionModel, Lookup
 from mgtui.core.mlp import MLP
 
 
-class NNCartesian(NamedTuple):
+@dataclass(frozen=True)
+class NNCartesian(CorrectionModel):
     area: MappedArea
     net: MLP
     use_z: bool
     """True when the training data spanned several planes."""
-    kind: str = "nn-cartesian"
+    kind = "nn-cartesian"
 
-    def evaluate(self, p_base_mm, extrapolate: bool = False, tool: kin.Tool | None = None,
-                 r_deg: float | None = None) -> np.ndarray:
-        g = self.area.to_grid(p_base_mm)
+    def evaluate(self, p_base_mm, extrapolate: bool = False, lookup: Lookup = Lookup()) -> np.ndarray:
+        p = np.asarray(p_base_mm, dtype=float).reshape(-1, 3) + np.asarray(lookup.shift_mm)
+        g = self.area.to_grid(p)
         if not extrapolate:
-            self.area.check(p_base_mm, g)
+            self.area.check(p, g)
         return self.net(g if self.use_z else g[:, :2])
 
+    def to_table(self) -> dict:
+        return {"kind": self.kind, **self.area.to_table(), "net": self.net.to_table(), "use_z": self.use_z}
 
-class NNJoint(NamedTuple):
+    @classmethod
+    def from_table(cls, f, key: str) -> "NNCartesian":
+        return cls(MappedArea.from_table(f, key), MLP.from_table(f, f"{key}.net"), f.get(f"{key}.use_z", bool))
+
+
+@dataclass(frozen=True)
+class NNJoint(CorrectionModel):
     area: MappedArea
     net: MLP
-    kind: str = "nn-joint"
+    kind = "nn-joint"
 
-    def evaluate(self, p_base_mm, extrapolate: bool = False, tool: kin.Tool | None = None,
-                 r_deg: float | None = None, lookup_shift_mm=(0.0, 0.0, 0.0)) -> np.ndarray:
-        """`lookup_shift_mm`: from `tool`'s TCP to where the gathering tool's would be for the
-        same flange pose — the point the mapped area is checked at."""
+    def evaluate(self, p_base_mm, extrapolate: bool = False, lookup: Lookup = Lookup()) -> np.ndarray:
         p = np.asarray(p_base_mm, dtype=float).reshape(-1, 3)
         if not extrapolate:
-            self.area.check(p + np.asarray(lookup_shift_mm))
-        tool = tool or kin.FLANGE
-        r = 0.0 if r_deg is None else r_deg
-        q = kin.inverse(np.column_stack([p, np.full(len(p), r)]), tool=tool, limits=None)
-        return joint_corrected(q, self.net(q[:, :3]), tool)[:, :3] - p
+            self.area.check(p + np.asarray(lookup.shift_mm))
+        q = kin.inverse(np.column_stack([p, np.full(len(p), lookup.r_deg)]), tool=lookup.tool, limits=None)
+        return joint_corrected(q, self.net(q[:, :3]), lookup.tool)[:, :3] - p
+
+    def to_table(self) -> dict:
+        return {"kind": self.kind, **self.area.to_table(), "net": self.net.to_table()}
+
+    @classmethod
+    def from_table(cls, f, key: str) -> "NNJoint":
+        return cls(MappedArea.from_table(f, key), MLP.from_table(f, f"{key}.net"))
 
 
 def joint_corrected(q_deg: np.ndarray, dq_deg: np.ndarray, tool: kin.Tool) -> np.ndarray:

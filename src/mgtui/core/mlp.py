@@ -10,6 +10,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from mgtui.errors import FileFormatError
+
 
 class MLP(NamedTuple):
     weights: tuple[np.ndarray, ...]
@@ -28,3 +30,25 @@ class MLP(NamedTuple):
             if n < last:
                 h = np.tanh(h)
         return h * self.y_std + self.y_mean
+
+    def to_table(self) -> dict:
+        return {"layers": [{"weight": W.tolist(), "bias": b.tolist()} for W, b in zip(self.weights, self.biases,
+                                                                                       strict=True)],
+                "x_mean": self.x_mean.tolist(), "x_std": self.x_std.tolist(),
+                "y_mean": self.y_mean.tolist(), "y_std": self.y_std.tolist()}
+
+    @classmethod
+    def from_table(cls, f, key: str) -> "MLP":
+        n_layers = len(f.get(f"{key}.layers", list))
+        if n_layers == 0:
+            raise FileFormatError(f.path, f"{key}.layers", "no layers")
+        x_mean = f.floats(f"{key}.x_mean", len(f.get(f"{key}.x_mean", list)))
+        width = len(x_mean)
+        weights, biases = [], []
+        for n in range(n_layers):
+            out = len(f.get(f"{key}.layers[{n}].bias", list))
+            biases.append(np.array(f.floats(f"{key}.layers[{n}].bias", out)))
+            weights.append(f.matrix(f"{key}.layers[{n}].weight", out, width))
+            width = out
+        return cls(tuple(weights), tuple(biases), np.array(x_mean), np.array(f.floats(f"{key}.x_std", len(x_mean))),
+                   np.array(f.floats(f"{key}.y_mean", width)), np.array(f.floats(f"{key}.y_std", width)))

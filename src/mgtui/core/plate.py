@@ -36,15 +36,6 @@ class PlateSpec:
     def T_base_plate(self) -> np.ndarray:
         return rz_transform(self.angle_deg, self.origin_mm)
 
-    def to_manifest(self) -> dict:
-        return {"cols": self.cols, "rows": self.rows, "pitch_mm": self.pitch_mm, "side_mm": self.side_mm,
-                "boss_height_mm": self.boss_height_mm, "origin_mm": list(self.origin_mm), "angle_deg": self.angle_deg}
-
-    @classmethod
-    def from_manifest(cls, d: dict) -> "PlateSpec":
-        return cls(int(d["cols"]), int(d["rows"]), float(d["pitch_mm"]), float(d["side_mm"]),
-                   float(d["boss_height_mm"]), tuple(float(v) for v in d["origin_mm"]), float(d["angle_deg"]))
-
     def spots(self) -> list[tuple[int, int]]:
         return [(c, r) for r in range(self.rows) for c in range(self.cols)]
 

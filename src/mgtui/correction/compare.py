@@ -55,7 +55,7 @@ def cross_validate(points: GatheredPoints, ctx: FitContext, methods: list[str] |
     for m in methods:
         try:
             fitted = fit(m, train_pts, ctx)
-            predicted = test_pts.desired_mm + fitted.model.evaluate(test_pts.desired_mm, False, ctx.tool, ctx.r_deg)
+            predicted = test_pts.desired_mm + fitted.model.evaluate(test_pts.desired_mm, False, ctx.lookup)
             scores.append(Score(m, error_table(predicted - test_pts.commanded_mm), fitted.seconds, train_pts.count))
         except MgtuiError as exc:
             scores.append(Score(m, None, 0.0, train_pts.count, exc.what))

@@ -84,3 +84,16 @@ def fit_grid(points: GatheredPoints, layout: PlanarLayout, band_mm: float, value
     """Bilinear on one plane, trilinear across several: the corrections (or `values_mm`) at the nodes."""
     values = points.corrections_mm if values_mm is None else values_mm
     return GridMap(layout.frame, layout.pitch_mm, layout.plane_z_mm, layout.grid_of(values), band_mm)
+
+
+def fit_bilinear(points: GatheredPoints, layout: PlanarLayout, ctx, band_mm: float) -> tuple[GridMap, dict]:
+    if len(layout.plane_z_mm) > 1:
+        raise MgtuiError(f"the points span {len(layout.plane_z_mm)} planes; bilinear maps one plane",
+                         "choose one plane (--plane N), or use trilinear")
+    return fit_grid(points, layout, band_mm), {}
+
+
+def fit_trilinear(points: GatheredPoints, layout: PlanarLayout, ctx, band_mm: float) -> tuple[GridMap, dict]:
+    if len(layout.plane_z_mm) < 2:
+        raise MgtuiError("trilinear needs points on two or more planes", "gather several planes, or use bilinear")
+    return fit_grid(points, layout, band_mm), {}

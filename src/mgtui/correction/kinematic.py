@@ -83,8 +83,11 @@ def identify(points: GatheredPoints, tool: kin.Tool, r_deg: float, max_iter: int
     return Identified(params_from(theta), float(np.sqrt(cost / points.count)), n, std)
 
 
-def fit_hybrid(points: GatheredPoints, layout: PlanarLayout, tool: kin.Tool, r_deg: float,
-               band_mm: float) -> tuple[Hybrid, Identified]:
-    ident = identify(points, tool, r_deg)
-    kinematic = ident.params.command_for(points.desired_mm, tool, r_deg)
-    return Hybrid(ident.params, fit_grid(points, layout, band_mm, points.commanded_mm - kinematic)), ident
+def fit_hybrid(points: GatheredPoints, layout: PlanarLayout, ctx, band_mm: float) -> tuple[Hybrid, dict]:
+    ident = identify(points, ctx.tool, ctx.r_deg)
+    kinematic = ident.params.command_for(points.desired_mm, ctx.tool, ctx.r_deg)
+    p = ident.params
+    notes = {"j2_offset_deg": p.j2_offset_deg, "j3_offset_deg": p.j3_offset_deg, "l1x_mm": p.geometry.l1x_mm,
+             "l2_mm": p.geometry.l2_mm, "l3_mm": p.geometry.l3_mm, "sag_mm": p.sag_mm,
+             "kinematic_rms_mm": ident.rms_mm, "iterations": ident.iterations, "std_errors": ident.std_errors}
+    return Hybrid(p, fit_grid(points, layout, band_mm, points.commanded_mm - kinematic)), notes

@@ -11,20 +11,9 @@ from __future__ import annotations
 import math
 import re
 from dataclasses import dataclass
-from typing import Callable, Protocol
+from typing import Callable
 
 from mgtui.errors import DeviceError
-
-
-class Dial(Protocol):
-    name: str
-    range_mm: tuple[float, float]
-    resolution_mm: float
-
-    def read_mm(self) -> float:
-        """One reading in mm; DeviceError if none arrives or it cannot be trusted."""
-
-    def close(self) -> None: ...
 
 
 @dataclass(frozen=True)

@@ -13,9 +13,8 @@ A reply of `NG`, or one without numbers, means no circle was found.
 
 from __future__ import annotations
 
-import socket
-
 from mgtui.devices.protocols import DotMeasurement
+from mgtui.devices.transport import Connect, Connection, tcp_connect
 from mgtui.errors import LinkLost, NoDotInView
 
 PIXEL_FIELDS = ("x", "y", "radius")
@@ -23,19 +22,20 @@ MM_FIELDS = ("dx_mm", "dy_mm", "height_mm")
 
 
 class DvsLink:
-    """One TCP connection to DVS: trigger, then one reply line."""
+    """One TCP connection to DVS: trigger, then one reply line; where DVS's OSErrors become LinkLost."""
 
     def __init__(self, host: str, port: int, trigger: str = "TRIGGER", delimiter: str = ";",
-                 terminator: str = "\r\n", timeout_s: float = 5.0) -> None:
+                 terminator: str = "\r\n", timeout_s: float = 5.0, connect: Connect = tcp_connect) -> None:
         self.host, self.port = host, port
         self.trigger, self.delimiter, self.terminator, self.timeout_s = trigger, delimiter, terminator, timeout_s
         self.name = f"DobotVisionStudio at {host}:{port}"
-        self._sock: socket.socket | None = None
+        self._connect = connect
+        self._conn: Connection | None = None
         self._buf = b""
 
     def connect(self) -> "DvsLink":
         try:
-            self._sock = socket.create_connection((self.host, self.port), timeout=self.timeout_s)
+            self._conn = self._connect(self.host, self.port, self.timeout_s)
         except OSError as exc:
             raise LinkLost(f"{self.name}: cannot connect ({exc})",
                            "start DobotVisionStudio with the solution loaded and its TCP server on this port") from None
@@ -43,17 +43,17 @@ class DvsLink:
 
     def ask(self) -> list[str]:
         """Send the trigger; the reply's fields."""
-        if self._sock is None:
+        if self._conn is None:
             self.connect()
         end = self.terminator.encode()
         try:
-            self._sock.sendall((self.trigger + self.terminator).encode())
+            self._conn.send((self.trigger + self.terminator).encode())
             while end not in self._buf:
-                data = self._sock.recv(4096)
+                data = self._conn.recv(self.timeout_s)
                 if not data:
                     raise ConnectionResetError("closed by DVS")
                 self._buf += data
-        except (TimeoutError, socket.timeout):
+        except TimeoutError:
             self.close()
             raise LinkLost(f"{self.name}: no reply within {self.timeout_s:g} s",
                            "check that the flow runs on the trigger string and that the camera is connected") from None
@@ -64,9 +64,9 @@ class DvsLink:
         return [f.strip() for f in line.decode("ascii", errors="replace").split(self.delimiter)]
 
     def close(self) -> None:
-        if self._sock is not None:
-            self._sock.close()
-            self._sock = None
+        if self._conn is not None:
+            self._conn.close()
+            self._conn = None
         self._buf = b""
 
 
@@ -91,6 +91,9 @@ class DvsProbe:
     def measure(self) -> DotMeasurement:
         dx, dy, h = reply_numbers(self.link, self.link.ask(), 3)
         return DotMeasurement(dx, dy, h, "dvs")
+
+    def check(self) -> str:
+        return f"{self.name}: {self.link.delimiter.join(self.link.ask())} ({', '.join(MM_FIELDS)})"
 
     def close(self) -> None:
         self.link.close()

@@ -1,10 +1,13 @@
-"""The interfaces procedures talk to. The simulator and real back-ends implement them."""
+"""The interfaces procedures talk to. The simulator and the real back-ends implement them, and
+tests/test_contracts.py holds every implementation to the same behaviour."""
 
 from __future__ import annotations
 
-from typing import NamedTuple, Protocol
+from typing import NamedTuple, Protocol, runtime_checkable
 
+from mgtui.core.camera import AxisMapping, CameraModel
 from mgtui.core.kinematics import Pose, Tool
+from mgtui.devices.safety import Envelope
 
 
 class DotMeasurement(NamedTuple):
@@ -20,10 +23,55 @@ class DotMeasurement(NamedTuple):
     """How the height was measured (a camera: "spacing" of the dots in view, or "radius")."""
 
 
+class RobotState(NamedTuple):
+    """What the technician needs to know of the arm before asking it to move."""
+
+    connected: bool
+    enabled: bool
+    mode: str
+    """The controller's mode in words ("enabled", "disabled", "alarm", "running", …)."""
+    alarms: tuple[tuple[int, str], ...] = ()
+    """Every active alarm id with its meaning."""
+    mode_id: int | None = None
+    """The controller's RobotMode number."""
+
+    @property
+    def alarm(self) -> tuple[int, str] | None:
+        return self.alarms[0] if self.alarms else None
+
+
 class Robot(Protocol):
-    """A 4-axis arm that moves its TCP to Cartesian poses in the base frame."""
+    """A 4-axis arm that moves its TCP to Cartesian poses in the base frame.
+
+    Lifecycle: `connect` opens the link (not enabled), `enable` lets it move, `state` says where
+    it stands without raising for a dropped link, `clear_alarm` and `reconnect` only when the
+    technician asks, `close` leaves it stopped. The simulator's are (nearly) no-ops.
+    """
 
     name: str
+
+    @property
+    def envelope(self) -> Envelope:
+        """The safety envelope every move passes; fixed when the robot is built."""
+
+    @property
+    def tool(self) -> Tool:
+        """The active TCP offset."""
+
+    def connect(self) -> object: ...
+
+    def enable(self) -> None: ...
+
+    def state(self) -> RobotState: ...
+
+    def clear_alarm(self) -> None:
+        """After the technician fixed the cause; refused while the cause stands (an e-stop)."""
+
+    def reconnect(self) -> None:
+        """Open the links again after a `LinkLost`."""
+
+    def close(self) -> None:
+        """Leave the robot stopped and release the link."""
 
     def move_to(self, pose: Pose, desired: Pose | None = None) -> None:
         """Move and return once the motion is complete; raise DeviceError on a fault.
@@ -40,17 +88,55 @@ class Robot(Protocol):
     def set_tool(self, tool: Tool) -> None:
         """Make `tool` the active TCP offset."""
 
-    def close(self) -> None:
-        """Leave the robot stopped and release the link."""
-
 
 class DotProbe(Protocol):
-    """Measures the dot under the camera (a camera plus detection, or the simulator)."""
+    """Measures the dot under the camera (a camera plus detection, DVS, or the simulator)."""
 
     name: str
 
     def measure(self) -> DotMeasurement:
         """Raise NoDotInView when no usable dot is in view."""
 
+    def check(self) -> str:
+        """One look through it, in words (`mgtui probe camera`); a DeviceError names what is wrong."""
+
     def close(self) -> None:
         """Release the camera or the link to the vision software."""
+
+
+@runtime_checkable
+class ImageProbe(Protocol):
+    """A probe that finds the dot in image pixels: its image axes are mapped to the robot's by
+    two small known moves before it measures, and the camera set-up steps can use it."""
+
+    name: str
+    model: CameraModel
+    mapping: AxisMapping | None
+    pitch_mm: float
+    dot_radius_mm: float
+
+    @property
+    def sees_images(self) -> bool:
+        """Whole frames (the dot pattern around the centre), not just the one circle."""
+
+    def calibrate_axes(self, robot: Robot, pose: Pose) -> AxisMapping: ...
+
+    def dots_in_view(self):
+        """(N, 2) pixel centres of the whole dots in one frame (only when `sees_images`)."""
+
+    def measure(self) -> DotMeasurement: ...
+
+    def close(self) -> None: ...
+
+
+class Dial(Protocol):
+    """A dial gauge: serial, typed in by the technician, or the simulator's."""
+
+    name: str
+    range_mm: tuple[float, float]
+    resolution_mm: float
+
+    def read_mm(self) -> float:
+        """One reading in mm; DeviceError if none arrives or it cannot be trusted."""
+
+    def close(self) -> None: ...

@@ -1,4 +1,4 @@
-"""The comparator test (thesis §2.4, §5.9–5.12): a dial gauge on the flange presses the faces
+"""The comparator test (step `comparator`, thesis §2.4, §5.9–5.12): a dial gauge on the flange presses the faces
 of a milled plate; how much more or less it is pressed than planned is the arm's error.
 
 1. Teach the plate frame, as a technician teaches any frame with the arm itself: press the
@@ -17,7 +17,7 @@ journaled as it is taken, so a stopped test resumes where it stopped.
 from __future__ import annotations
 
 import threading
-from dataclasses import asdict, dataclass, field
+from dataclasses import replace
 from typing import Callable
 
 import numpy as np
@@ -26,12 +26,14 @@ from mgtui.core.frames import UserFrame, two_point_frame
 from mgtui.core.kinematics import Pose, Tool
 from mgtui.core.plate import SIDES, PlateSpec, contact_in_plate
 from mgtui.core.stats import ErrorTable, error_table
-from mgtui.devices.dial import Dial
-from mgtui.devices.protocols import Robot
-from mgtui.errors import DeviceError, OutsideMappedArea, ProcedureError
-from mgtui.procedures.common import Eta, ProgressFn, check_cancel, no_progress
+from mgtui.devices.protocols import Dial, Robot
+from mgtui.errors import DeviceError, MgtuiError, OutsideMappedArea, ProcedureError
+from mgtui.procedures.job import Eta, Job, ProgressFn, check_cancel, no_progress
 from mgtui.runtime import Profile
-from mgtui.storage.session import Session
+from mgtui.station import PLATE
+from mgtui.storage.manifest import ComparatorSettings
+from mgtui.storage.records import DialZero, PlateFrame, Reading
+from mgtui.storage.session import Journal
 
 UNCORRECTED = "uncorrected"
 MountFn = Callable[[str], None]
@@ -41,31 +43,20 @@ TEACH = "teach"
 """The readings that teach the plate frame (method name in the journal)."""
 
 
-@dataclass(frozen=True)
-class ComparatorSettings:
-    side_tool: tuple[float, float, float] = (35.0, 0.0, -95.0)
-    """Plunger tip (mm, flange frame) with the gauge horizontal, plunger along flange +x."""
-    top_tool: tuple[float, float, float] = (30.0, 0.0, -90.0)
-    """Plunger tip with the gauge raised by 90°, plunger pointing down."""
-    preload_mm: dict = field(default_factory=lambda: {"x": 2.0, "y": 2.0, "z": 6.0})
-    """Planned compression per axis: an error of either sign up to it keeps the plunger in
-    contact and on scale (the thesis's z error went off scale: raise z's)."""
-    standoff_mm: float = 3.0
-    """Distance before the face where the straight approach starts."""
-    clearance_mm: float = 10.0
-    """Height above the bosses for moves between spots."""
-
-    @property
-    def tools(self) -> dict[str, Tool]:
-        return {"side": Tool(*self.side_tool), "top": Tool(*self.top_tool)}
-
-    def to_manifest(self) -> dict:
-        return {**asdict(self), "side_tool": list(self.side_tool), "top_tool": list(self.top_tool)}
-
-    @classmethod
-    def from_manifest(cls, d: dict) -> "ComparatorSettings":
-        return cls(tuple(d["side_tool"]), tuple(d["top_tool"]), dict(d["preload_mm"]), float(d["standoff_mm"]),
-                   float(d["clearance_mm"]))
+def run(job: Job, profiles: dict[str, Profile]) -> int:
+    """Teach the plate frame if needed, then take every reading of the plan not yet in the
+    session (the gauge re-mounted by the technician when its mounting changes); how many
+    readings of the whole test are done."""
+    m = job.session.manifest
+    if m.comparator is None or m.plate is None:
+        raise MgtuiError(f"session {job.session.name} is a gathering, not a comparator test",
+                         "give a new session directory for the comparator test")
+    if job.cell.fixture != PLATE:
+        raise MgtuiError("the comparator test needs the cell opened with the plate on the table",
+                         "open the cell with fixture PLATE (its floor is the plate's)")
+    job.cell.ready()
+    return run_comparator(job.cell.robot, job.cell.dial, job.session, m.plate, m.comparator, profiles,
+                          job.cancel, job.progress, mount=job.technician.mount_gauge)
 
 
 def teach_spots(plate: PlateSpec) -> tuple[tuple[int, int], tuple[int, int]]:
@@ -85,26 +76,26 @@ def plan(plate: PlateSpec, methods: list[str]) -> list[tuple[str, str, tuple[int
 class _Presser:
     """Moves the gauge onto faces and reads it; keeps track of the tool and its zero."""
 
-    def __init__(self, robot: Robot, dial: Dial, session: Session, plate: PlateSpec, settings: ComparatorSettings,
+    def __init__(self, robot: Robot, dial: Dial, session: Journal, plate: PlateSpec, settings: ComparatorSettings,
                  mount: MountFn):
         self.robot, self.dial, self.session, self.plate, self.settings = robot, dial, session, plate, settings
         self.mount = mount
         self._tool: Tool | None = None
         self._zero = 0.0
 
-    def press(self, base: dict, kind: str, frame: UserFrame, p_plate: np.ndarray, d_plate: np.ndarray,
-              command: np.ndarray, uncorrected: np.ndarray) -> dict:
+    def press(self, base: Reading, kind: str, frame: UserFrame, p_plate: np.ndarray, d_plate: np.ndarray,
+              command: np.ndarray, uncorrected: np.ndarray) -> Reading:
         """Press the face at `p_plate` (in `frame`) with `command`; the journal record."""
         s = self.settings
         d = _turn(frame, d_plate)
-        r_deg = base["r_deg"]
+        r_deg = base.r_deg
         tool = s.tools[kind]
         if self._tool != tool:
             self.mount(kind)
             self.robot.set_tool(tool)
             self._zero = self._read_zero(frame, kind, r_deg)
             self._tool = tool
-        preload = base["preload_mm"]
+        preload = base.preload_mm
         start = command - d * (s.standoff_mm + preload)
         above = start.copy()
         above[2] = frame.origin_mm[2] + s.clearance_mm
@@ -118,20 +109,20 @@ class _Presser:
             raw, problem = None, exc.what
         for p in reversed(path):
             self.robot.move_to(Pose(*p, r_deg))
-        rec = {**base, "commanded_mm": command.tolist(), "zero_mm": self._zero}
+        rec = replace(base, commanded_mm=tuple(float(v) for v in command), zero_mm=self._zero)
         if raw is None:
-            return {**rec, "skipped": problem}
+            return replace(rec, skipped=problem)
         pressed = raw - self._zero
-        axis = "xyz".index(base["axis"])
-        return {**rec, "raw_mm": raw, "pressed_mm": pressed, "contact": bool(pressed > self.dial.resolution_mm),
-                "error_mm": float((pressed - preload) * d_plate[axis])}
+        axis = "xyz".index(base.axis)
+        return replace(rec, raw_mm=raw, pressed_mm=pressed, contact=bool(pressed > self.dial.resolution_mm),
+                       error_mm=float((pressed - preload) * d_plate[axis]))
 
     def _read_zero(self, frame: UserFrame, kind: str, r_deg: float) -> float:
         """The gauge with the plunger free, above the first spot."""
         free = frame.to_base(np.array([0.0, 0.0, self.settings.clearance_mm + self.settings.standoff_mm]))
         self.robot.move_to(Pose(*free, r_deg))
         zero = self.dial.read_mm()
-        self.session.append({"type": "dial_zero", "tool": kind, "raw_mm": zero})
+        self.session.append(DialZero(tool=kind, raw_mm=zero))
         return zero
 
 
@@ -141,7 +132,7 @@ def teach_steps(plate: PlateSpec) -> list[tuple[str, str, tuple[int, int], str]]
             for axis in axes for side in SIDES[axis]]
 
 
-def teach_plate(robot: Robot, dial: Dial, session: Session, plate: PlateSpec, settings: ComparatorSettings,
+def teach_plate(robot: Robot, dial: Dial, session: Journal, plate: PlateSpec, settings: ComparatorSettings,
                 cancel: threading.Event | None = None, progress: ProgressFn = no_progress,
                 mount: MountFn = lambda kind: None) -> None:
     """Press the first and last spot of the first row where the drawing (`plate`) puts them,
@@ -160,7 +151,7 @@ def drawing_frame(plate: PlateSpec) -> UserFrame:
                      plate.angle_deg)
 
 
-def method_frame(session: Session, plate: PlateSpec, settings: ComparatorSettings,
+def method_frame(session: Journal, plate: PlateSpec, settings: ComparatorSettings,
                  profile: Profile | None = None) -> UserFrame:
     """The plate frame as the teaching readings place it — for no correction, in commanded
     coordinates (what teaching by hand gives); for a profile, in the profile's terms: each
@@ -170,18 +161,18 @@ def method_frame(session: Session, plate: PlateSpec, settings: ComparatorSetting
     tops = []
     for spot in teach_spots(plate):
         along: dict = {}
-        for r in session.records("reading"):
-            if r["method"] != TEACH or tuple(r["spot"]) != spot or not r.get("contact"):
+        for r in session.records(Reading, method=TEACH, spot=spot):
+            if not r.contact:
                 continue
-            c = np.array(r["commanded_mm"])
+            c = np.array(r.commanded_mm)
             if profile is not None:
-                tool = settings.tools["top" if r["axis"] == "z" else "side"]
-                c = profile.with_tool(tool.x_mm, tool.y_mm, tool.z_mm, r["r_deg"]).landing(c[None])[0]
-            face, d_plate = contact_in_plate(plate, spot, r["axis"], r["side"])
-            i = "xyz".index(r["axis"])
+                tool = settings.tools["top" if r.axis == "z" else "side"]
+                c = profile.with_tool(tool, r.r_deg).landing(c[None])[0]
+            face, d_plate = contact_in_plate(plate, spot, r.axis, r.side)
+            i = "xyz".index(r.axis)
             landed = drawing.from_base(c) + (0.0, 0.0, plate.boss_height_mm)        # plate coordinates
             centre_to_face = face[i] - (spot[i] * plate.pitch_mm if i < 2 else plate.boss_height_mm)
-            along.setdefault(i, []).append(landed[i] - r["pressed_mm"] * d_plate[i] - centre_to_face)
+            along.setdefault(i, []).append(landed[i] - r.pressed_mm * d_plate[i] - centre_to_face)
         if len(along) < 3:
             raise ProcedureError(f"spot {spot}: the gauge did not read on every face, the plate frame cannot be taught",
                                  "check the plate's position in mgtui.toml ([plate] origin_mm, angle_deg) "
@@ -191,7 +182,7 @@ def method_frame(session: Session, plate: PlateSpec, settings: ComparatorSetting
     return two_point_frame(*tops)
 
 
-def run_comparator(robot: Robot, dial: Dial, session: Session, plate: PlateSpec, settings: ComparatorSettings,
+def run_comparator(robot: Robot, dial: Dial, session: Journal, plate: PlateSpec, settings: ComparatorSettings,
                    profiles: dict[str, Profile], cancel: threading.Event | None = None,
                    progress: ProgressFn = no_progress, mount: MountFn = lambda kind: None) -> int:
     """Teach the plate frame if needed, then take every reading of the plan not yet in the
@@ -205,21 +196,20 @@ def run_comparator(robot: Robot, dial: Dial, session: Session, plate: PlateSpec,
             frames[name] = method_frame(session, plate, settings, p)
         except OutsideMappedArea as exc:
             frames[name] = f"the profile cannot place the plate: {exc.what}"
-    kept = {r["method"] for r in session.records("plate_frame")}
+    kept = {r.method for r in session.records(PlateFrame)}
     for name, f in frames.items():
         if name not in kept:
-            session.append({"type": "plate_frame", "method": name, "refused": f} if isinstance(f, str) else
-                           {"type": "plate_frame", "method": name, "origin_mm": list(f.origin_mm),
-                            "angle_deg": f.angle_deg})
+            session.append(PlateFrame(method=name, refused=f) if isinstance(f, str) else
+                           PlateFrame(method=name, origin_mm=tuple(f.origin_mm), angle_deg=f.angle_deg))
     return _run(presser, plan(plate, list(frames)), profiles, frames, cancel, progress, tally)
 
 
 class _Tally:
     """Progress over the whole test (teaching and plan), resumed runs included."""
 
-    def __init__(self, session: Session, steps) -> None:
+    def __init__(self, session: Journal, steps) -> None:
         self.keys = {_step_key(s) for s in steps}
-        self.done = {_key(r) for r in session.records("reading")} & self.keys
+        self.done = {r.key for r in session.records(Reading)} & self.keys
         self.eta = Eta(len(self.keys), len(self.done))
 
     def report(self, key, message: str):
@@ -243,32 +233,27 @@ def _run(presser: _Presser, steps, profiles, frames: dict[str, UserFrame | str],
         p_plate = face + d_plate * preload - (0.0, 0.0, plate.boss_height_mm)   # frame origin: spot (0, 0)'s top
         r_deg = _tool_r_deg(_turn(frame, d_plate))
         uncorrected = frame.to_base(p_plate)
-        base = {"type": "reading", "axis": axis, "method": method, "spot": list(spot), "side": side,
-                "plate_mm": p_plate.tolist(), "r_deg": r_deg, "preload_mm": preload}
+        base = Reading(axis=axis, method=method, spot=tuple(spot), side=side,
+                       plate_mm=tuple(float(v) for v in p_plate), r_deg=r_deg, preload_mm=preload)
         try:
             if isinstance(frames[method], str):
                 raise OutsideMappedArea(frames[method])
             if method in profiles:
-                tool = settings.tools[kind]
-                command = np.array(profiles[method].with_tool(tool.x_mm, tool.y_mm, tool.z_mm, r_deg).correct(
+                command = np.array(profiles[method].with_tool(settings.tools[kind], r_deg).correct(
                     *frames[method].to_base(p_plate)))
             else:
                 command = frames[method].to_base(p_plate)
         except OutsideMappedArea as exc:
-            rec = session.append({**base, "skipped": exc.what})
+            rec = session.append(replace(base, skipped=exc.what))
         else:
             rec = session.append(presser.press(base, kind, frame, p_plate, d_plate, command, uncorrected))
-        what = rec.get("skipped") or f"{rec['error_mm']:+.3f} mm"
-        progress(tally.report(_key(rec), f"{method}: spot {tuple(spot)} {axis}{side}: {what}"))
+        what = rec.skipped or f"{rec.error_mm:+.3f} mm"
+        progress(tally.report(rec.key, f"{method}: spot {tuple(spot)} {axis}{side}: {what}"))
     return len(tally.done)
 
 
 def _turn(frame: UserFrame, d_plate: np.ndarray) -> np.ndarray:
     return frame.T_base_frame[:3, :3] @ d_plate
-
-
-def _key(r: dict):
-    return (r["axis"], r["method"], tuple(r["spot"]), r["side"])
 
 
 def _step_key(step) -> tuple:
@@ -284,34 +269,30 @@ def _tool_r_deg(direction: np.ndarray) -> float:
     return round(float(np.degrees(np.arctan2(direction[1], direction[0]))), 9)
 
 
-def _spot_error(session: Session, method: str, spot) -> np.ndarray | None:
+def _spot_error(session: Journal, method: str, spot) -> np.ndarray | None:
     """Plate-axis error of one spot (x and y: the mean of both sides), None unless every
     axis has a reading in contact."""
     per_axis: dict = {}
-    for r in session.records("reading"):
-        if r["method"] == method and tuple(r["spot"]) == tuple(spot) and r.get("contact"):
-            per_axis.setdefault(r["axis"], []).append(r["error_mm"])
+    for r in session.records(Reading, method=method, spot=tuple(spot)):
+        if r.contact:
+            per_axis.setdefault(r.axis, []).append(r.error_mm)
     if not all(a in per_axis for a in "xyz"):
         return None
     return np.array([float(np.mean(per_axis[a])) for a in "xyz"])
 
 
-def spot_errors(session: Session, method: str) -> tuple[np.ndarray, dict]:
+def spot_errors(session: Journal, method: str) -> tuple[np.ndarray, dict]:
     """(N, 3) base-frame errors of the spots measured on all three axes, and counts of the
     readings left out (skipped: off scale, outside the map; no contact)."""
-    rows, spots = [], sorted({tuple(r["spot"]) for r in session.records("reading") if r["method"] == method})
-    for spot in spots:
+    readings = session.records(Reading, method=method)
+    rows = []
+    for spot in sorted({r.spot for r in readings}):
         e = _spot_error(session, method, spot)
         if e is not None:
             rows.append(e)
-    left = {"skipped": 0, "no_contact": 0}
-    for r in session.records("reading"):
-        if r["method"] == method:
-            if "skipped" in r:
-                left["skipped"] += 1
-            elif not r["contact"]:
-                left["no_contact"] += 1
-    R = PlateSpec.from_manifest(session.manifest["plate"]).T_base_plate[:3, :3]
+    left = {"skipped": sum(r.skipped is not None for r in readings),
+            "no_contact": sum(r.skipped is None and not r.contact for r in readings)}
+    R = session.manifest.plate.T_base_plate[:3, :3]
     return np.array(rows).reshape(-1, 3) @ R.T, left
 
 
@@ -320,10 +301,10 @@ AS_DRAWN = "as drawn"
 taught — the absolute error the thesis's "no correction" column reports (two spots only)."""
 
 
-def comparator_tables(session: Session) -> dict[str, ErrorTable]:
+def comparator_tables(session: Journal) -> dict[str, ErrorTable]:
     """Thesis-style error tables per method, the teaching spots first (as `AS_DRAWN`)."""
     out = {}
-    for m in dict.fromkeys(r["method"] for r in session.records("reading")):
+    for m in dict.fromkeys(r.method for r in session.records(Reading)):
         e, _ = spot_errors(session, m)
         if len(e):
             out[AS_DRAWN if m == TEACH else m] = error_table(e)

@@ -12,11 +12,13 @@ from mgtui.core.frames import two_point_frame
 from mgtui.core.kinematics import Tool
 from mgtui.core.stats import error_table
 from mgtui.correction.compare import best, cross_validate, format_scores
-from mgtui.correction.methods import METHODS, FitContext, fit
+from mgtui.core.model_kinds import KINDS
+from mgtui.correction.methods import FitContext, fit
 from mgtui.errors import MgtuiError
 from mgtui.runtime import Profile, load_profile
 from mgtui.storage.points_csv import read_points_csv
 from mgtui.storage.profile_writer import write_profile
+from mgtui.storage.records import TRAIN, Frame, Repeat
 from mgtui.storage.session import Session, gathered_points
 
 AUTO = "auto"
@@ -46,19 +48,18 @@ def load_source(source: str | Path, plane: int | None = None, tool: Tool | None 
         with Session.open(source) as session:
             points = gathered_points(session)
             m = session.manifest
-            g = m["gather"]
-            tool = Tool(g["tool_x_mm"], g["tool_y_mm"], g["tool_z_mm"])
-            r_deg = g["r_deg"]
-            gathered |= {"robot": m["robot"]["name"], "date": m["created"],
-                         "grid": {"cols": g["cols"], "rows": g["rows"], "pitch_mm": g["pitch_mm"],
-                                  "planes_dz_mm": g["planes_dz_mm"]},
-                         "threshold_mm": g["threshold_mm"]}
-            frame = session.records("frame", phase="train")[-1]
-            frames["train"] = {"origin_mm": frame["origin_mm"], "x_point_mm": frame["x_point_mm"],
-                               "angle_deg": frame["angle_deg"]}
-            repeats = session.records("repeat", phase="train")
+            g = m.needs_gather()
+            tool, r_deg = g.tool, g.r_deg
+            gathered |= {"robot": m.robot.name, "date": m.created,
+                         "grid": {"cols": g.cols, "rows": g.rows, "pitch_mm": g.pitch_mm,
+                                  "planes_dz_mm": list(g.planes_dz_mm)},
+                         "threshold_mm": g.threshold_mm}
+            frame = session.records(Frame, phase=TRAIN)[-1]
+            frames["train"] = {"origin_mm": list(frame.origin_mm), "x_point_mm": list(frame.x_point_mm),
+                               "angle_deg": frame.angle_deg}
+            repeats = session.records(Repeat, phase=TRAIN)
             if repeats:
-                statistics["repeatability"] = error_table([r["displacement_mm"] for r in repeats]).as_dict()
+                statistics["repeatability"] = error_table([r.displacement_mm for r in repeats]).as_dict()
     else:
         points = read_points_csv(source)
         tool = tool or Tool()
@@ -83,8 +84,8 @@ def export_profile(source: str | Path, out: str | Path, method: str = "bilinear"
                    plane: int | None = None, height_band_mm: float | None = None, tool: Tool | None = None,
                    r_deg: float | None = None) -> Profile:
     src = load_source(source, plane, tool, r_deg, height_band_mm)
-    if method != AUTO and method not in METHODS:
-        raise MgtuiError(f"unknown method {method!r}", f"choose one of {', '.join([*METHODS, AUTO])}")
+    if method != AUTO and method not in KINDS:
+        raise MgtuiError(f"unknown method {method!r}", f"choose one of {', '.join([*KINDS, AUTO])}")
     selection = None
     if method == AUTO:
         scores = cross_validate(src.points, src.ctx, stride=AUTO_STRIDE)

@@ -1,4 +1,4 @@
-"""Board frame from two aligned dots: centre the camera on each, build the two-point frame."""
+"""The board frame (step `frame`): centre the camera on two aligned dots, build the two-point frame."""
 
 from __future__ import annotations
 
@@ -11,33 +11,43 @@ from mgtui.core.frames import UserFrame, two_point_frame
 from mgtui.core.kinematics import Pose
 from mgtui.devices.protocols import DotProbe, Robot
 from mgtui.errors import ProcedureError
-from mgtui.procedures.common import (
-    CentringSettings,
-    Progress,
-    ProgressFn,
-    centre_on_dot,
-    iteration_journal,
-    no_progress,
-)
-from mgtui.procedures.settings import GatherSettings
-from mgtui.storage.session import Session
+from mgtui.procedures.centring import centre_on_dot, iteration_journal
+from mgtui.procedures.job import Job, Progress, ProgressFn, no_progress, ready_probe
+from mgtui.storage.manifest import CentringSettings
+from mgtui.storage.records import TRAIN, Frame, frame_phase
+from mgtui.storage.session import Journal
 
 RETREAT_MM = 30.0
 
 
-def frame_record(session: Session, phase: str) -> dict | None:
-    found = session.records("frame", phase=phase)
+def run(job: Job) -> Frame:
+    """Teach the gathering's board frame, unless the session has it: the technician's rough poses
+    over dot (0, 0) and the last dot of row 0, then each centred from fresh approaches."""
+    kept = frame_record(job.session, TRAIN)
+    if kept is not None:
+        return kept
+    s = job.settings
+    job.cell.ready()
+    job.cell.robot.set_tool(s.tool)
+    origin, x_point = job.technician.frame_poses(s.frame_dots, s.plane_z_mm, s.r_deg)
+    probe = ready_probe(job, origin)
+    return teach_frame(job.cell.robot, probe, job.session, TRAIN, origin, x_point, s.frame_dots, s.centring,
+                       s.frame_approaches, job.cancel, job.progress)
+
+
+def frame_record(session: Journal, phase: str) -> Frame | None:
+    found = session.records(Frame, phase=phase)
     return found[-1] if found else None
 
 
-def frame_from_record(rec: dict) -> UserFrame:
-    return two_point_frame(rec["origin_mm"], rec["x_point_mm"])
+def frame_of(rec: Frame) -> UserFrame:
+    return two_point_frame(rec.origin_mm, rec.x_point_mm)
 
 
-def teach_frame(robot: Robot, probe: DotProbe, session: Session, phase: str,
+def teach_frame(robot: Robot, probe: DotProbe, session: Journal, phase: str,
                 origin_guess: Pose, x_guess: Pose | None, dots: tuple[tuple[int, int], tuple[int, int] | None],
                 settings: CentringSettings, approaches: int = 3,
-                cancel: threading.Event | None = None, progress: ProgressFn = no_progress) -> dict:
+                cancel: threading.Event | None = None, progress: ProgressFn = no_progress) -> Frame:
     """Centre on the origin dot and on the x-axis dot, each from `approaches` fresh approaches.
 
     Averaging several approaches keeps one landing's scatter out of the whole frame (the
@@ -51,14 +61,11 @@ def teach_frame(robot: Robot, probe: DotProbe, session: Session, phase: str,
     if x_guess is not None:
         x_point, _ = _centre_averaged(robot, probe, session, phase, dots[1], x_guess, height_ref,
                                       settings, approaches, cancel, progress, (approaches, steps))
-        x_point = list(x_point)
         _check_separation(session, dots, origin, x_point)
         angle = two_point_frame(origin, x_point).angle_deg
-    return session.append({
-        "type": "frame", "phase": phase, "dots": [list(d) if d is not None else None for d in dots],
-        "origin_mm": list(origin), "x_point_mm": x_point, "angle_deg": angle,
-        "r_deg": origin_guess.r_deg, "height_ref_mm": height_ref,
-    })
+    return session.append(Frame(phase=phase, dots=(tuple(dots[0]), None if dots[1] is None else tuple(dots[1])),
+                                origin_mm=origin, x_point_mm=x_point, angle_deg=angle, r_deg=origin_guess.r_deg,
+                                height_ref_mm=height_ref))
 
 
 def _centre_averaged(robot, probe, session, phase, dot, guess: Pose, height_ref, settings,
@@ -70,7 +77,7 @@ def _centre_averaged(robot, probe, session, phase, dot, guess: Pose, height_ref,
             up = estimates[-1] + np.array([0.0, 0.0, RETREAT_MM])
             robot.move_to(Pose(float(up[0]), float(up[1]), float(up[2]), guess.r_deg))
         c = centre_on_dot(robot, probe, estimates[-1] if estimates else start, guess.r_deg, settings,
-                          height_ref, cancel, iteration_journal(session, f"{phase}:frame", dot, approach=k),
+                          height_ref, cancel, iteration_journal(session, frame_phase(phase), dot, approach=k),
                           max_first_offset_mm=float("inf") if k == 0 else settings.max_step_mm)
         estimates.append(np.array(c.commanded_mm))
         heights.append(c.height_mm)
@@ -80,10 +87,10 @@ def _centre_averaged(robot, probe, session, phase, dot, guess: Pose, height_ref,
     return tuple(float(v) for v in mean), float(np.mean(heights))
 
 
-def _check_separation(session: Session, dots, origin, x_point) -> None:
+def _check_separation(session: Journal, dots, origin, x_point) -> None:
     """The two dots centred must be as far apart as the board says: a frame taught on the
     wrong dot would tilt or stretch everything after it."""
-    pitch = GatherSettings.from_manifest(session.manifest).pitch_mm
+    pitch = session.manifest.needs_gather().pitch_mm
     expected = math.hypot(dots[1][0] - dots[0][0], dots[1][1] - dots[0][1]) * pitch
     found = math.dist(origin[:2], x_point[:2])
     if abs(found - expected) > pitch / 2:

@@ -1,4 +1,4 @@
-"""Grid gathering (thesis §4.3.4): centre on every dot of the board, record what it took."""
+"""Grid gathering (step `gather`, thesis §4.3.4): centre on every dot of the board, record what it took."""
 
 from __future__ import annotations
 
@@ -8,14 +8,14 @@ from typing import NamedTuple
 import numpy as np
 
 from mgtui.core import kinematics as kin
+from mgtui.core.kinematics import Pose
 from mgtui.devices.protocols import DotProbe, Robot
 from mgtui.errors import ProcedureError
-from mgtui.procedures.common import Eta, ProgressFn, centre_on_dot, check_cancel, iteration_journal, no_progress
-from mgtui.procedures.frame import frame_from_record, frame_record
-from mgtui.procedures.settings import GatherSettings
-from mgtui.storage.session import Session
-
-PHASE = "train"
+from mgtui.procedures.centring import centre_on_dot, iteration_journal
+from mgtui.procedures.frame import frame_of, frame_record
+from mgtui.procedures.job import Eta, Job, ProgressFn, check_cancel, no_progress, ready_probe
+from mgtui.storage.records import TRAIN, Point
+from mgtui.storage.session import Journal
 
 
 class GatherSummary(NamedTuple):
@@ -24,6 +24,17 @@ class GatherSummary(NamedTuple):
     gathered_now: int
     moves_mean: float
     not_converged: int
+
+
+def run(job: Job) -> GatherSummary:
+    """Gather every dot the session does not hold yet, on the frame taught by step `frame`."""
+    job.settings                                  # a gathering's session (a comparator's is refused)
+    rec = frame_record(job.session, TRAIN)
+    if rec is None:
+        raise ProcedureError("the session has no board frame yet", "teach the frame first (step frame)")
+    job.cell.ready()
+    probe = ready_probe(job, Pose(*rec.origin_mm, rec.r_deg))
+    return gather_grid(job.cell.robot, probe, job.session, job.cancel, job.progress)
 
 
 def serpentine(cols: int, rows: int) -> list[tuple[int, int]]:
@@ -35,18 +46,17 @@ def serpentine(cols: int, rows: int) -> list[tuple[int, int]]:
     return order
 
 
-def gather_grid(robot: Robot, probe: DotProbe, session: Session, cancel: threading.Event | None = None,
+def gather_grid(robot: Robot, probe: DotProbe, session: Journal, cancel: threading.Event | None = None,
                 progress: ProgressFn = no_progress) -> GatherSummary:
     """Gather every dot not yet in the session; a resumed session carries on where it stopped."""
-    s = GatherSettings.from_manifest(session.manifest)
-    rec = frame_record(session, PHASE)
+    s = session.manifest.needs_gather()
+    rec = frame_record(session, TRAIN)
     if rec is None:
-        raise ProcedureError("the session has no board frame yet", "teach the frame first (two dots)")
-    frame = frame_from_record(rec)
+        raise ProcedureError("the session has no board frame yet", "teach the frame first (step frame)")
+    frame = frame_of(rec)
     tool = s.tool
     robot.set_tool(tool)
-    done = {(p["plane"], *p["dot"]): np.array(p["commanded_mm"]) - np.array(p["desired_mm"])
-            for p in session.records("point", phase=PHASE)}
+    done = {p.key: np.array(p.commanded_mm) - np.array(p.desired_mm) for p in session.records(Point, phase=TRAIN)}
     order = [(k, *dot) for k in range(len(s.planes_dz_mm)) for dot in serpentine(s.cols, s.rows)]
     eta = Eta(len(order), len(done))
     centring = s.centring
@@ -59,16 +69,14 @@ def gather_grid(robot: Robot, probe: DotProbe, session: Session, cancel: threadi
         dz = s.planes_dz_mm[plane]
         desired = frame.to_base(np.array([dot[0] * s.pitch_mm, dot[1] * s.pitch_mm, dz]))
         start = desired + _predicted_correction(done, key)
-        c = centre_on_dot(robot, probe, start, rec["r_deg"], centring, rec["height_ref_mm"] + dz, cancel,
-                          on_iteration=iteration_journal(session, PHASE, dot, plane=plane),
+        c = centre_on_dot(robot, probe, start, rec.r_deg, centring, rec.height_ref_mm + dz, cancel,
+                          on_iteration=iteration_journal(session, TRAIN, dot, plane=plane),
                           max_first_offset_mm=s.pitch_mm / 3.0)
-        joints = kin.inverse(np.array([*c.commanded_mm, rec["r_deg"]]), tool=tool, limits=None)
-        session.append({
-            "type": "point", "phase": PHASE, "plane": plane, "dot": list(dot), "desired_mm": desired.tolist(),
-            "commanded_mm": list(c.commanded_mm), "last_sent_mm": list(c.last_sent_mm),
-            "residual_mm": list(c.residual_mm), "joints_deg": joints.tolist(),
-            "moves": len(c.iterations), "converged": c.converged, "height_method": c.height_method,
-        })
+        joints = kin.inverse(np.array([*c.commanded_mm, rec.r_deg]), tool=tool, limits=None)
+        session.append(Point(phase=TRAIN, plane=plane, dot=dot, desired_mm=tuple(float(v) for v in desired),
+                             commanded_mm=c.commanded_mm, last_sent_mm=c.last_sent_mm, residual_mm=c.residual_mm,
+                             joints_deg=tuple(float(v) for v in joints), moves=len(c.iterations),
+                             converged=c.converged, height_method=c.height_method))
         done[key] = np.array(c.commanded_mm) - desired
         moves.append(len(c.iterations))
         failed += not c.converged

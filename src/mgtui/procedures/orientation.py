@@ -1,4 +1,4 @@
-"""Camera orientation check (thesis §4.1): is the optical axis square to the board?
+"""Camera orientation check (step `orient`, thesis §4.1): is the optical axis square to the board?
 
 Two ways, both reporting the mount's tilt about the flange's x and y axes:
 - from the dot pattern: over the middle of a grid cell four dots are in view and their
@@ -17,13 +17,14 @@ import numpy as np
 
 from mgtui.core.frames import rot2
 from mgtui.core.kinematics import Pose
-from mgtui.devices.protocols import Robot
+from mgtui.devices.protocols import ImageProbe, Robot
 from mgtui.errors import ProcedureError
-from mgtui.procedures.camera_probe import CameraProbe
-from mgtui.vision.detect import detect_all
+from mgtui.procedures.job import Job, image_probe, ready_probe
+from mgtui.storage.records import Orientation as OrientationRecord
 from mgtui.vision.tilt import board_normal_in_camera, mount_tilt_deg
 
 DEFAULT_THRESHOLD_DEG = 0.05
+DOT_PATTERN, TWO_HEIGHTS = "dot pattern", "two heights"
 
 
 class Orientation(NamedTuple):
@@ -32,6 +33,27 @@ class Orientation(NamedTuple):
     tilt_y_deg: float
     ok: bool
     advice: str
+    method: str = DOT_PATTERN
+
+
+def run(job: Job, threshold_deg: float = DEFAULT_THRESHOLD_DEG) -> Orientation:
+    """One check, journaled: from the dot pattern when the probe sees whole images, from two
+    heights over a dot when it reports one circle (DVS); the technician adjusts the mount and
+    runs it again until it is square."""
+    probe = image_probe(job)
+    job.cell.ready()
+    robot = job.cell.robot
+    robot.set_tool(job.settings.tool)
+    method = DOT_PATTERN if probe.sees_images else TWO_HEIGHTS
+    pose = job.technician.orientation_pose(method, job.settings.plane_z_mm) or robot.pose()
+    if method == TWO_HEIGHTS:
+        ready_probe(job, pose)
+        o = check_orientation_two_heights(robot, probe, pose, threshold_deg=threshold_deg)
+    else:
+        o = check_orientation(robot, probe, pose, threshold_deg)
+    job.session.append(OrientationRecord(camera=probe.name, method=method, tilt_x_deg=o.tilt_x_deg,
+                                         tilt_y_deg=o.tilt_y_deg, threshold_deg=threshold_deg, ok=o.ok))
+    return o._replace(method=method)
 
 
 def _verdict(tx: float, ty: float, threshold_deg: float) -> Orientation:
@@ -45,7 +67,7 @@ def _verdict(tx: float, ty: float, threshold_deg: float) -> Orientation:
     return Orientation(tx, ty, ok, advice)
 
 
-def check_orientation_two_heights(robot: Robot, probe: CameraProbe, over_dot: Pose, rise_mm: float = 10.0,
+def check_orientation_two_heights(robot: Robot, probe: ImageProbe, over_dot: Pose, rise_mm: float = 10.0,
                                   threshold_deg: float = DEFAULT_THRESHOLD_DEG) -> Orientation:
     """Thesis §4.1: the view's shift between two heights over one dot."""
     robot.move_to(over_dot)
@@ -59,17 +81,16 @@ def check_orientation_two_heights(robot: Robot, probe: CameraProbe, over_dot: Po
                     float(np.degrees(-np.arcsin(np.clip(fx, -1, 1)))), threshold_deg)
 
 
-def check_orientation(robot: Robot, probe: CameraProbe, over_cell_centre: Pose,
+def check_orientation(robot: Robot, probe: ImageProbe, over_cell_centre: Pose,
                       threshold_deg: float = DEFAULT_THRESHOLD_DEG, frames: int = 3) -> Orientation:
     """From the perspective of the four dots around the image centre, averaged over `frames`."""
     robot.move_to(over_cell_centre)
     normals = []
     for _ in range(frames):
-        dots = [d for d in detect_all(probe.camera.grab(), probe.radius_range_px, probe.gamma) if d.ok]
+        dots = probe.dots_in_view()
         if len(dots) < 4:
             raise ProcedureError(f"{probe.name}: {len(dots)} whole dots in view, the tilt needs four",
                                  "put the camera over the middle of a cell of the board, at the working height")
-        normals.append(board_normal_in_camera(np.array([[d.dot.u_px, d.dot.v_px] for d in dots]), probe.pitch_mm,
-                                              probe.camera.model, probe.dot_radius_mm))
+        normals.append(board_normal_in_camera(dots, probe.pitch_mm, probe.model, probe.dot_radius_mm))
     n = np.mean(normals, axis=0)
     return _verdict(*mount_tilt_deg(n / np.linalg.norm(n)), threshold_deg)

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
+from mgtui.core.model_kinds import KINDS
 from mgtui.errors import FileFormatError
-from mgtui.storage.model_tables import KINDS, model_from
 
 FORMAT = "mgtui-profile"
 SCHEMA = 1
@@ -37,7 +37,7 @@ def read_profile(path: str | Path) -> tuple[dict, object]:
         doc = tomllib.loads(raw.decode("utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise FileFormatError(path, "(file)", f"not valid TOML: {exc}") from None
-    f = _Fields(path, doc)
+    f = Fields(path, doc)
     if f.get("profile.format", str) != FORMAT:
         raise FileFormatError(path, "profile.format", f"expected {FORMAT!r}, found {doc['profile']['format']!r}")
     schema = f.get("profile.schema", int)
@@ -55,14 +55,18 @@ def read_profile(path: str | Path) -> tuple[dict, object]:
     f.number("frames.train.angle_deg")
     f.floats("gathered.tool_mm", 3)
     f.number("gathered.r_deg")
-    model = model_from(f)
+    kind = f.get("model.kind", str)
+    if kind not in KINDS:
+        raise FileFormatError(path, "model.kind", f"unknown model kind {kind!r} (this mgtui knows {', '.join(KINDS)})")
+    model = KINDS[kind].model.from_table(f, "model")
     if model.kind != method:
         raise FileFormatError(path, "model.kind", f"{model.kind!r} does not match profile.method {method!r}")
     return doc, model
 
 
-class _Fields:
-    """Typed access to dotted keys, raising FileFormatError with the key's name."""
+class Fields:
+    """Typed access to a profile's dotted keys, raising FileFormatError with the key's name
+    (what every model's `from_table` reads through)."""
 
     def __init__(self, path: Path, doc: dict) -> None:
         self.path = path

@@ -7,7 +7,6 @@ from pathlib import Path
 
 import tomli_w
 
-from mgtui.storage.model_tables import model_table
 from mgtui.storage.profile_format import FORMAT, SCHEMA, checksum
 from mgtui.storage.session import now_iso
 
@@ -20,7 +19,7 @@ def write_profile(path: str | Path, name: str, method: str, model, gathered: dic
         "gathered": gathered,
         "frames": frames,
         "statistics": statistics,
-        "model": model_table(model),
+        "model": model.to_table(),
     }
     if selection:
         doc["selection"] = selection

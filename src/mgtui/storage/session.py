@@ -1,4 +1,4 @@
-"""A gathering session on disk: `manifest.toml` plus an append-only `journal.jsonl`.
+"""A session on disk: `manifest.toml` plus an append-only `journal.jsonl`.
 
 Every record is one JSON line, flushed and fsynced before the call returns, so a
 session killed at any instant loses at most the record being written — which was
@@ -10,29 +10,51 @@ from __future__ import annotations
 import json
 import os
 import tomllib
+from dataclasses import replace
 from datetime import datetime, timezone
 from pathlib import Path
+from typing import Protocol, TypeVar
 
 import numpy as np
 import tomli_w
 
 from mgtui.core.dataset import GatheredPoints
 from mgtui.errors import FileFormatError, MgtuiError
+from mgtui.storage.manifest import Manifest
+from mgtui.storage.records import TRAIN, Point, Record, from_json
 
-FORMAT = "mgtui-session"
-VERSION = 1
 MANIFEST = "manifest.toml"
 JOURNAL = "journal.jsonl"
+
+R = TypeVar("R", bound=Record)
 
 
 def now_iso() -> str:
     return datetime.now(timezone.utc).isoformat(timespec="seconds")
 
 
+class Journal(Protocol):
+    """What procedures journal into: a `Session`, or the simulator's truth journal around one."""
+
+    path: Path
+    manifest: Manifest
+
+    @property
+    def name(self) -> str: ...
+
+    def append(self, record: R) -> R:
+        """Write one record durably; the record with its `seq` and `at`."""
+
+    def records(self, kind: type[R] | None = None, **match) -> list[R]:
+        """Records of one type (all if None) whose fields equal `match`."""
+
+    def update_manifest(self, manifest: Manifest) -> None: ...
+
+
 class Session:
     """Open with `Session.create` (new) or `Session.open` (existing, repairs a torn tail)."""
 
-    def __init__(self, path: Path, manifest: dict, records: list[dict]) -> None:
+    def __init__(self, path: Path, manifest: Manifest, records: list[Record]) -> None:
         self.path = path
         self.manifest = manifest
         self._records = records
@@ -43,14 +65,14 @@ class Session:
         return self.path.name
 
     @classmethod
-    def create(cls, path: str | Path, manifest: dict) -> "Session":
+    def create(cls, path: str | Path, manifest: Manifest) -> "Session":
         path = Path(path)
         if (path / MANIFEST).exists():
             raise MgtuiError(f"{path}: a session already exists here",
                              "resume it, or choose another session directory")
         path.mkdir(parents=True, exist_ok=True)
-        full = {"format": FORMAT, "version": VERSION, "name": path.name, "created": now_iso(), **manifest}
-        _write_atomic(path / MANIFEST, tomli_w.dumps(full).encode())
+        full = replace(manifest, name=path.name, created=now_iso())
+        _write_atomic(path / MANIFEST, tomli_w.dumps(full.to_dict()).encode())
         (path / JOURNAL).touch()
         return cls(path, full, [])
 
@@ -62,33 +84,27 @@ class Session:
             raise MgtuiError(f"{path}: no session here ({MANIFEST} missing)",
                              "give the directory a gathering created")
         try:
-            manifest = tomllib.loads(mpath.read_text(encoding="utf-8"))
+            doc = tomllib.loads(mpath.read_text(encoding="utf-8"))
         except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
             raise FileFormatError(mpath, "(file)", f"not valid TOML: {exc}") from None
-        if manifest.get("format") != FORMAT:
-            raise FileFormatError(mpath, "format", f"expected {FORMAT!r}, found {manifest.get('format')!r}")
-        if manifest.get("version") != VERSION:
-            raise FileFormatError(mpath, "version", f"this mgtui reads version {VERSION}, "
-                                  f"found {manifest.get('version')!r}", "use the mgtui that wrote it")
-        return cls(path, manifest, _read_journal(path / JOURNAL))
+        return cls(path, Manifest.from_dict(mpath, doc), _read_journal(path / JOURNAL))
 
-    def append(self, record: dict) -> dict:
-        """Write one record durably, then return it with its sequence number."""
-        rec = {"seq": len(self._records), "at": now_iso(), **record}
-        self._fh.write(json.dumps(rec, separators=(",", ":")) + "\n")
+    def append(self, record: R) -> R:
+        rec = replace(record, seq=len(self._records), at=now_iso())
+        self._fh.write(json.dumps(rec.to_json(), separators=(",", ":")) + "\n")
         self._fh.flush()
         os.fsync(self._fh.fileno())
         self._records.append(rec)
         return rec
 
-    def records(self, kind: str | None = None, **match) -> list[dict]:
-        """Records of one kind (all if None) whose fields equal `match`."""
+    def records(self, kind: type[R] | None = None, **match) -> list[R]:
         return [r for r in self._records
-                if (kind is None or r.get("type") == kind) and all(r.get(k) == v for k, v in match.items())]
+                if (kind is None or type(r) is kind) and all(getattr(r, k) == v for k, v in match.items())]
 
-    def update_manifest(self, **fields) -> None:
-        self.manifest.update(fields)
-        _write_atomic(self.path / MANIFEST, tomli_w.dumps(self.manifest).encode())
+    def update_manifest(self, manifest: Manifest) -> None:
+        """Rewrite the manifest atomically (the camera TCP measured before the gathering began)."""
+        self.manifest = replace(manifest, name=self.manifest.name, created=self.manifest.created)
+        _write_atomic(self.path / MANIFEST, tomli_w.dumps(self.manifest.to_dict()).encode())
 
     def close(self) -> None:
         self._fh.close()
@@ -100,13 +116,13 @@ class Session:
         self.close()
 
 
-def _read_journal(path: Path) -> list[dict]:
+def _read_journal(path: Path) -> list[Record]:
     """Parse the journal; drop a torn final line (the write the kill interrupted)."""
     if not path.exists():
         raise FileFormatError(path, "(file)", "journal missing", "the session directory is incomplete")
     data = path.read_bytes()
     lines = data.split(b"\n")
-    records: list[dict] = []
+    records: list[Record] = []
     good_bytes = 0
     for number, line in enumerate(lines, start=1):
         is_last = number == len(lines)
@@ -116,8 +132,8 @@ def _read_journal(path: Path) -> list[dict]:
         try:
             if is_last:
                 raise ValueError("no newline: torn write")
-            rec = json.loads(line)
-            if not isinstance(rec, dict) or "type" not in rec:
+            doc = json.loads(line)
+            if not isinstance(doc, dict) or "type" not in doc:
                 raise ValueError("not a record")
         except (ValueError, UnicodeDecodeError) as exc:
             if is_last:  # no newline yet: an interrupted append, which was never reported
@@ -126,7 +142,7 @@ def _read_journal(path: Path) -> list[dict]:
                 break
             raise FileFormatError(path, f"line {number}", f"unreadable record ({exc})",
                                   "the journal was edited or damaged; restore it from a backup") from None
-        records.append(rec)
+        records.append(from_json(doc, f"{path}: line {number}"))
         good_bytes += len(line) + 1
     return records
 
@@ -140,14 +156,14 @@ def _write_atomic(path: Path, data: bytes) -> None:
     os.replace(tmp, path)
 
 
-def gathered_points(session: Session, phase: str = "train") -> GatheredPoints:
+def gathered_points(session: Journal, phase: str = TRAIN) -> GatheredPoints:
     """The session's gathered points as arrays, in gathering order."""
-    pts = session.records("point", phase=phase)
+    pts = session.records(Point, phase=phase)
     if not pts:
         raise MgtuiError(f"{session.path}: no gathered points yet", "run or resume the gathering first")
     return GatheredPoints(
-        desired_mm=np.array([p["desired_mm"] for p in pts], dtype=float),
-        commanded_mm=np.array([p["commanded_mm"] for p in pts], dtype=float),
-        joints_deg=np.array([p["joints_deg"] for p in pts], dtype=float),
-        plane=np.array([p["plane"] for p in pts], dtype=int),
+        desired_mm=np.array([p.desired_mm for p in pts], dtype=float),
+        commanded_mm=np.array([p.commanded_mm for p in pts], dtype=float),
+        joints_deg=np.array([p.joints_deg for p in pts], dtype=float),
+        plane=np.array([p.plane for p in pts], dtype=int),
     )

@@ -17,13 +17,18 @@ from textual.screen import Screen
 from textual.widgets import DataTable, Footer, Header, Label, ProgressBar, RichLog, Static
 from textual.worker import Worker, WorkerState
 
+from mgtui.cell import Cell, Person, Target, open_cell
 from mgtui.errors import Cancelled, MgtuiError
-from mgtui.procedures.cell_workflow import CellRun
-from mgtui.procedures.common import Progress
+from mgtui.procedures import frame, gather, repeatability
 from mgtui.procedures.export import export_profile
-from mgtui.report import format_eta, gathering_summary, position_errors, profile_summary, repeatability
+from mgtui.procedures.job import Job, Progress
+from mgtui.report import format_eta, gathering_summary, position_errors, profile_summary
+from mgtui.report import repeatability as repeatability_table
+from mgtui.station import Station
+from mgtui.storage.manifest import GatherSettings
+from mgtui.storage.records import TRAIN, Point
 from mgtui.tui.dialogs import ErrorDialog
-from mgtui.tui.messages import LogLine, SessionReady, Tables, WorkFailed, WorkFinished, WorkProgress
+from mgtui.tui.messages import CellOpened, LogLine, SessionReady, Tables, WorkFailed, WorkFinished, WorkProgress
 
 
 class GatherScreen(Screen):
@@ -43,10 +48,13 @@ class GatherScreen(Screen):
         Binding("escape", "cancel", "Cancel"),
     ]
 
-    def __init__(self, run: CellRun, profiles_dir: Path = Path("profiles")) -> None:
+    def __init__(self, target: Target, station: Station, session_dir: Path, settings: GatherSettings,
+                 person: Person | None = None, profiles_dir: Path = Path("profiles")) -> None:
         super().__init__()
-        self.run = run
+        self.target, self.station, self.session_dir, self.settings = target, station, session_dir, settings
+        self.person = person
         self.profiles_dir = Path(profiles_dir)
+        self.cell: Cell | None = None
         self.session = None
         self.busy = False
         self._cancel = threading.Event()
@@ -63,7 +71,7 @@ class GatherScreen(Screen):
         yield Footer()
 
     def on_mount(self) -> None:
-        self.sub_title = f"{self.run.label} — {self.run.session_dir}"
+        self.sub_title = f"opening the cell — {self.session_dir}"
         table = self.query_one("#results", DataTable)
         table.add_columns("Error (mm)", "Total", "X", "Y", "Z")
         self._start(self._open_session)
@@ -111,16 +119,23 @@ class GatherScreen(Screen):
         self.post_message(WorkProgress(p))
         self.post_message(LogLine(p.message))
 
+    def _job(self) -> Job:
+        return Job(self.cell, self.session, self._cancel, self._progress)
+
     def _open_session(self) -> None:
-        self.session = self.run.open()
+        self.cell = open_cell(self.target, self.station, person=self.person)
+        self.session = self.cell.session(self.session_dir, "tui", gather=self.settings)
+        self.post_message(CellOpened(f"{self.cell.label} — {self.session_dir}"))
 
     def _gather(self) -> None:
-        summary = self.run.gather(self._cancel, self._progress)
+        job = self._job()
+        frame.run(job)
+        summary = gather.run(job)
         self.post_message(LogLine(f"gathered {summary.points} points ({summary.gathered_now} this run, "
                                   f"{summary.moves_mean:.2f} landings per point)"))
 
     def _repeatability(self) -> None:
-        n = self.run.repeatability(self._cancel, self._progress)
+        n = repeatability.run(self._job())
         self.post_message(LogLine(f"repeatability pass: {n} points"))
 
     def _fit(self) -> None:
@@ -131,17 +146,19 @@ class GatherScreen(Screen):
 
     def _post_tables(self) -> None:
         s = self.session
-        g = s.manifest["gather"]
-        total = g["cols"] * g["rows"] * len(g["planes_dz_mm"])
         rows = {}
-        for name, t in (("Position", position_errors(s)), ("Repeat.", repeatability(s))):
+        for name, t in (("Position", position_errors(s)), ("Repeat.", repeatability_table(s))):
             if t is not None:
                 rows[name] = [(f"{name} {label}", *(f"{getattr(getattr(t, c), stat):.3f}" for c in ("total", "x", "y", "z")))
                               for stat, label in (("mean", "avg"), ("std", "std"), ("max", "max"))]
-        self.post_message(SessionReady(gathering_summary(s), len(s.records("point", phase="train")), total))
+        self.post_message(SessionReady(gathering_summary(s), len(s.records(Point, phase=TRAIN)),
+                                       s.manifest.needs_gather().total_points))
         self.post_message(Tables(rows))
 
     # --- message handlers (event loop) --------------------------------------------------
+    def on_cell_opened(self, m: CellOpened) -> None:
+        self.sub_title = m.text
+
     def on_session_ready(self, m: SessionReady) -> None:
         hint = "g gathers the board" if m.points < m.total else "r returns to every point, f fits and exports"
         self.query_one("#status", Static).update(f"{m.summary}\n{hint}; Esc cancels — nothing measured is lost.")
@@ -187,4 +204,7 @@ class GatherScreen(Screen):
 
     def on_unmount(self) -> None:
         self._cancel.set()
-        self.run.close()
+        if self.session is not None:
+            self.session.close()
+        if self.cell is not None:
+            self.cell.close()

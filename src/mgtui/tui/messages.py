@@ -4,7 +4,13 @@ from __future__ import annotations
 
 from textual.message import Message
 
-from mgtui.procedures.common import Progress
+from mgtui.procedures.job import Progress
+
+
+class CellOpened(Message):
+    def __init__(self, text: str) -> None:
+        super().__init__()
+        self.text = text
 
 
 class SessionReady(Message):

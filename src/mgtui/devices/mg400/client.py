@@ -1,32 +1,35 @@
 """A Dobot MG400 over TCP/IP behind the `Robot` protocol.
 
 Dashboard (29999) for state, tools and alarms; motion (30003) for queued moves and `Sync()`;
-feedback (30004) read on a thread, so a dead link is noticed even while nothing is asked.
-Policy lives here, wire details in `wire.py`: every motion passes the safety envelope before
-any byte is written, every call has a timeout, an alarm becomes a `RobotAlarm` naming its
-id and meaning, and recovery (`clear_alarm`, `reconnect`) is offered, never done silently.
-Built against the documented protocol (mg400-interfaces.md) and tested against the fake
-controller in `fake.py`; not yet run against a real arm.
+feedback (30004), which the controller pushes every 8 ms, read when it is needed: what has
+arrived is drained and the next whole packet taken, so a pose read from it is at most one
+period old. Policy lives here, wire details in `wire.py`: every motion passes the safety
+envelope before any byte is written, every call has a timeout, an alarm becomes a `RobotAlarm`
+naming its id and meaning, and recovery (`clear_alarm`, `reconnect`) is offered, never done
+silently. The connections and the clock are injected (devices/transport.py), so the tests run
+against the fake controller in memory. Built against the documented protocol
+(mg400-interfaces.md) and tested against `fake.py`; not yet run against a real arm.
 """
 
 from __future__ import annotations
 
 import math
-import socket
-import threading
-import time
 from dataclasses import dataclass
 
 from mgtui.core.kinematics import Pose, Tool
 from mgtui.devices.mg400 import codes
 from mgtui.devices.mg400.feedback import PACKET_BYTES, Feedback, decode, resync_offset
 from mgtui.devices.mg400.wire import Reply, ReplyFramer, command, error_meaning, parse_reply
+from mgtui.devices.protocols import RobotState
 from mgtui.devices.safety import Envelope
+from mgtui.devices.transport import SYSTEM_CLOCK, Clock, Connect, Connection, tcp_connect
 from mgtui.errors import DeviceError, LinkLost, RobotAlarm
 
 RECONNECT_TODO = "check the cable and the controller's power, then reconnect (resuming the session reconnects)"
 FEEDBACK_STALE_S = 1.0
-"""Feedback older than this means the feedback link is gone (the controller pushes every 8 ms)."""
+"""No feedback for this long means the feedback link is gone (the controller pushes every 8 ms)."""
+DRAIN_READS = 64
+"""Reads that take in what has arrived before a fresh packet is awaited (a few MB at most)."""
 ARRIVAL_TOL_MM = 0.1
 ARRIVAL_WAIT_S = 2.0
 """After Sync(), the feedback pose must come within ARRIVAL_TOL_MM of the target within this."""
@@ -39,69 +42,144 @@ class Ports:
     feedback: int = 30004
 
 
-class _Channel:
-    """One command port: a command out, its framed reply back, within a timeout."""
+class _Port:
+    """One port of the controller; where this device's OSErrors become LinkLost."""
 
-    def __init__(self, device: str, label: str, host: str, port: int, timeout_s: float) -> None:
+    def __init__(self, device: str, label: str, host: str, port: int, timeout_s: float, connect: Connect,
+                 clock: Clock) -> None:
         self.device, self.label, self.host, self.port, self.timeout_s = device, label, host, port, timeout_s
-        self._sock: socket.socket | None = None
-        self._framer = ReplyFramer()
-        self._lock = threading.Lock()
+        self._connect, self.clock = connect, clock
+        self._conn: Connection | None = None
 
-    def connect(self) -> None:
+    def open(self) -> None:
         try:
-            self._sock = socket.create_connection((self.host, self.port), timeout=self.timeout_s)
+            self._conn = self._connect(self.host, self.port, self.timeout_s)
         except OSError as exc:
             raise LinkLost(f"{self.device}: cannot connect to the {self.label} port {self.host}:{self.port} ({exc})",
                            "check the address, that the controller is on and in TCP/IP mode "
                            "(DobotStudio Pro → Remote Control), and the ports") from None
-        self._sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-        self._framer = ReplyFramer()
 
     @property
     def is_open(self) -> bool:
-        return self._sock is not None
+        return self._conn is not None
 
     def close(self) -> None:
-        if self._sock is not None:
+        if self._conn is not None:
             try:
-                self._sock.close()
+                self._conn.close()
             finally:
-                self._sock = None
+                self._conn = None
+
+    def send(self, data: bytes) -> None:
+        try:
+            self._live().send(data)
+        except OSError as exc:
+            raise self._lost(str(exc)) from None
+
+    def recv(self, timeout_s: float) -> bytes:
+        """What arrived within `timeout_s`; TimeoutError if nothing; LinkLost if the link is gone."""
+        try:
+            data = self._live().recv(timeout_s)
+        except TimeoutError:
+            raise
+        except OSError as exc:
+            raise self._lost(str(exc)) from None
+        if not data:
+            raise self._lost("closed by the controller")
+        return data
+
+    def _live(self) -> Connection:
+        if self._conn is None:
+            raise LinkLost(f"{self.device}: the {self.label} link is down", RECONNECT_TODO)
+        return self._conn
+
+    def _lost(self, why: str) -> LinkLost:
+        self.close()
+        return LinkLost(f"{self.device}: the {self.label} link on port {self.port} dropped ({why})", RECONNECT_TODO)
+
+
+class _CommandPort(_Port):
+    """A command out, its framed reply back, within a timeout; one command in flight at a time."""
+
+    def open(self) -> None:
+        super().open()
+        self._framer = ReplyFramer()
 
     def call(self, text: str, timeout_s: float | None = None) -> Reply:
-        with self._lock:
-            if self._sock is None:
-                raise LinkLost(f"{self.device}: the {self.label} link is down", RECONNECT_TODO)
+        wait = timeout_s or self.timeout_s
+        self.send(text.encode("ascii"))
+        deadline = self.clock.monotonic() + wait
+        while True:
+            left = deadline - self.clock.monotonic()
             try:
-                self._sock.sendall(text.encode("ascii"))
-                reply = self._read(timeout_s or self.timeout_s)
-            except (TimeoutError, socket.timeout):
+                if left <= 0:
+                    raise TimeoutError
+                replies = self._framer.feed(self.recv(left))
+            except TimeoutError:
                 self.close()          # a late reply would be taken for the next one's
-                raise LinkLost(f"{self.device}: no reply to {text} on the {self.label} port within "
-                               f"{timeout_s or self.timeout_s:g} s", RECONNECT_TODO) from None
-            except OSError as exc:
-                self.close()
-                raise LinkLost(f"{self.device}: the {self.label} link dropped ({exc})", RECONNECT_TODO) from None
+                raise LinkLost(f"{self.device}: no reply to {text} on the {self.label} port within {wait:g} s",
+                               RECONNECT_TODO) from None
+            if replies:
+                break
         try:
-            return parse_reply(reply)
+            return parse_reply(replies[0])
         except ValueError as exc:
             raise DeviceError(f"{self.device}: unreadable reply on the {self.label} port: {exc}",
                               "check the controller's firmware (≥ 1.5.6 answers with values)") from None
 
-    def _read(self, timeout_s: float) -> str:
-        deadline = time.monotonic() + timeout_s
-        while True:
-            left = deadline - time.monotonic()
-            if left <= 0:
-                raise TimeoutError
-            self._sock.settimeout(left)
-            data = self._sock.recv(4096)
-            if not data:
-                raise ConnectionResetError("closed by the controller")
-            replies = self._framer.feed(data)
-            if replies:
-                return replies[0]       # one command in flight at a time: nothing else can follow
+
+class _FeedbackPort(_Port):
+    """The real-time packets, read on demand: what has arrived is taken in whole (the latest packet
+    kept, the stream kept on its 1440-byte boundaries), and `fresh` waits for the next one."""
+
+    def open(self) -> None:
+        super().open()
+        self._buf = b""
+        self._count = 0
+        self._heard = self.clock.monotonic()
+        self.latest: Feedback | None = None
+
+    def check(self) -> Feedback:
+        """The latest packet, after taking in what has arrived; LinkLost if the port has been
+        silent for FEEDBACK_STALE_S."""
+        self._drain()
+        if self.latest is None or self.clock.monotonic() - self._heard > FEEDBACK_STALE_S:
+            raise self._lost(f"silent for more than {FEEDBACK_STALE_S:g} s")
+        return self.latest
+
+    def fresh(self) -> Feedback:
+        """The first packet to finish arriving after this call: at most one period old."""
+        self._drain()
+        seen = self._count
+        deadline = self.clock.monotonic() + FEEDBACK_STALE_S
+        while self._count == seen:
+            left = deadline - self.clock.monotonic()
+            try:
+                if left <= 0:
+                    raise TimeoutError
+                self._take(self.recv(left))
+            except TimeoutError:
+                raise self._lost(f"silent for more than {FEEDBACK_STALE_S:g} s") from None
+        return self.latest
+
+    def _drain(self) -> None:
+        for _ in range(DRAIN_READS):
+            try:
+                self._take(self.recv(0.0))
+            except TimeoutError:
+                return
+
+    def _take(self, data: bytes) -> None:
+        self._buf += data
+        self._heard = self.clock.monotonic()
+        while len(self._buf) >= PACKET_BYTES:
+            try:
+                self.latest = decode(self._buf[:PACKET_BYTES])
+            except ValueError:
+                self._buf = self._buf[resync_offset(self._buf):]     # lost sync: on to the next packet
+                continue
+            self._buf = self._buf[PACKET_BYTES:]
+            self._count += 1
 
 
 class MG400:
@@ -109,32 +187,35 @@ class MG400:
 
     def __init__(self, host: str, ports: Ports = Ports(), envelope: Envelope = Envelope(),
                  timeout_s: float = 5.0, move_timeout_s: float = 60.0, tool_index: int = 1,
-                 name: str | None = None) -> None:
+                 name: str | None = None, connect: Connect = tcp_connect, clock: Clock = SYSTEM_CLOCK) -> None:
         self.host = host
         self.ports = ports
-        self.envelope = envelope
+        self._envelope = envelope
         self.move_timeout_s = move_timeout_s
         self.tool_index = tool_index
         self.name = name or f"MG400 at {host}"
-        self.dashboard = _Channel(self.name, "dashboard", host, ports.dashboard, timeout_s)
-        self.motion = _Channel(self.name, "motion", host, ports.motion, timeout_s)
+        self.clock = clock
+        self.dashboard = _CommandPort(self.name, "dashboard", host, ports.dashboard, timeout_s, connect, clock)
+        self.motion = _CommandPort(self.name, "motion", host, ports.motion, timeout_s, connect, clock)
+        self.feedback_port = _FeedbackPort(self.name, "feedback", host, ports.feedback, timeout_s, connect, clock)
         self._tool = Tool()
-        self._feedback: Feedback | None = None
-        self._feedback_at = 0.0
-        self._feedback_count = 0
-        self._feedback_error = ""
-        self._feedback_sock: socket.socket | None = None
-        self._feedback_stop = threading.Event()
-        self._feedback_thread: threading.Thread | None = None
-        self.timeout_s = timeout_s
+
+    @property
+    def envelope(self) -> Envelope:
+        return self._envelope
+
+    @property
+    def tool(self) -> Tool:
+        return self._tool
 
     # --- connection ---------------------------------------------------------------------
     def connect(self) -> "MG400":
         """Open the three links, set user frame 0 and the envelope's default speed (not enabled)."""
-        self.dashboard.connect()
-        self.motion.connect()
-        self._start_feedback()
-        self.set_speed(self.envelope.default_speed_percent)
+        self.dashboard.open()
+        self.motion.open()
+        self.feedback_port.open()
+        self.feedback_port.fresh()
+        self.set_speed(self._envelope.default_speed_percent)
         self.set_user(0)
         return self
 
@@ -161,6 +242,18 @@ class MG400:
         self.close()
 
     # --- state ----------------------------------------------------------------------------
+    def state(self) -> RobotState:
+        if not (self.dashboard.is_open and self.motion.is_open and self.feedback_port.is_open):
+            return RobotState(False, False, "not connected")
+        try:
+            self.feedback_port.check()
+            mode = self.mode()
+            alarms = tuple(self.alarms()) if mode == codes.MODE_ERROR else ()
+        except LinkLost:
+            return RobotState(False, False, "not connected")
+        enabled = mode not in (codes.MODE_DISABLED, codes.MODE_ERROR, codes.MODE_POWERED_OFF)
+        return RobotState(True, enabled, codes.ROBOT_MODES.get(mode, "unknown"), alarms, mode)
+
     def mode(self) -> int:
         return int(self._values("RobotMode", 1)[0])
 
@@ -177,22 +270,8 @@ class MG400:
         return tuple(self._values("GetAngle", 4))
 
     def feedback(self) -> Feedback:
-        """The latest real-time packet; LinkLost if the feedback link has gone quiet."""
-        if self._feedback is None or time.monotonic() - self._feedback_at > FEEDBACK_STALE_S:
-            why = f" ({self._feedback_error})" if self._feedback_error else ""
-            raise LinkLost(f"{self.name}: the feedback link on port {self.ports.feedback} is silent{why}",
-                           RECONNECT_TODO)
-        return self._feedback
-
-    @property
-    def tool(self) -> Tool:
-        return self._tool
-
-    @property
-    def connected(self) -> bool:
-        """All three links up (the feedback one still talking)."""
-        fresh = self._feedback is not None and time.monotonic() - self._feedback_at <= FEEDBACK_STALE_S
-        return self.dashboard.is_open and self.motion.is_open and fresh
+        """A fresh real-time packet; LinkLost if the feedback link has gone quiet."""
+        return self.feedback_port.fresh()
 
     # --- commands -------------------------------------------------------------------------
     def enable(self) -> None:
@@ -203,7 +282,7 @@ class MG400:
                               "switch the controller to TCP/IP mode in DobotStudio Pro and clear any alarm")
 
     def set_speed(self, percent: int) -> None:
-        self.envelope.check_speed(percent, self.name)
+        self._envelope.check_speed(percent, self.name)
         self._ok(self.dashboard.call(command("SpeedFactor", int(percent))), "SpeedFactor")
 
     def set_user(self, index: int) -> None:
@@ -226,10 +305,11 @@ class MG400:
         self._ok(self.dashboard.call(command("Continue")), "Continue()")
 
     def move_to(self, pose: Pose, desired: Pose | None = None) -> None:
-        """Gate, queue a MovL, wait for `Sync()`, then read the mode: an alarm raises."""
+        """Gate (from where the feedback port has the arm), queue a MovL, wait for `Sync()`, then
+        for a feedback packet on the target: an alarm, before or after, raises."""
         target = Pose(*(float(v) for v in pose))
-        self.envelope.check_move(target, self._tool, self.pose(), desired, self.name)
-        self.feedback()
+        here = self.feedback_port.check().pose          # the arm stands still between moves
+        self._envelope.check_move(target, self._tool, Pose(*here), desired, self.name)
         self._raise_if_alarm()
         r = self.motion.call(command("MovL", *target))
         if r.error_id != 0:
@@ -240,36 +320,29 @@ class MG400:
         except LinkLost:
             self._stop_quietly()
             raise
-        self._raise_if_alarm()
+        after = self.feedback_port.fresh()
+        self._raise_if_alarm(after.robot_mode)
         if done.error_id != 0:
             self._stop_quietly()
             raise DeviceError(f"{self.name}: Sync() failed ({done.error_id}: {error_meaning(done.error_id)}), "
                               "the move may not have finished", "check the robot, then resume the session")
-        self._await_arrival(target)
+        self._await_arrival(target, after)
 
-    def _await_arrival(self, target: Pose) -> None:
-        """The feedback port's pose, in a packet sent after Sync() answered, must be on the target."""
-        after = self._feedback_count
-        deadline = time.monotonic() + ARRIVAL_WAIT_S
-        while time.monotonic() < deadline:
-            if self._feedback_count > after:
-                off = math.dist(self._feedback.pose[:3], target[:3])
-                if off <= ARRIVAL_TOL_MM:
-                    return
-            time.sleep(0.002)
-        fb = self.feedback()
-        off = math.dist(fb.pose[:3], target[:3])
+    def _await_arrival(self, target: Pose, fb: Feedback) -> None:
+        """The feedback port's pose, in a packet sent after Sync() answered (`fb` the first), must
+        come onto the target."""
+        deadline = self.clock.monotonic() + ARRIVAL_WAIT_S
+        while True:
+            off = math.dist(fb.pose[:3], target[:3])
+            if off <= ARRIVAL_TOL_MM:
+                return
+            if self.clock.monotonic() >= deadline:
+                break
+            fb = self.feedback_port.fresh()
         self._stop_quietly()
         raise DeviceError(f"{self.name}: the move ended {off:.3f} mm from its target (feedback pose "
                           f"{tuple(round(v, 3) for v in fb.pose[:3])})",
                           "check for an obstacle or a stalled joint, then resume the session")
-
-    def jog(self, axis: str, step: float) -> None:
-        """One gated step along x, y, z (mm) or r (deg) of the base frame."""
-        i = "xyzr".index(axis)
-        p = list(self.pose())
-        p[i] += step
-        self.move_to(Pose(*p))
 
     # --- internals ------------------------------------------------------------------------
     def _values(self, name: str, n: int) -> list[float]:
@@ -287,8 +360,10 @@ class MG400:
             raise DeviceError(f"{self.name}: {what} failed ({r.error_id}: {error_meaning(r.error_id)})",
                               todo or "check the controller's state in DobotStudio Pro")
 
-    def _raise_if_alarm(self) -> None:
-        if self.mode() != codes.MODE_ERROR:
+    def _raise_if_alarm(self, mode: int | None = None) -> None:
+        """RobotAlarm naming every active alarm if the controller is in alarm (`mode`: as a feedback
+        packet sent after the last command reported it; None: ask the dashboard)."""
+        if (self.mode() if mode is None else mode) != codes.MODE_ERROR:
             return
         found = self.alarms()
         alarm_id, meaning = found[0] if found else (0, "alarm state without an id")
@@ -304,53 +379,7 @@ class MG400:
         except (LinkLost, DeviceError):
             pass
 
-    def _start_feedback(self) -> None:
-        try:
-            sock = socket.create_connection((self.host, self.ports.feedback), timeout=self.timeout_s)
-        except OSError as exc:
-            raise LinkLost(f"{self.name}: cannot connect to the feedback port {self.host}:{self.ports.feedback} "
-                           f"({exc})", RECONNECT_TODO) from None
-        self._feedback_sock = sock
-        self._feedback_stop.clear()
-        self._feedback_error = ""
-        self._feedback_thread = threading.Thread(target=self._read_feedback, args=(sock,), daemon=True)
-        self._feedback_thread.start()
-        deadline = time.monotonic() + self.timeout_s
-        while self._feedback is None and time.monotonic() < deadline and not self._feedback_error:
-            time.sleep(0.005)
-        self.feedback()
-
-    def _read_feedback(self, sock: socket.socket) -> None:
-        buf = b""
-        sock.settimeout(0.5)
-        while not self._feedback_stop.is_set():
-            try:
-                data = sock.recv(4 * PACKET_BYTES)
-            except (TimeoutError, socket.timeout):
-                continue
-            except OSError as exc:
-                self._feedback_error = str(exc)
-                return
-            if not data:
-                self._feedback_error = "closed by the controller"
-                return
-            buf += data
-            while len(buf) >= PACKET_BYTES:
-                try:
-                    self._feedback = decode(buf[:PACKET_BYTES])
-                    self._feedback_at = time.monotonic()
-                    self._feedback_count += 1
-                    buf = buf[PACKET_BYTES:]
-                except ValueError:
-                    buf = buf[resync_offset(buf):]      # lost sync: skip to the next packet's start
-
     def _close_links(self) -> None:
-        self._feedback_stop.set()
-        if self._feedback_sock is not None:
-            self._feedback_sock.close()
-            self._feedback_sock = None
-        if self._feedback_thread is not None:
-            self._feedback_thread.join(timeout=1.0)
-        self._feedback = None
+        self.feedback_port.close()
         self.dashboard.close()
         self.motion.close()

@@ -1,11 +1,15 @@
-"""A fake MG400 on loopback that speaks the controller's protocol, with a simulated arm behind it.
+"""A fake MG400 that speaks the controller's protocol, with a simulated arm behind it.
 
 Dashboard (29999) and motion (30003) answer `ErrorID,{values},Echo;`; motion commands queue
-and run one after another on the simulated arm (RobotMode 7 while they run, 9 after an
-alarm, the queue halted until `ClearError()` and `Continue()`); `Sync()` answers once the
-queue is idle or halted; feedback (30004) pushes the 1440-byte packet every 8 ms. Faults a
-real cell shows can be switched on: replies split into small pieces, alarms mid-move (the
-simulator's `SimFaults`), and a dropped dashboard or feedback link.
+and run one after another on the simulated arm (RobotMode 7 while they run, 9 after an alarm,
+the queue halted until `ClearError()` and `Continue()`); `Sync()` answers once the queue is idle
+or halted; feedback (30004) pushes the 1440-byte packet every 8 ms. Faults a real cell shows can
+be switched on: replies split into small pieces, alarms mid-move and a pulled cable (the
+simulator's `SimFaults`), a dropped dashboard or feedback link, a stalled joint.
+
+Two ways to reach it: `serve()` on loopback TCP ports (a queue thread runs the moves, as the
+controller does while the client waits in `Sync()`), or `wire()` for a client in this process
+(no sockets, no threads: `Sync()` runs the queue before it answers).
 
 Differences from the real controller, on purpose: `Tool(i)` and `User(i)` take effect at
 once instead of queuing, only user frame 0 exists, and `MovJ`/`MovL` land the same way.
@@ -14,9 +18,7 @@ once instead of queuing, only user frame 0 exists, and `MovJ`/`MovL` land the sa
 from __future__ import annotations
 
 import re
-import socket
 import threading
-import time
 from collections import deque
 from dataclasses import dataclass, field
 
@@ -27,10 +29,15 @@ from mgtui.core.kinematics import Pose, Tool
 from mgtui.devices.mg400 import codes
 from mgtui.devices.mg400.feedback import Feedback, encode
 from mgtui.devices.sim import SimCell
-from mgtui.errors import RobotAlarm
+from mgtui.devices.sim.loopback import LoopbackServer
+from mgtui.devices.sim.memory import MemoryWire
+from mgtui.devices.transport import SYSTEM_CLOCK, Clock
+from mgtui.errors import LinkLost, RobotAlarm
 
 FEEDBACK_PERIOD_S = 0.008
+PIECE_BYTES = 3
 _CALL = re.compile(r"^\s*(\w+)\s*\((.*)\)\s*$", re.S)
+DASHBOARD, MOTION, FEEDBACK = "dashboard", "motion", "feedback"
 
 
 @dataclass
@@ -46,6 +53,8 @@ class FakeFaults:
     """Answer GetPose/GetAngle with six values, as firmware before 1.6 does."""
     drop_feedback_after_s: float | None = None
     """Stop pushing feedback and close the port this long after a client connects."""
+    echo_only: bool = False
+    """Answer queries with an empty value block, as firmware before 1.5.6 does (it only echoes)."""
 
 
 @dataclass
@@ -60,47 +69,57 @@ class _State:
 
 
 class FakeMG400:
-    """Start it, point an `MG400` client (or `mgtui probe robot`) at its ports, stop it."""
+    """Point an `MG400` client (or `mgtui probe robot`) at `serve()`'s ports or at `wire()`."""
 
-    def __init__(self, cell: SimCell, host: str = "127.0.0.1", ports: tuple[int, int, int] = (0, 0, 0),
-                 faults: FakeFaults | None = None) -> None:
+    def __init__(self, cell: SimCell, faults: FakeFaults | None = None, clock: Clock = SYSTEM_CLOCK) -> None:
         if cell.robot.envelope is not None:
             raise ValueError("the fake MG400 needs a bare simulated arm (SimCell.create(..., bare=True))")
         self.cell = cell
         self.robot = cell.robot
         self.faults = faults or FakeFaults()
+        self.clock = clock
         self._state = _State()
         self.lock = threading.RLock()
         self._queue_ready = threading.Condition(self.lock)
         self._stop = threading.Event()
-        self._listeners = [self._listen(host, p) for p in ports]
-        self.ports = tuple(s.getsockname()[1] for s in self._listeners)
-        """(dashboard, motion, feedback) as bound (a 0 asked for any free port)."""
-        self.host = host
+        self._runner: threading.Thread | None = None
+        self._servers: list[LoopbackServer] = []
+        self._cable = 0
+        """Counts cable pulls: a conversation from before the last one has hung up."""
+        self._dashboard_count = 0
+        self.host = "127.0.0.1"
+        self.ports: tuple[int, int, int] = (0, 0, 0)
+        """(dashboard, motion, feedback) as served (set by `serve`)."""
         self.commands: list[str] = []
         """Every command received, in order (tests read it)."""
-        self._threads: list[threading.Thread] = []
-        self._dashboard_count = 0
 
     # --- lifecycle -----------------------------------------------------------------------
-    def start(self) -> "FakeMG400":
-        handlers = (self._serve_commands, self._serve_commands, self._serve_feedback)
-        for sock, handler in zip(self._listeners, handlers):
-            self._spawn(self._accept_loop, sock, handler)
-        self._spawn(self._run_queue)
+    def serve(self, host: str = "127.0.0.1", ports: tuple[int, int, int] = (0, 0, 0)) -> "FakeMG400":
+        """Listen on loopback (a 0 asks for any free port) and run the queue on a thread."""
+        self._servers = [LoopbackServer(lambda kind=kind: self.conversation(kind), host, port, self.clock).start()
+                         for kind, port in zip((DASHBOARD, MOTION, FEEDBACK), ports)]
+        self.host, self.ports = host, tuple(s.port for s in self._servers)
+        self._runner = threading.Thread(target=self._run_queue, daemon=True)
+        self._runner.start()
         return self
+
+    def wire(self, ports: tuple[int, int, int] = (29999, 30003, 30004)) -> MemoryWire:
+        """A connection factory for a client in this process, on these port numbers."""
+        self.ports = ports
+        return MemoryWire({p: (lambda kind=kind: self.conversation(kind))
+                           for kind, p in zip((DASHBOARD, MOTION, FEEDBACK), ports)}, self.clock)
 
     def stop(self) -> None:
         self._stop.set()
         with self._queue_ready:
             self._queue_ready.notify_all()
-        for s in self._listeners:
-            s.close()
-        for t in self._threads:
-            t.join(timeout=2.0)
+        for s in self._servers:
+            s.stop()
+        if self._runner is not None:
+            self._runner.join(timeout=2.0)
 
     def __enter__(self) -> "FakeMG400":
-        return self.start()
+        return self.serve()
 
     def __exit__(self, *exc) -> None:
         self.stop()
@@ -110,86 +129,12 @@ class FakeMG400:
         with self.lock:
             self._set_alarm(alarm_id)
 
-    # --- sockets -------------------------------------------------------------------------
-    @staticmethod
-    def _listen(host: str, port: int) -> socket.socket:
-        s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
-        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-        s.bind((host, port))
-        s.listen(4)
-        s.settimeout(0.2)
-        return s
-
-    def _spawn(self, fn, *args) -> None:
-        t = threading.Thread(target=fn, args=args, daemon=True)
-        t.start()
-        self._threads.append(t)
-
-    def _accept_loop(self, listener: socket.socket, handler) -> None:
-        while not self._stop.is_set():
-            try:
-                conn, _ = listener.accept()
-            except (TimeoutError, socket.timeout):
-                continue
-            except OSError:
-                return
-            conn.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-            self._spawn(handler, conn, listener is self._listeners[0])
-
-    def _serve_commands(self, conn: socket.socket, dashboard: bool) -> None:
-        framer = _CommandFramer()
-        conn.settimeout(0.2)
-        with conn:
-            while not self._stop.is_set():
-                try:
-                    data = conn.recv(4096)
-                except (TimeoutError, socket.timeout):
-                    continue
-                except OSError:
-                    return
-                if not data:
-                    return
-                for text in framer.feed(data):
-                    if dashboard:
-                        self._dashboard_count += 1
-                        if self.faults.drop_dashboard_after == self._dashboard_count:
-                            return
-                    self.commands.append(text)
-                    reply = self._answer(text)
-                    try:
-                        self._send(conn, reply.encode("ascii"))
-                    except OSError:
-                        return
-
-    def _send(self, conn: socket.socket, data: bytes) -> None:
-        if not self.faults.split_replies:
-            conn.sendall(data)
-            return
-        for i in range(0, len(data), 3):
-            conn.sendall(data[i:i + 3])
-            time.sleep(0.0005)
-
-    def _serve_feedback(self, conn: socket.socket, _dashboard: bool) -> None:
-        started = time.monotonic()
-        with conn:
-            while not self._stop.is_set():
-                drop = self.faults.drop_feedback_after_s
-                if drop is not None and time.monotonic() - started > drop:
-                    return
-                with self.lock:
-                    packet = encode(self._feedback())
-                try:
-                    conn.sendall(packet)
-                except OSError:
-                    return
-                time.sleep(FEEDBACK_PERIOD_S)
-
-    def _feedback(self) -> Feedback:
-        st = self._state
-        x, y, z, r = self.robot.pose()
-        pose = (x, y, z - self.faults.stall_mm, r)
-        return Feedback(self._mode(), int(time.time() * 1000), self.robot.joints(), pose, bool(st.alarm_ids),
-                        st.mode != codes.MODE_DISABLED)
+    def conversation(self, kind: str):
+        """One connection's side of the controller on the `kind` port."""
+        with self.lock:
+            if not self.robot.state().connected:          # the cable is back in: the controller answers
+                self.robot.reconnect()
+            return _Feedback(self) if kind == FEEDBACK else _Commands(self, kind == DASHBOARD)
 
     # --- controller ----------------------------------------------------------------------
     def _mode(self) -> int:
@@ -207,7 +152,14 @@ class FakeMG400:
         st.halted = True
         self._queue_ready.notify_all()
 
-    def _answer(self, text: str) -> str:
+    def feedback(self) -> Feedback:
+        st = self._state
+        x, y, z, r = self.robot.pose()
+        pose = (x, y, z - self.faults.stall_mm, r)
+        return Feedback(self._mode(), int(self.clock.monotonic() * 1000), self.robot.joints(), pose,
+                        bool(st.alarm_ids), st.mode != codes.MODE_DISABLED)
+
+    def answer(self, text: str) -> str:
         m = _CALL.match(text)
         if not m:
             return f"-10000,{{}},{text};"
@@ -223,6 +175,8 @@ class FakeMG400:
             return f"-20000,{{}},{text};"
         except ValueError:
             return f"-30001,{{}},{text};"
+        if self.faults.echo_only:
+            values = ""
         return f"{err},{{{values}}},{text};"
 
     def _cmd_sync(self):
@@ -231,27 +185,44 @@ class FakeMG400:
             st = self._state
             if st.halted or (not st.queue and not st.busy):
                 return 0, ""
-            self._queue_ready.wait(0.05)
+            if self._runner is None:
+                self._run_next()
+            else:
+                self._queue_ready.wait(0.05)
         return -1, ""
 
     def _run_queue(self) -> None:
         while not self._stop.is_set():
             with self._queue_ready:
-                st = self._state
-                if not st.queue or st.halted or st.mode != codes.MODE_ENABLED or st.alarm_ids:
+                if not self._runnable():
                     self._queue_ready.wait(0.05)
                     continue
-                job = st.queue.popleft()
-                st.busy = True
-            try:
-                job()
-            except RobotAlarm as exc:
-                with self.lock:
-                    self._set_alarm(exc.alarm_id)
-            finally:
-                with self._queue_ready:
-                    st.busy = False
-                    self._queue_ready.notify_all()
+            self._run_next()
+
+    def _runnable(self) -> bool:
+        st = self._state
+        return bool(st.queue) and not st.halted and st.mode == codes.MODE_ENABLED and not st.alarm_ids
+
+    def _run_next(self) -> None:
+        with self._queue_ready:
+            if not self._runnable():
+                return
+            st = self._state
+            job = st.queue.popleft()
+            st.busy = True
+        try:
+            job()
+        except RobotAlarm as exc:
+            with self.lock:
+                self._set_alarm(exc.alarm_id)
+        except LinkLost:                       # the arm's cable was pulled: every connection drops
+            with self.lock:
+                self._cable += 1
+                st.queue.clear()
+        finally:
+            with self._queue_ready:
+                st.busy = False
+                self._queue_ready.notify_all()
 
     def _enqueue(self, job) -> tuple[int, str]:
         st = self._state
@@ -374,13 +345,38 @@ class FakeMG400:
         return 0, ""          # the fake does not jog continuously; a stop is always accepted
 
 
-class _CommandFramer:
-    """Commands end with their closing parenthesis (no terminator on the wire)."""
+class _Commands:
+    """A dashboard or motion connection: commands end with their closing parenthesis."""
 
-    def __init__(self) -> None:
+    def __init__(self, fake: FakeMG400, dashboard: bool) -> None:
+        self.fake, self.dashboard = fake, dashboard
+        self._cable = fake._cable
+        self._hung_up = False
         self._buf = ""
 
-    def feed(self, data: bytes) -> list[str]:
+    @property
+    def closed(self) -> bool:
+        return self._hung_up or self._cable != self.fake._cable
+
+    def feed(self, data: bytes) -> list[bytes]:
+        fake, out = self.fake, []
+        for text in self._frame(data):
+            if self.dashboard:
+                fake._dashboard_count += 1
+                if fake.faults.drop_dashboard_after == fake._dashboard_count:
+                    self._hung_up = True
+                    return out
+            fake.commands.append(text)
+            reply = fake.answer(text).encode("ascii")
+            if self.closed:                      # the cable was pulled while it ran
+                return out
+            if fake.faults.split_replies:
+                out += [reply[i:i + PIECE_BYTES] for i in range(0, len(reply), PIECE_BYTES)]
+            else:
+                out.append(reply)
+        return out
+
+    def _frame(self, data: bytes) -> list[str]:
         self._buf += data.decode("ascii", errors="replace")
         out, depth, start = [], 0, 0
         for i, ch in enumerate(self._buf):
@@ -393,6 +389,42 @@ class _CommandFramer:
                     start = i + 1
         self._buf = self._buf[start:]
         return out
+
+    def push(self, now: float) -> list[bytes]:
+        return []
+
+    def next_push_s(self, now: float) -> float | None:
+        return None
+
+
+class _Feedback:
+    """The feedback connection: a packet every 8 ms, unasked."""
+
+    def __init__(self, fake: FakeMG400) -> None:
+        self.fake = fake
+        self._cable = fake._cable
+        self._started = self._due = fake.clock.monotonic()
+        self._hung_up = False
+
+    @property
+    def closed(self) -> bool:
+        return self._hung_up or self._cable != self.fake._cable
+
+    def feed(self, data: bytes) -> list[bytes]:
+        return []
+
+    def push(self, now: float) -> list[bytes]:
+        drop = self.fake.faults.drop_feedback_after_s
+        if drop is not None and now - self._started > drop:
+            self._hung_up = True
+        if self.closed or now < self._due - 1e-9:
+            return []
+        self._due = now + FEEDBACK_PERIOD_S
+        with self.fake.lock:
+            return [encode(self.fake.feedback())]
+
+    def next_push_s(self, now: float) -> float | None:
+        return None if self.closed else max(self._due - now, 0.0)
 
 
 def _split_args(raw: str) -> list[str]:

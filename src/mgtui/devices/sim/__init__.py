@@ -24,6 +24,9 @@ CAMERA_MOUNT_MM = (60.2, 4.3, 0.0)
 FLOOR_CLEARANCE_MM = 30.0
 """How close the TCP (the camera, with its tool) may come to the board surface."""
 
+BOARD_SURFACE_Z_MM = -120.0
+"""Where the simulated board lies (base-frame z of its surface), as on the thesis's table."""
+
 
 class SimCell:
     """Robot, board and probe wired together, all drawn from one seed."""
@@ -35,35 +38,44 @@ class SimCell:
         self.robot = robot
         self.board = board
         self.probe = probe
+        self._placed = board
         self._rng = rng
 
     @classmethod
     def create(cls, seed: int = 0, spec: BoardSpec | None = None, faults: SimFaults | None = None,
-               run: int = 0, seconds_per_move: float = 0.0, bare: bool = False) -> "SimCell":
+               run: int = 0, seconds_per_move: float = 0.0, bare: bool = False, envelope: Envelope | None = None,
+               surface_z_mm: float = BOARD_SURFACE_Z_MM) -> "SimCell":
         """Same `seed`: same robot and board placement; `run` varies only the random noise.
 
-        The robot moves behind the safety envelope with its floor `FLOOR_CLEARANCE_MM` above
-        the board; `bare` leaves the gate out (the controller behind the fake MG400, whose
-        client holds the gate)."""
-        board = SimBoard.placed(spec or BoardSpec(), np.random.default_rng([seed, 3]))
-        envelope = None if bare else Envelope(floor_z_mm=float(board.dot_mm(0, 0)[2]) + FLOOR_CLEARANCE_MM)
+        The robot moves behind `envelope` (by default its floor `FLOOR_CLEARANCE_MM` above the
+        board); `bare` leaves the gate out (the controller behind the fake MG400, whose client
+        holds the gate)."""
+        board = SimBoard.placed(spec or BoardSpec(), np.random.default_rng([seed, 3]),
+                                first_dot_mm=(420.0, -187.5, surface_z_mm))
+        if bare:
+            envelope = None
+        elif envelope is None:
+            envelope = Envelope(floor_z_mm=float(board.dot_mm(0, 0)[2]) + FLOOR_CLEARANCE_MM)
         robot = SimRobot(RobotErrorModel.from_seed(seed), np.random.default_rng([seed, 2, run]), faults,
                          name=f"simulated MG400 (seed {seed})", seconds_per_move=seconds_per_move, envelope=envelope)
         probe = SimProbe(robot, board, np.random.default_rng([seed, 4, run]))
         return cls(robot, board, probe, np.random.default_rng([seed, 5, run]), seed, run)
 
-    def move_board(self, shift_mm=(0.0, 0.0), rotate_deg: float = 0.0) -> None:
-        """The technician slides (and turns) the board between gathering and test."""
-        self.board = self.board.moved(shift_mm, rotate_deg)
+    def place_board(self, shift_mm=(0.0, 0.0), rotate_deg: float = 0.0) -> None:
+        """The technician puts the board down slid by `shift_mm` (along its own axes) and turned
+        about its first dot from where it first lay (a test on a moved board)."""
+        self.board = self._placed.moved(shift_mm, rotate_deg)
         self.probe.board = self.board
 
-    def jog_over_dot(self, col: int, row: int, z_mm: float, r_deg: float = 0.0) -> Pose:
-        """What a technician does with the pendant: bring the camera roughly over a dot.
+    def jog_over(self, col: float, row: float, z_mm: float, r_deg: float = 0.0) -> Pose:
+        """What a technician does with the pendant: bring the camera roughly over a point of the
+        board (a dot, or between dots), by eye within about a millimetre.
 
-        Returns the pose they would teach, within about a millimetre of the dot by eye.
-        """
-        dot = self.board.dot_mm(col, row)
-        x, y = dot[:2] + self._rng.uniform(-1.0, 1.0, 2)
+        Returns the pose they would teach; the arm is left there."""
+        s = self.board.spec
+        p = self.board.point_mm(col * s.pitch_mm, row * s.pitch_mm)
+        x, y = p[:2] + self._rng.uniform(-1.0, 1.0, 2)
         pose = Pose(float(x), float(y), z_mm, r_deg)
         self.robot.move_to(pose)
         return pose
+

@@ -56,10 +56,13 @@ class SimBoard:
 
     def dot_mm(self, col: int, row: int) -> np.ndarray:
         """True centre of dot (col, row) in the base frame (on the warped surface, if warped)."""
+        return self.point_mm(col * self.spec.pitch_mm, row * self.spec.pitch_mm)
+
+    def point_mm(self, x_mm: float, y_mm: float) -> np.ndarray:
+        """The board surface's point at (x, y) in the board's own frame, in the base frame."""
         s = self.spec
-        x = col * s.pitch_mm
-        z = s.warp_mm * math.sin(2 * math.pi * x / s.warp_period_mm) if s.warp_mm else 0.0
-        return apply(self.T_base_board, np.array([x, row * s.pitch_mm, z]))
+        z = s.warp_mm * math.sin(2 * math.pi * x_mm / s.warp_period_mm) if s.warp_mm else 0.0
+        return apply(self.T_base_board, np.array([x_mm, y_mm, z]))
 
     def nearest_dot(self, p_base_mm: np.ndarray) -> tuple[int, int]:
         s = self.spec
@@ -102,6 +105,10 @@ class SimProbe:
             float(d[1] + self.sigma_xy_mm * n[1]),
             float(-d[2] + self.sigma_height_mm * n[2]),
         )
+
+    def check(self) -> str:
+        m = self.measure()
+        return f"{self.name}: dot at {m.dx_mm:+.3f}, {m.dy_mm:+.3f} mm, {m.height_mm:.3f} mm above the board"
 
     def close(self) -> None:
         pass

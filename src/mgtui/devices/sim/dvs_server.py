@@ -1,4 +1,4 @@
-"""A fake DobotVisionStudio on loopback, so a cell can run entirely over TCP (`mgtui fake-robot`).
+"""A fake DobotVisionStudio, so a cell can run entirely over TCP (`mgtui fake-robot`) or in memory.
 
 Two flows, as `[camera] fields` names them:
 - millimetres: `dx_mm;dy_mm;height_mm` from the simulator's direct probe (every digit, so a
@@ -17,7 +17,7 @@ import numpy as np
 
 from mgtui.core.camera import CameraModel, Mount, camera_pose
 from mgtui.devices.protocols import DotProbe
-from mgtui.devices.sim.line_server import LineServer
+from mgtui.devices.sim.loopback import LineConversation
 from mgtui.errors import NoDotInView
 
 
@@ -44,14 +44,23 @@ class PixelFlow:
         return f"{u!r};{v!r};{radius!r}"
 
 
-class FakeDvs(LineServer):
-    def __init__(self, probe: DotProbe, lock: threading.RLock, host: str = "127.0.0.1", port: int = 0,
-                 trigger: str = "TRIGGER", terminator: str = "\r\n", pixels: PixelFlow | None = None) -> None:
-        """`pixels`: answer in pixels with this flow instead of the probe's millimetres."""
-        super().__init__(self._answer, host, port, terminator)
-        self.probe, self.lock, self.trigger, self.pixels = probe, lock, trigger, pixels
+class FakeDvs:
+    """Answers its trigger string with the dot under the simulated camera (other lines: nothing)."""
 
-    def _answer(self, line: str) -> str | None:
+    def __init__(self, probe: DotProbe, lock: threading.RLock, trigger: str = "TRIGGER", terminator: str = "\r\n",
+                 pixels: PixelFlow | None = None) -> None:
+        """`pixels`: answer in pixels with this flow instead of the probe's millimetres."""
+        self.probe, self.lock, self.trigger, self.terminator, self.pixels = probe, lock, trigger, terminator, pixels
+
+    @property
+    def fields(self) -> list[str]:
+        """The reply's layout, as `[camera] fields` must name it."""
+        return ["x", "y", "radius"] if self.pixels is not None else ["dx_mm", "dy_mm", "height_mm"]
+
+    def conversation(self) -> LineConversation:
+        return LineConversation(self.answer, self.terminator)
+
+    def answer(self, line: str) -> str | None:
         if line != self.trigger:
             return None                    # DVS ignores strings that are not its trigger
         with self.lock:

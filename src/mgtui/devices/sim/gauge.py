@@ -59,3 +59,10 @@ class SimComparator:
 
     def close(self) -> None:
         pass
+
+
+def plate_gauge(cell, plate: PlateSpec, side_tool: Tool, top_tool: Tool) -> SimComparator:
+    """The simulated dial gauge on the comparator's two tools (plunger along the flange's +x with
+    the gauge horizontal, pointing down when raised), over `plate` on the simulated cell's table."""
+    return SimComparator(cell.robot, plate, {side_tool: (1.0, 0.0, 0.0), top_tool: (0.0, 0.0, -1.0)},
+                         np.random.default_rng([cell.seed, 6, cell.run]))

@@ -1,4 +1,4 @@
-"""A fake serial dial gauge on a TCP port, read with pyserial's `socket://host:port` URL.
+"""A fake serial dial gauge, read over TCP with pyserial's `socket://host:port` URL (or in memory).
 
 It speaks the Mitutoyo ID-H request format: `GN01\r\n` is answered `GN01,+0002.3450\r\n`
 with the simulated comparator's reading (a reading past the stop is sent as it is, and the
@@ -10,19 +10,20 @@ from __future__ import annotations
 import threading
 
 from mgtui.devices.sim.gauge import SimComparator
-from mgtui.devices.sim.line_server import LineServer
+from mgtui.devices.sim.loopback import LineConversation
 from mgtui.errors import DeviceError
 
 OFF_SCALE_MM = 99.9999
 
 
-class FakeGaugeServer(LineServer):
-    def __init__(self, gauge: SimComparator, lock: threading.RLock, host: str = "127.0.0.1", port: int = 0) -> None:
-        super().__init__(self._answer, host, port)
+class FakeGauge:
+    def __init__(self, gauge: SimComparator, lock: threading.RLock) -> None:
         self.gauge, self.lock = gauge, lock
-        self.url = f"socket://{host}:{self.port}"
 
-    def _answer(self, line: str) -> str | None:
+    def conversation(self) -> LineConversation:
+        return LineConversation(self.answer)
+
+    def answer(self, line: str) -> str | None:
         if not line.startswith("GN"):
             return None
         with self.lock:

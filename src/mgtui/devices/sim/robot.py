@@ -10,6 +10,8 @@ import numpy as np
 
 from mgtui.core import kinematics as kin
 from mgtui.core.kinematics import Pose, Tool
+from mgtui.devices.mg400 import codes
+from mgtui.devices.protocols import RobotState
 from mgtui.devices.safety import Envelope
 from mgtui.devices.sim.robot_model import RobotErrorModel
 from mgtui.errors import LinkLost, RobotAlarm
@@ -26,14 +28,17 @@ class SimFaults:
 
 
 class SimRobot:
-    """The controller computes joints with the nominal model; the arm lands where its truth says."""
+    """The controller computes joints with the nominal model; the arm lands where its truth says.
+
+    Always enabled; the link is up from the start, drops on a `SimFaults` link fault or `close()`,
+    and comes back with `reconnect()`. An alarm stays until `clear_alarm()`.
+    """
 
     def __init__(self, model: RobotErrorModel, rng: np.random.Generator,
                  faults: SimFaults | None = None, name: str = "simulated MG400",
                  seconds_per_move: float = 0.0, envelope: Envelope | None = Envelope()) -> None:
         self.name = name
-        self.envelope = envelope
-        """The gate in front of the arm (None: the bare controller, as behind the fake MG400)."""
+        self._envelope = envelope
         self.seconds_per_move = seconds_per_move
         """Wall-clock time each motion takes (0: instant; the terminal app paces it like a real arm)."""
         self.model = model
@@ -48,10 +53,29 @@ class SimRobot:
         self._link_up = True
 
     # --- Robot protocol -------------------------------------------------------------
+    @property
+    def envelope(self) -> Envelope | None:
+        """The gate in front of the arm (None: the bare controller, as behind the fake MG400)."""
+        return self._envelope
+
+    def connect(self) -> "SimRobot":
+        return self
+
+    def enable(self) -> None:
+        self._check_link()
+
+    def state(self) -> RobotState:
+        if not self._link_up:
+            return RobotState(False, False, "not connected")
+        if self._alarm is not None:
+            a = self._alarm
+            return RobotState(True, False, "alarm", ((a.alarm_id, a.meaning),), codes.MODE_ERROR)
+        return RobotState(True, True, "enabled", (), codes.MODE_ENABLED)
+
     def move_to(self, pose: Pose, desired: Pose | None = None) -> None:
         self._check_link()
-        if self.envelope is not None:
-            self.envelope.check_move(pose, self._tool, self.pose(), desired, self.name)
+        if self._envelope is not None:
+            self._envelope.check_move(pose, self._tool, self.pose(), desired, self.name)
         if self._alarm is not None:
             raise self._alarm
         try:
@@ -94,7 +118,6 @@ class SimRobot:
         """The active tool, as the controller holds it."""
         return self._tool
 
-    # --- operator actions -------------------------------------------------------------
     def clear_alarm(self) -> None:
         """What ClearError() does on the real controller."""
         self._check_link()

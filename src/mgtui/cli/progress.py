@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from mgtui.procedures.common import Progress
+from mgtui.procedures.job import Progress
 from mgtui.report import format_eta
 
 

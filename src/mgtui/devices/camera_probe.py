@@ -11,46 +11,24 @@ of every measurement.
 
 from __future__ import annotations
 
-from typing import NamedTuple
-
 import numpy as np
 
-from mgtui.core.camera import CameraModel
-from mgtui.core.frames import rot2
+from mgtui.core.camera import AxisMapping, CameraModel
 from mgtui.core.kinematics import Pose
 from mgtui.core.optics import px_per_mm_from_grid
 from mgtui.devices.camera import Camera
 from mgtui.devices.dvs import MM_FIELDS, PIXEL_FIELDS, DvsLink, DvsProbe, reply_numbers
 from mgtui.devices.protocols import DotMeasurement, Robot
-from mgtui.errors import DeviceError, NoDotInView, ProcedureError
+from mgtui.errors import DeviceError, NoDotInView
 from mgtui.vision.detect import detect_all, detect_nearest
 
 AXIS_STEP_MM = 1.0
 
 
-class AxisMapping(NamedTuple):
-    """The image axes in the base frame: an orthogonal 2 × 2 matrix (a reflection included)."""
-
-    image_from_base: tuple[tuple[float, float], tuple[float, float]]
-    """Direction in the image a dot moves when the camera moves along base x (column 0) and y."""
-    r_deg: float = 0.0
-    """The tool orientation it was measured at."""
-
-    def at(self, r_deg: float) -> "AxisMapping":
-        """The mapping after the flange turned to `r_deg` (the camera turns with it)."""
-        Q = np.array(self.image_from_base) @ rot2(self.r_deg - r_deg)
-        return AxisMapping(tuple(tuple(float(v) for v in row) for row in Q), r_deg)
-
-    def to_dict(self) -> dict:
-        return {"image_from_base": [list(r) for r in self.image_from_base], "r_deg": self.r_deg}
-
-    @classmethod
-    def from_dict(cls, d: dict) -> "AxisMapping":
-        return cls(tuple(tuple(float(v) for v in r) for r in d["image_from_base"]), float(d["r_deg"]))
-
-
 class CameraProbe:
-    """A `DotProbe` made of a camera and the detector."""
+    """An `ImageProbe` made of a camera and the detector."""
+
+    sees_images = True
 
     def __init__(self, camera: Camera, pitch_mm: float, dot_radius_mm: float,
                  radius_range_px: tuple[float, float] | None = None, gamma: float = 1.0) -> None:
@@ -65,6 +43,10 @@ class CameraProbe:
         self.mapping: AxisMapping | None = None
         self.last_method = ""
         """How the last height was measured: "spacing" or "radius"."""
+
+    @property
+    def model(self) -> CameraModel:
+        return self.camera.model
 
     def locate(self) -> tuple[np.ndarray, float]:
         """Pixel offset of the nearest dot from the image centre, and the scale (px per mm)."""
@@ -84,6 +66,11 @@ class CameraProbe:
         cx, cy = m.centre_px
         return np.array([det.dot.u_px - cx, det.dot.v_px - cy]), scale
 
+    def dots_in_view(self) -> np.ndarray:
+        """(N, 2) pixel centres of the whole dots in one frame (for the orientation check)."""
+        found = detect_all(self.camera.grab(), self.radius_range_px, self.gamma)
+        return np.array([[d.dot.u_px, d.dot.v_px] for d in found if d.ok]).reshape(-1, 2)
+
     def calibrate_axes(self, robot: Robot, pose: Pose) -> AxisMapping:
         """Two small known moves from `pose` (over a dot): how image motion maps to base x/y."""
         robot.move_to(pose)
@@ -96,8 +83,8 @@ class CameraProbe:
         robot.move_to(pose)
         A = np.column_stack(cols)                      # px of dot motion per mm of camera motion
         if abs(np.linalg.det(A)) < 1e-6:
-            raise ProcedureError(f"{self.name}: the dot did not move with the robot",
-                                 "check that the camera is fixed to the flange and sees the board")
+            raise DeviceError(f"{self.name}: the dot did not move with the robot",
+                              "check that the camera is fixed to the flange and sees the board")
         U, _, Vt = np.linalg.svd(A)
         Q = U @ Vt                                     # the nearest pure rotation (or reflection)
         self.mapping = AxisMapping(tuple(tuple(float(v) for v in r) for r in Q), pose.r_deg)
@@ -106,10 +93,17 @@ class CameraProbe:
     def close(self) -> None:
         self.camera.close()
 
+    def check(self) -> str:
+        img = self.camera.grab()
+        found = [d for d in detect_all(img, self.radius_range_px, self.gamma) if d.ok]
+        if not found:
+            raise NoDotInView(f"{self.name}: no dot in view", "put the camera over the board at the working height")
+        return f"{self.name}: frame {img.shape[1]} × {img.shape[0]} {img.dtype}, {len(found)} whole dots in view"
+
     def measure(self) -> DotMeasurement:
         if self.mapping is None:
-            raise ProcedureError(f"{self.name}: the image axes are not mapped to the robot's yet",
-                                 "run the axis calibration (two small known moves over a dot) first")
+            raise DeviceError(f"{self.name}: the image axes are not mapped to the robot's yet",
+                              "run the axis calibration (two small known moves over a dot) first")
         offset_px, px_per_mm = self.locate()
         # the camera must move by m to centre the dot: offset + s·Q·m = 0
         d = -np.array(self.mapping.image_from_base).T @ offset_px / px_per_mm
@@ -134,6 +128,8 @@ class _DvsView:
 class DvsPixelProbe(CameraProbe):
     """A flow that reports the circle in pixels (`x, y, radius`); everything else as a camera."""
 
+    sees_images = False
+
     def __init__(self, link: DvsLink, model: CameraModel, pitch_mm: float, dot_radius_mm: float) -> None:
         super().__init__(_DvsView(link, model), pitch_mm, dot_radius_mm)
         self.link = link
@@ -147,6 +143,9 @@ class DvsPixelProbe(CameraProbe):
         self.last_method = "radius"
         cx, cy = self.camera.model.centre_px
         return np.array([x - cx, y - cy]), radius / self.dot_radius_mm
+
+    def check(self) -> str:
+        return f"{self.name}: {self.link.delimiter.join(self.link.ask())} ({', '.join(PIXEL_FIELDS)})"
 
 
 def dvs_probe(link: DvsLink, fields: tuple[str, ...], model: CameraModel, pitch_mm: float, dot_radius_mm: float):

@@ -1,0 +1,60 @@
+"""The `mgtui` command: `mgtui --sim` opens the terminal app; subcommands work headless.
+
+One module per family of commands (each registers its own); they parse, open the cell the
+options name, run the steps of mgtui.procedures and print. Results go to stdout, progress to
+stderr; any failure exits non-zero with one line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from mgtui.cli import app, camera, comparator, data, devices, gathering, options
+from mgtui.errors import Cancelled, MgtuiError
+
+EXIT_FAILURE = 1
+EXIT_CANCELLED = 130
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="mgtui", description="Measure and compensate the absolute positioning "
+                                 "error of a Dobot MG400 with a flange camera and a circle-grid board.")
+    face = ap.add_mutually_exclusive_group()
+    face.add_argument("--sim", action="store_true", help="open the terminal app on the built-in simulator")
+    face.add_argument("--host", help="open the terminal app on the MG400 at this address (see --config)")
+    ap.add_argument("--seed", type=int, default=None, help="simulated robot (with --sim; default 0)")
+    ap.add_argument("--session", type=Path, help="session directory to open or resume")
+    ap.add_argument("--camera", type=int, default=0, metavar="BINNING",
+                    help="with --sim: measure from rendered camera images at this binning (e.g. 2); "
+                         "default 0, a direct probe")
+    options.add_station(ap)
+    options.add_frame_dots(ap, "with --host, a new session: ")
+    ap.set_defaults(run=app.run_app)
+    sub = ap.add_subparsers(dest="command", metavar="COMMAND")
+    for family in (gathering, data, camera, comparator, devices):
+        family.register(sub)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.run(args)
+    except Cancelled as exc:
+        print(f"mgtui: {exc}", file=sys.stderr)
+        return EXIT_CANCELLED
+    except KeyboardInterrupt:
+        print("mgtui: interrupted — everything recorded is in the session; run the same command to resume",
+              file=sys.stderr)
+        return EXIT_CANCELLED
+    except BrokenPipeError:          # the reader (e.g. `| head`) has gone: nothing left to tell it
+        sys.stdout = None
+        return EXIT_FAILURE
+    except (MgtuiError, OSError) as exc:
+        print(f"mgtui: error: {exc}", file=sys.stderr)
+        return EXIT_FAILURE
+    except Exception as exc:  # noqa: BLE001 — no traceback reaches a technician
+        print(f"mgtui: internal error (please report it): {type(exc).__name__}: {exc}", file=sys.stderr)
+        return EXIT_FAILURE

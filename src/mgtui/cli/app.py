@@ -1,0 +1,29 @@
+"""`mgtui --sim` / `mgtui --host H`: the terminal app on a cell."""
+
+from __future__ import annotations
+
+import sys
+from datetime import datetime
+from pathlib import Path
+
+from mgtui.cli import options
+
+SIM_SECONDS_PER_MOVE = 0.01
+"""The terminal app paces the simulated arm so a gathering can be watched (and cancelled)."""
+
+
+def run_app(args) -> int:
+    if not (args.sim or args.host):
+        print("mgtui: error: no robot given — `mgtui --sim` for the built-in simulator, "
+              "`mgtui --host ADDRESS` for an MG400", file=sys.stderr)
+        return 1
+    from mgtui.tui.app import MgtuiApp
+
+    station = options.station(args)
+    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+    session = args.session or Path("sessions") / f"{'sim' if args.sim else 'cell'}-{stamp}"
+    args.seconds_per_move = SIM_SECONDS_PER_MOVE
+    target = options.target(args)
+    settings = station.gather_settings(camera_binning=args.camera if args.sim else 0)
+    MgtuiApp(target, station, session, settings, options.person(args)).run(mouse=False)
+    return 0

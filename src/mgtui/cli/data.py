@@ -1,0 +1,154 @@
+"""`mgtui fit|compare|apply|report|points`: commands on recorded data, no cell needed."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from mgtui.cli import options
+from mgtui.errors import MgtuiError
+
+
+def register(sub) -> None:
+    from mgtui.core.model_kinds import KINDS
+    from mgtui.procedures.export import AUTO
+
+    method_help = "".join(f"\n  {k:<13} {v.description}" for k, v in KINDS.items())
+    method_help += f"\n  {AUTO:<13} the best of these by `mgtui compare`, with the reason kept in the profile"
+    f = sub.add_parser("fit", help="fit a correction and export a profile",
+                       formatter_class=argparse.RawDescriptionHelpFormatter,
+                       description="Fit a correction to a session or a points CSV.\n\nmethods:" + method_help)
+    f.add_argument("source", type=Path, help="a session directory or a points CSV")
+    f.add_argument("--method", choices=[*KINDS, AUTO], default="bilinear", metavar="METHOD",
+                   help="one of the methods below (default bilinear)")
+    f.add_argument("-o", "--output", type=Path, required=True, help="profile file to write (.toml)")
+    _source_options(f)
+    f.add_argument("--height-band", type=float, default=None,
+                   help="mm beyond the gathered planes still accepted (default 25 for one plane, 2 for several)")
+    f.set_defaults(run=cmd_fit)
+
+    c = sub.add_parser("compare", help="cross-validate every method on held-out points")
+    c.add_argument("source", type=Path, help="a session directory or a points CSV")
+    c.add_argument("--stride", type=int, default=2, help="train on every Nth row and column (default 2)")
+    c.add_argument("--study", action="store_true", help="also thin the grid out: error against points used")
+    _source_options(c)
+    c.set_defaults(run=cmd_compare)
+
+    a = sub.add_parser("apply", help="correct points with a profile")
+    a.add_argument("profile", type=Path)
+    a.add_argument("points", nargs="*", type=options.point, metavar="x,y,z", help="desired TCP positions, mm")
+    a.add_argument("--csv", type=Path, help="read x,y,z rows from this CSV (header optional)")
+    a.add_argument("--frame", nargs=2, type=options.point, metavar=("ORIGIN", "XPOINT"),
+                   help="points are in the frame taught by these two points (iterative counter-correction)")
+    a.add_argument("--translated", type=options.point, metavar="ORIGIN",
+                   help="points are in the gathering frame slid to this taught origin (fixed offset)")
+    a.add_argument("--extrapolate", action="store_true", help="extend the edge cells beyond the mapped area")
+    a.set_defaults(run=cmd_apply)
+
+    r = sub.add_parser("report", help="print a session's tables")
+    r.add_argument("session", type=Path)
+    r.set_defaults(run=cmd_report)
+
+    p = sub.add_parser("points", help="export a session's points as CSV")
+    p.add_argument("session", type=Path)
+    p.add_argument("-o", "--output", type=Path, required=True)
+    p.set_defaults(run=cmd_points)
+
+
+def _source_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--plane", type=int, help="fit only this plane (a session's plane number or a CSV's label)")
+    p.add_argument("--tool", type=options.tool, metavar="X,Y,Z", help="for a CSV: the TCP the points were measured with")
+    p.add_argument("--r", type=float, dest="r_deg", help="for a CSV: the tool orientation kept, degrees")
+
+
+def cmd_fit(args) -> int:
+    from mgtui.procedures.export import export_profile
+    from mgtui.report import profile_summary
+
+    profile = export_profile(args.source, args.output, args.method, plane=args.plane,
+                             height_band_mm=args.height_band, tool=args.tool, r_deg=args.r_deg)
+    print(f"wrote {args.output}: {profile_summary(profile)}")
+    if "selection" in profile.meta:
+        print(profile.meta["selection"]["report"])
+    return 0
+
+
+def cmd_compare(args) -> int:
+    from mgtui.correction.compare import subsample_study
+    from mgtui.procedures.export import compare, load_source
+
+    print(compare(args.source, args.plane, args.tool, args.r_deg, args.stride))
+    if args.study:
+        src = load_source(args.source, args.plane, args.tool, args.r_deg)
+        print("\nmean held-out error (mm) against the points trained on:")
+        for method, rows in subsample_study(src.points, src.ctx).items():
+            print(f"  {method:<13}" + "  ".join(f"{n:>4} pts {e:.3f}" for n, e in rows))
+    return 0
+
+
+def cmd_apply(args) -> int:
+    import numpy as np
+
+    from mgtui.runtime import load_profile
+
+    profile = load_profile(args.profile)
+    pts = list(args.points)
+    if args.csv:
+        pts += _read_xyz_csv(args.csv)
+    if not pts:
+        raise MgtuiError("no points given", "pass x,y,z arguments or --csv FILE")
+    if args.frame and args.translated:
+        raise MgtuiError("--frame and --translated are two different frames", "give one of them")
+    if args.frame:
+        target = profile.frame(*args.frame, extrapolate=args.extrapolate)
+        out = target.correct_many(np.array(pts))
+    elif args.translated:
+        out = profile.translated_frame(args.translated, extrapolate=args.extrapolate).correct_many(np.array(pts))
+    else:
+        out = profile.correct_many(np.array(pts), extrapolate=args.extrapolate)
+    print("desired_x,desired_y,desired_z,command_x,command_y,command_z")
+    for p, c in zip(pts, out, strict=True):
+        print(",".join(f"{v:.4f}" for v in (*p, *c)))
+    return 0
+
+
+def _read_xyz_csv(path: Path) -> list[tuple[float, float, float]]:
+    from mgtui.errors import FileFormatError
+
+    out = []
+    for n, line in enumerate(path.read_text(encoding="utf-8-sig").splitlines(), start=1):
+        cells = [c.strip() for c in line.split(",")]
+        if not line.strip() or (n == 1 and not _is_number(cells[0])):
+            continue
+        if len(cells) < 3 or not all(_is_number(c) for c in cells[:3]):
+            raise FileFormatError(path, f"line {n}", f"expected x,y,z in mm, found {line.strip()!r}")
+        out.append(tuple(float(c) for c in cells[:3]))
+    return out
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
+
+
+def cmd_report(args) -> int:
+    from mgtui.report import session_report
+    from mgtui.storage.session import Session
+
+    with Session.open(args.session) as session:
+        print(session_report(session))
+    return 0
+
+
+def cmd_points(args) -> int:
+    from mgtui.storage.points_csv import write_points_csv
+    from mgtui.storage.session import Session, gathered_points
+
+    with Session.open(args.session) as session:
+        points = gathered_points(session)
+    write_points_csv(args.output, points)
+    print(f"wrote {points.count} points to {args.output}")
+    return 0

@@ -1,0 +1,85 @@
+"""`mgtui gather` and `mgtui test`: gather the board, then test a profile on the moved board."""
+
+from __future__ import annotations
+
+import threading
+from pathlib import Path
+
+from mgtui.cli import options
+from mgtui.cli.progress import StderrProgress
+from mgtui.procedures import frame, gather, moved_board, repeatability
+from mgtui.procedures.job import Job
+
+
+def register(sub) -> None:
+    g = sub.add_parser("gather", help="teach the board frame and gather the grid (or resume a session)",
+                       description="Gather on the simulator (--sim) or on an MG400 (--host, or the station file's "
+                       "[robot] host). On a real cell, jog the camera over dot (0, 0) and over the last dot of "
+                       "row 0 with the pendant and give both poses (--origin, --x-point) for a new session.")
+    options.add_cell(g)
+    options.add_frame_dots(g)
+    g.add_argument("--session", type=Path, required=True, help="session directory (created, or resumed)")
+    g.add_argument("--cols", type=int, default=None, help="dot columns (default: the station's board, 26)")
+    g.add_argument("--rows", type=int, default=None, help="dot rows (default: the station's board, 11)")
+    g.add_argument("--pitch", type=float, default=None, help="dot pitch in mm (default: the station's board, 15)")
+    g.add_argument("--threshold", type=float, default=0.02, help="re-centre until under this, mm")
+    g.add_argument("--max-moves", type=int, default=6, help="landings per dot at most")
+    g.add_argument("--planes", type=options.floats, default=(0.0,), metavar="DZ,DZ,...",
+                   help="heights above the taught plane to gather at, mm (e.g. 0,10,20; default 0)")
+    g.add_argument("--repeatability", action="store_true", help="then return to every point (thesis §4.4.2)")
+    g.add_argument("--camera", type=int, default=0, metavar="BINNING",
+                   help="simulator: measure from rendered camera images at this binning (1: the full "
+                        "2592 × 1944 sensor, 2 or 4 for speed); default 0, a direct probe")
+    g.add_argument("--tool", type=options.tool, metavar="X,Y,Z",
+                   help="camera TCP in the flange frame, mm, for a new session (default: the one "
+                        "`mgtui camera tcp` kept in the station file, else the nominal 59.45,4.905,0)")
+    g.add_argument("--fault", type=options.fault, help="simulate a fault: alarm@N or link@N")
+    g.add_argument("--seconds-per-move", type=float, default=0.0,
+                   help="pace the simulated arm like a real one (default: instant)")
+    g.set_defaults(run=cmd_gather)
+
+    t = sub.add_parser("test", help="test a profile on the board after moving it",
+                       description="Move the board, teach its frame, and land on every dot uncorrected and "
+                       "corrected (single landings, thesis §5.5–5.8). On the simulator the board is slid by "
+                       "--shift; on a cell, move it when asked and give the jogged poses over its frame dots.")
+    options.add_cell(t)
+    options.add_frame_dots(t, "on a cell, the moved board's frame: ")
+    t.add_argument("--session", type=Path, required=True)
+    t.add_argument("--profile", type=Path, required=True)
+    t.add_argument("--name", default="test", help="name of this test in the session")
+    t.add_argument("--shift", type=options.pair, default=(7.3, 4.1),
+                   help="simulator: slide the board by dx,dy mm along its axes (default 7.3,4.1)")
+    t.add_argument("--x-dot", type=options.dot, metavar="COL,ROW",
+                   help="teach the test frame's x axis on this dot (iterative counter-correction); "
+                        "without it only the origin is taught (fixed offset)")
+    t.set_defaults(run=cmd_test)
+
+
+def cmd_gather(args) -> int:
+    station = options.station(args)
+    settings = station.gather_settings(cols=args.cols, rows=args.rows, pitch_mm=args.pitch,
+                                       threshold_mm=args.threshold, max_moves=args.max_moves,
+                                       planes_dz_mm=args.planes, camera_binning=args.camera, tool=args.tool)
+    with options.open_cell_for(args, station) as cell, cell.session(args.session, args.command, gather=settings) as session:
+        job = Job(cell, session, threading.Event(), StderrProgress("gathering"))
+        frame.run(job)
+        summary = gather.run(job)
+        print(f"gathered {summary.points} points into {session.path} ({summary.gathered_now} this run, "
+              f"{summary.moves_mean:.2f} landings per point, {summary.not_converged} not converged)")
+        if args.repeatability:
+            job.progress = StderrProgress("repeatability")
+            print(f"repeatability pass: {repeatability.run(job)} points")
+    return 0
+
+
+def cmd_test(args) -> int:
+    from mgtui.report import moved_board_tables
+    from mgtui.runtime import load_profile
+    from mgtui.storage.records import moved_board_phase
+
+    profile = load_profile(args.profile)
+    with options.open_cell_for(args, options.station(args), board_shift_mm=args.shift) as cell, \
+            cell.session(args.session, args.command) as session:
+        moved_board.run(Job(cell, session, progress=StderrProgress("test")), args.name, profile, args.x_dot)
+        print(moved_board_tables(session, moved_board_phase(args.name)))
+    return 0

@@ -1,0 +1,112 @@
+"""What every command shares: value types, the options that name a cell, and the cell they open."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from mgtui.cell import Cell, Mg400, Person, Simulator, open_cell
+from mgtui.core.kinematics import Tool
+from mgtui.devices.sim import SimFaults
+from mgtui.errors import MgtuiError
+from mgtui.station import BOARD, Station, load_station
+
+
+def point(text: str) -> tuple[float, float, float]:
+    parts = text.split(",")
+    try:
+        values = tuple(float(v) for v in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not x,y,z in mm") from None
+    if len(values) != 3:
+        raise argparse.ArgumentTypeError(f"{text!r} is not x,y,z in mm")
+    return values  # type: ignore[return-value]
+
+
+def tool(text: str) -> Tool:
+    return Tool(*point(text))
+
+
+def pair(text: str) -> tuple[float, float]:
+    try:
+        a, b = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not two numbers a,b") from None
+    return a, b
+
+
+def dot(text: str) -> tuple[int, int]:
+    try:
+        c, r = (int(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a dot COL,ROW (two whole numbers)") from None
+    return c, r
+
+
+def fault(text: str) -> tuple[str, int]:
+    kind, _, n = text.partition("@")
+    if kind not in ("alarm", "link") or not n.isdigit():
+        raise argparse.ArgumentTypeError(f"{text!r}: use alarm@N or link@N (N = move number)")
+    return kind, int(n)
+
+
+def floats(text: str) -> tuple[float, ...]:
+    try:
+        return tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of numbers") from None
+
+
+def add_cell(p: argparse.ArgumentParser, sim_help: str = "use the built-in simulator",
+             host_help: str = "the MG400's address (ports, camera and dial from the station file)",
+             required: bool = True) -> None:
+    """`--sim` or `--host`, the station file and its port overrides, and the simulated robot."""
+    where = p.add_mutually_exclusive_group(required=required)
+    where.add_argument("--sim", action="store_true", help=sim_help)
+    where.add_argument("--host", help=host_help)
+    add_station(p)
+    p.add_argument("--seed", type=int, default=None, help="simulated robot for a new session (default 0)")
+
+
+def add_station(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", type=Path, help="station file (default ./mgtui.toml if present)")
+    p.add_argument("--dashboard-port", type=int, help="override the station's dashboard port (29999)")
+    p.add_argument("--motion-port", type=int, help="override the station's motion port (30003)")
+    p.add_argument("--feedback-port", type=int, help="override the station's feedback port (30004)")
+
+
+def add_frame_dots(p: argparse.ArgumentParser, when: str = "") -> None:
+    p.add_argument("--origin", type=point, metavar="X,Y,Z", help=f"{when}rough TCP position over dot (0, 0), mm")
+    p.add_argument("--x-point", type=point, metavar="X,Y,Z",
+                   help=f"{when}rough TCP position over the frame's x-axis dot (the last dot of row 0), mm")
+
+
+def target(args, **simulator) -> Simulator | Mg400:
+    """The cell the options name: the simulator (with `simulator`'s settings) or an MG400."""
+    if getattr(args, "sim", False):
+        kind, n = getattr(args, "fault", None) or (None, None)
+        faults = SimFaults(alarm_after_moves=n if kind == "alarm" else None,
+                           link_drop_after_moves=n if kind == "link" else None)
+        return Simulator(seed=getattr(args, "seed", None), faults=faults,
+                         seconds_per_move=getattr(args, "seconds_per_move", 0.0), **simulator)
+    ports = {"dashboard": args.dashboard_port, "motion": args.motion_port, "feedback": args.feedback_port}
+    return Mg400(args.host, ports, manual_dial=getattr(args, "manual", False))
+
+
+def person(args) -> Person:
+    """The technician at a real cell as the command line stands in for them: the jogged frame poses
+    given as options, every other question asked on the terminal."""
+    origin, x_point = getattr(args, "origin", None), getattr(args, "x_point", None)
+    if bool(origin) != bool(x_point):
+        raise MgtuiError("give both --origin and --x-point", "jog over both frame dots and note their poses")
+    return Person(lambda prompt: input(f"{prompt}: "), (origin, x_point) if origin else None,
+                  "--origin and --x-point")
+
+
+def station(args) -> Station:
+    return load_station(getattr(args, "config", None))
+
+
+def open_cell_for(args, station: Station, fixture: str = BOARD, **simulator) -> Cell:
+    """The cell the command's options name, built from `station` and connected."""
+    return open_cell(target(args, **simulator), station, fixture=fixture, person=person(args))

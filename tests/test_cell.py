@@ -66,10 +66,13 @@ def test_a_session_is_only_resumed_on_the_robot_it_was_made_on(tmp_path):
 
 
 def test_a_real_cell_asks_the_person_for_what_only_a_person_can_do(tmp_path):
-    person = Person(None, None, "--origin and --x-point")
+    person = Person(None, (None, None), "--origin and --x-point")
     with pytest.raises(MgtuiError, match="rough poses over dot \\(0, 0\\) and over dot \\(5, 0\\)") as err:
         person.frame_poses(SMALL.frame_dots, -20.0, 0.0)
     assert "--origin and --x-point" in err.value.todo
+    with pytest.raises(MgtuiError, match="over dot \\(0, 0\\) and over dot \\(25, 0\\)"):
+        Person(None, ((1.0, 2.0, 3.0), None)).frame_poses(((0, 0), (25, 0)), -20.0, 0.0)
+    assert Person(None, ((1.0, 2.0, 3.0), None)).frame_poses(((0, 0), None), -20.0, 0.0)[1] is None
     with pytest.raises(MgtuiError, match="needs a person at the cell"):
         person.mount_gauge("side")
     asked = []
@@ -114,3 +117,21 @@ def test_a_job_on_a_comparator_session_is_refused_for_gathering(tmp_path):
             frame.run(Job(cell, session))
         with pytest.raises(MgtuiError, match="is a comparator test"):
             gather.run(Job(cell, session))
+
+
+def test_jogging_goes_in_gated_steps_on_any_cell():
+    from mgtui.errors import MoveRefused
+    from mgtui.procedures.jog import jog
+
+    for target in (Simulator(), FakeCell()):
+        with open_cell(target) as cell:
+            cell.robot.set_tool(Tool(59.45, 4.905, 0.0))
+            start = cell.robot.pose()
+            up = jog(cell, "z", 1.0)
+            assert up.z_mm == pytest.approx(start.z_mm + 1.0, abs=1e-5)
+            assert jog(cell, "r", -5.0).r_deg == pytest.approx(start.r_deg - 5.0, abs=1e-5)
+            with pytest.raises(MoveRefused, match="below the floor"):
+                jog(cell, "z", -200.0)
+            assert cell.robot.pose().z_mm == pytest.approx(up.z_mm, abs=1e-5)
+            with pytest.raises(MgtuiError, match="jog along x, y, z or r"):
+                jog(cell, "w", 1.0)

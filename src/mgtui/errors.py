@@ -1,7 +1,19 @@
-"""The error family. Every error says what happened and what to do next.
+"""The error family (layer 0 of ../shared/DESIGN.md). Every error says what happened and what to do.
 
-The TUI shows these in a dialog and the CLI prints them on one line; no traceback
-reaches a technician. This module imports nothing heavy: the runtime uses it.
+The TUI shows these in a dialog and the CLI prints them on one line; anything else that escapes
+is a bug, shown as an internal error. This module imports nothing heavy: the runtime uses it.
+
+Who raises what, by DESIGN's layers:
+- core, runtime: `OutsideMappedArea` (a point off the measured map), `Unreachable` (core.kinematics:
+  out of the arm's reach), `FrameTooShort` (core.frames: frame points too close);
+- storage, station: `FileFormatError` (a session, profile, points CSV or station file, naming the
+  file and the field);
+- devices, vision: `DeviceError` and its kinds — `RobotAlarm` (with the controller's id and meaning),
+  `LinkLost` (each device turns its OSErrors into it in one place), `NoDotInView`, `MoveRefused`
+  (the safety envelope; nothing was sent);
+- procedures: `ProcedureError` (a step cannot go on: did not converge, wrong dot, no frame yet),
+  `Cancelled` (the person stopped it; what was measured is kept);
+- cell and the faces: plain `MgtuiError` (a session made on another robot, a missing option).
 """
 
 

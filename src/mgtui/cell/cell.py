@@ -4,6 +4,7 @@ the faces only say which cell to open (cell/targets.py) and show what the steps 
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 from mgtui.cell.build import Parts, SimBinding, build
@@ -82,14 +83,17 @@ class Cell:
 
     def close(self) -> None:
         """Leave the robot stopped and release every link (the probe's, the gauge's, a fake's ports)."""
-        for part in (self._probe, self._dial):
-            if part is not None:
-                part.close()
-        self._probe = self._dial = None
+        self._release_probe_and_dial()
         try:
             self.robot.close()
         finally:
             self._parts.stop()
+
+    def _release_probe_and_dial(self) -> None:
+        for part in (self._probe, self._dial):
+            if part is not None:
+                part.close()
+        self._probe = self._dial = None
 
     def __enter__(self) -> "Cell":
         return self
@@ -132,6 +136,8 @@ class Cell:
         elif gather is None and comparator is None:
             raise MgtuiError(f"{path}: no session here", "gather one first (or check the path)")
         else:
+            if gather is not None and not isinstance(self.target, Simulator):
+                gather = replace(gather, camera_binning=0)        # rendered images are the simulator's
             plate = self.station.plate_spec() if comparator is not None else None
             session = Session.create(path, Manifest(self.identity, gather, comparator, plate))
         run = len(session.records(Start))
@@ -156,10 +162,7 @@ class Cell:
         if binning is None:
             binning = g.camera_binning if g else 0
         binding = SimBinding(manifest.robot.seed, run, binning, g.tool if g else self.station.camera.tool)
-        for part in (self._probe, self._dial):
-            if part is not None:
-                part.close()
-        self._probe = self._dial = None
+        self._release_probe_and_dial()
         self._parts = build(self.target, self.station, self.fixture, self._person, binding)
 
     def keep_camera_tool(self, tool: Tool) -> Path | None:

@@ -34,22 +34,25 @@ class Technician(Protocol):
         """A reading typed in from the gauge (empty: skip it)."""
 
 
+XYZ = tuple[float, float, float]
+
+
 class Person:
     """A technician at a real cell. `ask(prompt)` returns what they typed (None: nobody to ask);
-    `frame_poses` are the jogged positions over the origin and x-axis dots, if given;
-    `how_to_give_poses` says how to give them (e.g. "--origin and --x-point")."""
+    `frame_poses` are the jogged positions over the origin dot and the x-axis dot (either may be
+    None), if given; `how_to_give_poses` says how to give them (e.g. "--origin and --x-point")."""
 
     def __init__(self, ask: Callable[[str], str] | None = None,
-                 frame_poses: tuple[tuple[float, float, float], tuple[float, float, float]] | None = None,
+                 frame_poses: tuple[XYZ | None, XYZ | None] = (None, None),
                  how_to_give_poses: str = "the jogged poses") -> None:
         self.ask, self._poses, self.how = ask, frame_poses, how_to_give_poses
 
     def frame_poses(self, dots, z_mm: float, r_deg: float) -> tuple[Pose, Pose | None]:
-        if self._poses is None:
+        origin, x_point = self._poses
+        if origin is None or (dots[1] is not None and x_point is None):
             x_dot = f" and over dot {tuple(dots[1])}" if dots[1] is not None else ""
             raise MgtuiError(f"the frame needs rough poses over dot {tuple(dots[0])}{x_dot}",
                              f"jog the camera over them with the pendant and give {self.how}")
-        origin, x_point = self._poses
         return Pose(*origin, r_deg), (None if dots[1] is None else Pose(*x_point, r_deg))
 
     def orientation_pose(self, method: str, z_mm: float) -> None:

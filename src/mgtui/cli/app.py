@@ -21,9 +21,9 @@ def run_app(args) -> int:
 
     station = options.station(args)
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-    session = args.session or Path("sessions") / f"{'sim' if args.sim else 'cell'}-{stamp}"
+    session = args.session or Path("sessions") / stamp
     args.seconds_per_move = SIM_SECONDS_PER_MOVE
     target = options.target(args)
-    settings = station.gather_settings(camera_binning=args.camera if args.sim else 0)
-    MgtuiApp(target, station, session, settings, options.person(args)).run(mouse=False)
+    settings = station.gather_settings(camera_binning=args.camera)
+    MgtuiApp(target, station, session, settings, options.person(args, on_terminal=False)).run(mouse=False)
     return 0

@@ -40,7 +40,7 @@ def cmd_camera(args) -> int:
     from mgtui.report import tcp_report
 
     station = options.station(args)
-    settings = station.gather_settings(camera_binning=args.binning if args.sim else 0)
+    settings = station.gather_settings(camera_binning=args.binning)
     with options.open_cell_for(args, station, camera_binning=args.binning, camera_mount_mm=args.mount,
                                camera_tilt_deg=args.tilt) as cell, \
             cell.session(args.session, args.command, gather=settings) as session:

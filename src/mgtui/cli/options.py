@@ -93,14 +93,15 @@ def target(args, **simulator) -> Simulator | Mg400:
     return Mg400(args.host, ports, manual_dial=getattr(args, "manual", False))
 
 
-def person(args) -> Person:
+def person(args, on_terminal: bool = True) -> Person:
     """The technician at a real cell as the command line stands in for them: the jogged frame poses
-    given as options, every other question asked on the terminal."""
+    given as options, every other question asked on the terminal (`on_terminal`; the terminal app
+    owns its screen and asks nothing this way)."""
     origin, x_point = getattr(args, "origin", None), getattr(args, "x_point", None)
-    if bool(origin) != bool(x_point):
-        raise MgtuiError("give both --origin and --x-point", "jog over both frame dots and note their poses")
-    return Person(lambda prompt: input(f"{prompt}: "), (origin, x_point) if origin else None,
-                  "--origin and --x-point")
+    if x_point and not origin:
+        raise MgtuiError("--x-point without --origin", "jog over the frame's origin dot too and give its pose")
+    ask = (lambda prompt: input(f"{prompt}: ")) if on_terminal else None
+    return Person(ask, (origin, x_point), "--origin and --x-point")
 
 
 def station(args) -> Station:

@@ -10,6 +10,12 @@ from typing import NamedTuple
 
 import numpy as np
 
+from mgtui.errors import MgtuiError
+
+
+class FrameTooShort(MgtuiError, ValueError):
+    """Two frame points too close together to give the frame's direction."""
+
 
 def rz_transform(theta_deg: float, t_mm: tuple[float, float, float] | np.ndarray) -> np.ndarray:
     """The 4×4 matrix of a rotation by `theta_deg` about z followed by a translation (eq. 4.25)."""
@@ -78,8 +84,6 @@ def two_point_frame(p_origin_mm, p_x_mm, min_separation_mm: float = 10.0) -> Use
     x = np.asarray(p_x_mm, dtype=float)
     dx, dy = x[0] - o[0], x[1] - o[1]
     if math.hypot(dx, dy) < min_separation_mm:
-        raise ValueError(
-            f"the two frame points are {math.hypot(dx, dy):.2f} mm apart in xy; "
-            f"teach points at least {min_separation_mm:g} mm apart"
-        )
+        raise FrameTooShort(f"the two frame points are {math.hypot(dx, dy):.2f} mm apart in xy",
+                            f"teach points at least {min_separation_mm:g} mm apart")
     return UserFrame((float(o[0]), float(o[1]), float(o[2])), math.degrees(math.atan2(dy, dx)))

@@ -33,7 +33,8 @@ class Orientation(NamedTuple):
     tilt_y_deg: float
     ok: bool
     advice: str
-    method: str = DOT_PATTERN
+    method: str
+    """`dot pattern` or `two heights`."""
 
 
 def run(job: Job, threshold_deg: float = DEFAULT_THRESHOLD_DEG) -> Orientation:
@@ -53,10 +54,10 @@ def run(job: Job, threshold_deg: float = DEFAULT_THRESHOLD_DEG) -> Orientation:
         o = check_orientation(robot, probe, pose, threshold_deg)
     job.session.append(OrientationRecord(camera=probe.name, method=method, tilt_x_deg=o.tilt_x_deg,
                                          tilt_y_deg=o.tilt_y_deg, threshold_deg=threshold_deg, ok=o.ok))
-    return o._replace(method=method)
+    return o
 
 
-def _verdict(tx: float, ty: float, threshold_deg: float) -> Orientation:
+def _verdict(tx: float, ty: float, threshold_deg: float, method: str) -> Orientation:
     ok = max(abs(tx), abs(ty)) <= threshold_deg
     if ok:
         advice = f"square to the board within {threshold_deg:g}°"
@@ -64,7 +65,7 @@ def _verdict(tx: float, ty: float, threshold_deg: float) -> Orientation:
         parts = [f"turn the mount {abs(a):.3f}° {'back' if a > 0 else 'forward'} about the flange's {axis} axis"
                  for a, axis in ((tx, "x"), (ty, "y")) if abs(a) > threshold_deg]
         advice = "; ".join(parts) + ", then check again"
-    return Orientation(tx, ty, ok, advice)
+    return Orientation(tx, ty, ok, advice, method)
 
 
 def check_orientation_two_heights(robot: Robot, probe: ImageProbe, over_dot: Pose, rise_mm: float = 10.0,
@@ -78,7 +79,7 @@ def check_orientation_two_heights(robot: Robot, probe: ImageProbe, over_dot: Pos
     lean = -np.array([high.dx_mm - low.dx_mm, high.dy_mm - low.dy_mm]) / rise_mm   # optical axis, per mm down
     fx, fy = rot2(-over_dot.r_deg) @ lean                                           # in flange axes
     return _verdict(float(np.degrees(np.arcsin(np.clip(fy, -1, 1)))),
-                    float(np.degrees(-np.arcsin(np.clip(fx, -1, 1)))), threshold_deg)
+                    float(np.degrees(-np.arcsin(np.clip(fx, -1, 1)))), threshold_deg, TWO_HEIGHTS)
 
 
 def check_orientation(robot: Robot, probe: ImageProbe, over_cell_centre: Pose,
@@ -93,4 +94,4 @@ def check_orientation(robot: Robot, probe: ImageProbe, over_cell_centre: Pose,
                                  "put the camera over the middle of a cell of the board, at the working height")
         normals.append(board_normal_in_camera(dots, probe.pitch_mm, probe.model, probe.dot_radius_mm))
     n = np.mean(normals, axis=0)
-    return _verdict(*mount_tilt_deg(n / np.linalg.norm(n)), threshold_deg)
+    return _verdict(*mount_tilt_deg(n / np.linalg.norm(n)), threshold_deg, DOT_PATTERN)

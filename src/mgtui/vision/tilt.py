@@ -14,6 +14,9 @@ import cv2
 import numpy as np
 
 from mgtui.core.camera import CameraModel
+from mgtui.errors import NoDotInView
+
+TILT_TODO = "put the camera over the middle of a cell of the board, at the working height"
 
 
 def board_normal_in_camera(centres_px: np.ndarray, pitch_mm: float, camera: CameraModel,
@@ -21,7 +24,7 @@ def board_normal_in_camera(centres_px: np.ndarray, pitch_mm: float, camera: Came
     """Unit normal of the board plane in the camera frame, pointing away from the camera."""
     c = np.asarray(centres_px, dtype=float)
     if len(c) < 4:
-        raise ValueError("the tilt needs four or more dots in view")
+        raise NoDotInView(f"{len(c)} whole dots in view, the tilt needs four", TILT_TODO)
     d = c - c[0]
     dist = np.linalg.norm(d[1:], axis=1)
     nearest = float(dist.min())
@@ -36,7 +39,7 @@ def board_normal_in_camera(centres_px: np.ndarray, pitch_mm: float, camera: Came
     for _ in range(refinements + 1):
         ok, rvec, tvec = cv2.solvePnP(obj, image, K, dist_coef, flags=cv2.SOLVEPNP_IPPE)
         if not ok:
-            raise ValueError("the dots in view do not give a board pose")
+            raise NoDotInView("the dots in view do not give a board pose", TILT_TODO)
         rot, _ = cv2.Rodrigues(rvec)
         H = K @ np.column_stack([rot[:, 0], rot[:, 1], tvec.ravel()])
         image = c - np.array([_ellipse_centre(H, p[:2], dot_radius_mm) - _project(H, p[:2]) for p in obj])

@@ -43,9 +43,9 @@ def register(sub) -> None:
                        "corrected (single landings, thesis §5.5–5.8). On the simulator the board is slid by "
                        "--shift; on a cell, move it when asked and give the jogged poses over its frame dots.")
     options.add_cell(t)
-    options.add_frame_dots(t, "on a cell, the moved board's frame: ")
-    t.add_argument("--session", type=Path, required=True)
-    t.add_argument("--profile", type=Path, required=True)
+    options.add_frame_dots(t, "on a cell, the moved board: ", "the --x-dot dot")
+    t.add_argument("--session", type=Path, required=True, help="the session the profile was gathered in")
+    t.add_argument("--profile", type=Path, required=True, help="the profile to test")
     t.add_argument("--name", default="test", help="name of this test in the session")
     t.add_argument("--shift", type=options.pair, default=(7.3, 4.1),
                    help="simulator: slide the board by dx,dy mm along its axes (default 7.3,4.1)")

@@ -75,10 +75,9 @@ def add_station(p: argparse.ArgumentParser) -> None:
     p.add_argument("--feedback-port", type=int, help="override the station's feedback port (30004)")
 
 
-def add_frame_dots(p: argparse.ArgumentParser, when: str = "") -> None:
+def add_frame_dots(p: argparse.ArgumentParser, when: str = "", x_dot: str = "the last dot of row 0") -> None:
     p.add_argument("--origin", type=point, metavar="X,Y,Z", help=f"{when}rough TCP position over dot (0, 0), mm")
-    p.add_argument("--x-point", type=point, metavar="X,Y,Z",
-                   help=f"{when}rough TCP position over the frame's x-axis dot (the last dot of row 0), mm")
+    p.add_argument("--x-point", type=point, metavar="X,Y,Z", help=f"{when}rough TCP position over {x_dot}, mm")
 
 
 def target(args, **simulator) -> Simulator | Mg400:

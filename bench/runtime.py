@@ -57,8 +57,8 @@ def main() -> int:
         n = 20_000
         one_s = min(timeit.repeat(lambda: profile.correct(x, y, z), number=n, repeat=5)) / n
         many_s = min(timeit.repeat(lambda: profile.correct_many(pts), number=3, repeat=5)) / 3
-        frame = profile.frame(profile.correct(*pts[1]), profile.correct(*pts[2]))
-        frame_s = min(timeit.repeat(lambda: frame.correct(10.0, 5.0, 0.0), number=n, repeat=5)) / n
+        taught = profile.frame(profile.correct(*pts[1]), profile.correct(*pts[2]))
+        frame_s = min(timeit.repeat(lambda: taught.correct(10.0, 5.0, 0.0), number=n, repeat=5)) / n
         size = path.stat().st_size
     doc = {
         "import_and_load_s": round(min(loads), 4),

@@ -84,7 +84,7 @@ class GridMap(CorrectionModel):
                      lookup: Lookup = Lookup()) -> tuple[float, float, float]:
         """`evaluate` for one point in plain floats: the pallet program's hot path."""
         s = lookup.shift_mm
-        x, y, z = x + s[0], y + s[1], z + s[2]
+        x, y, z = float(x) + s[0], float(y) + s[1], float(z) + s[2]
         a, b, tx, c, d, ty, tz = self._affine
         gx, gy, gz = a * x + b * y + tx, c * x + d * y + ty, z + tz
         if not extrapolate:

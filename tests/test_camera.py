@@ -3,11 +3,10 @@
 import cv2
 import numpy as np
 import pytest
+from conftest import gather_board, sim_session
 
 from mgtui.core.camera import CameraModel, Mount
 from mgtui.core.kinematics import Pose, Tool
-from conftest import gather_board, sim_session
-
 from mgtui.devices.camera import FolderCamera, OpenCVCamera, SimCamera
 from mgtui.devices.camera_probe import CameraProbe
 from mgtui.devices.sim import SimCell
@@ -101,10 +100,10 @@ class ScriptedDvs:
 
 
 def test_dvs_pixel_replies_become_millimetres_and_ng_is_no_dot():
-    from mgtui.devices.dvs import DvsLink
-    from mgtui.errors import LinkLost
     from mgtui.core.camera import AxisMapping
     from mgtui.devices.camera_probe import DvsPixelProbe, dvs_probe
+    from mgtui.devices.dvs import DvsLink
+    from mgtui.errors import LinkLost
 
     model = CameraModel()
     cx, cy = model.centre_px

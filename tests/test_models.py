@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from conftest import gather_board, sim_session
 
 from mgtui.core import kinematics as kin

@@ -9,8 +9,8 @@ from mgtui.core.camera import CameraModel, Mount
 from mgtui.core.kinematics import NOMINAL, Pose, Tool
 from mgtui.core.tcp import solve_tcp, two_pose_tcp
 from mgtui.devices.camera import SimCamera
-from mgtui.devices.sim import SimCell
 from mgtui.devices.camera_probe import CameraProbe
+from mgtui.devices.sim import SimCell
 from mgtui.procedures.tcp import multi_pose_tcp
 from mgtui.storage.manifest import CentringSettings
 

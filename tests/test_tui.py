@@ -1,7 +1,7 @@
 """The terminal app driven with Pilot at 80 × 24, keyboard only."""
 
-from textual.widgets import DataTable, RichLog
 from conftest import settle
+from textual.widgets import DataTable, RichLog
 
 from mgtui.cell import Simulator
 from mgtui.devices.sim import SimFaults

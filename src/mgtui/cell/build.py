@@ -6,7 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 from typing import Callable, NamedTuple
 
-from mgtui.cell.fake import board_spec, FakeServers
+from mgtui.cell.fake import FakeServers, board_spec
 from mgtui.cell.targets import FakeCell, Mg400, Simulator
 from mgtui.cell.technician import Person, Technician
 from mgtui.core.camera import CameraModel, Mount

@@ -14,7 +14,6 @@ from mgtui.procedures.job import check_cancel
 from mgtui.storage.manifest import CentringSettings
 from mgtui.storage.records import Iteration
 
-
 APPROACH_DIRECTION = (-1.0, -1.0, 1.0)
 
 

@@ -10,9 +10,9 @@ import numpy as np
 from mgtui.core.dataset import GatheredPoints
 from mgtui.core.frames import two_point_frame
 from mgtui.core.kinematics import Tool
+from mgtui.core.model_kinds import KINDS
 from mgtui.core.stats import error_table
 from mgtui.correction.compare import best, cross_validate, format_scores
-from mgtui.core.model_kinds import KINDS
 from mgtui.correction.methods import FitContext, fit
 from mgtui.errors import MgtuiError
 from mgtui.runtime import Profile, load_profile

@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import threading
 
-from mgtui.core.kinematics import Pose
 from mgtui.devices.protocols import DotProbe, Robot
 from mgtui.errors import ProcedureError
 from mgtui.procedures.centring import land

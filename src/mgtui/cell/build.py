@@ -51,15 +51,15 @@ class Parts:
 
 def build(target, station: Station, fixture: str, person: Person, binding: SimBinding | None = None) -> Parts:
     if isinstance(target, Simulator):
-        return _simulator(target, station, fixture, binding)
+        return _simulator(target, station, fixture, person, binding)
     if isinstance(target, Mg400):
         return _mg400(target, station, fixture, person)
     if isinstance(target, FakeCell):
-        return _fake(target, station, fixture)
+        return _fake(target, station, fixture, person)
     raise TypeError(f"not a cell target: {target!r}")
 
 
-def _simulator(t: Simulator, station: Station, fixture: str, binding: SimBinding | None) -> Parts:
+def _simulator(t: Simulator, station: Station, fixture: str, person: Person, binding: SimBinding | None) -> Parts:
     b = binding or SimBinding(0 if t.seed is None else t.seed, 0, t.camera_binning or 0, station.camera.tool)
     sim = SimCell.create(b.seed, spec=board_spec(station), faults=replace(t.faults) if t.faults else None, run=b.run,
                          seconds_per_move=t.seconds_per_move, envelope=station.envelope(fixture),
@@ -75,7 +75,8 @@ def _simulator(t: Simulator, station: Station, fixture: str, binding: SimBinding
 
     def open_dial() -> Dial:
         c = station.comparator_settings()
-        return plate_gauge(sim, station.plate_spec(), c.side_tool, c.top_tool)
+        gauge = plate_gauge(sim, station.plate_spec(), c.side_tool, c.top_tool)
+        return _typed_practice(gauge, person, station) if t.manual_dial else gauge
 
     probe = f"camera {b.camera_binning}×{b.camera_binning} binning" if b.camera_binning else "direct probe"
     return Parts(sim.robot, RobotIdentity("sim", sim.robot.name, seed=b.seed), f"{sim.robot.name}, {probe}",
@@ -92,14 +93,14 @@ def _mg400(t: Mg400, station: Station, fixture: str, person: Person) -> Parts:
 
     def open_dial() -> Dial:
         if t.manual_dial:
-            return ManualDial(person.read_dial, d.range_mm, d.resolution_mm)
+            return _typed(person.read_dial, station)
         return SerialDial(d.port, d.format, d.range_mm, d.resolution_mm, d.timeout_s, baud=d.baud or None)
 
     return Parts(robot, RobotIdentity("mg400", robot.name, host=robot.host),
                  f"{robot.name}, {station.camera.backend} camera", lambda: _station_probe(station), open_dial, person)
 
 
-def _fake(t: FakeCell, station: Station, fixture: str) -> Parts:
+def _fake(t: FakeCell, station: Station, fixture: str, person: Person) -> Parts:
     clock = SYSTEM_CLOCK if t.over_tcp else FakeClock()
     servers = FakeServers(t.seed, station, t.faults, t.fake_faults, t.dvs_pixels, clock)
     connect: Connect
@@ -118,11 +119,32 @@ def _fake(t: FakeCell, station: Station, fixture: str) -> Parts:
                          station.board.dot_diameter_mm / 2)
 
     def open_dial() -> Dial:
+        if t.manual_dial:
+            return _typed(person.read_dial, station)
         port = f"socket://{servers.host}:{servers.gauge_port}" if t.over_tcp else MemorySerial(servers.gauge.conversation())
         return SerialDial(port, "id-h", d.range_mm, d.resolution_mm, d.timeout_s)
 
     return Parts(robot, RobotIdentity("mg400", robot.name, host=robot.host), f"{robot.name} (fake cell), dvs camera",
                  open_probe, open_dial, SimTechnician(servers.sim, lock=servers.lock), servers.sim, servers.stop)
+
+
+def _typed(ask, station: Station) -> ManualDial:
+    return ManualDial(ask, station.dial.range_mm, station.dial.resolution_mm)
+
+
+def _typed_practice(gauge, person: Person, station: Station) -> ManualDial:
+    """Typed readings on the simulator: each prompt for a new reading says what the simulated gauge
+    reads (one typed again is what the technician saw before)."""
+    def ask(prompt: str) -> str:
+        if prompt.startswith("again"):
+            return person.read_dial(prompt)
+        try:
+            value = f"{gauge.read_mm():.3f} mm"
+        except DeviceError as exc:
+            value = f"nothing ({exc.what})"
+        return person.read_dial(f"{prompt} — the simulated gauge shows {value}")
+
+    return _typed(ask, station)
 
 
 def _camera_model(station: Station) -> CameraModel:

@@ -25,8 +25,11 @@ class Simulator:
     camera_mount_mm: tuple[float, float, float] | None = None
     camera_tilt_deg: tuple[float, float] = (0.0, 0.0)
     """The simulated mount's tilt about the flange's x and y axes."""
-    board_shift_mm: tuple[float, float] = (0.0, 0.0)
-    """How far the simulated technician slides the board for a test on a moved board."""
+    board_shift_mm: tuple[float, float] = (7.3, 4.1)
+    """How far the simulated technician slides the board for a test on a moved board (along its
+    own axes; the default puts no dot where one was)."""
+    manual_dial: bool = False
+    """Readings typed in (each prompt shows what the simulated gauge reads, to practise the flow)."""
 
 
 @dataclass(frozen=True)
@@ -53,6 +56,8 @@ class FakeCell:
     dvs_pixels: bool = False
     """The fake DVS answers `x;y;radius` in pixels (the thesis's flow) instead of millimetres."""
     over_tcp: bool = False
+    manual_dial: bool = False
+    """Readings typed in instead of read from the fake serial gauge."""
 
 
 Target = Simulator | Mg400 | FakeCell

@@ -16,6 +16,10 @@ from typing import Callable
 from mgtui.errors import DeviceError
 
 
+class ReEnterLast(Exception):
+    """The technician typed `b`: the reading before this one was wrong and is to be typed again."""
+
+
 @dataclass(frozen=True)
 class DialFormat:
     pattern: re.Pattern
@@ -79,7 +83,7 @@ class SerialDial:
             self.name = name or "dial gauge"
             self._port = port
 
-    def read_mm(self) -> float:
+    def read_mm(self, what: str = "") -> float:
         if self.request:
             self._port.reset_input_buffer()
             self._port.write(self.request)
@@ -99,7 +103,10 @@ class SerialDial:
 
 
 class ManualDial:
-    """Readings typed in by the technician, checked against the gauge's range and resolution."""
+    """Readings typed in by the technician, checked against the gauge's range and resolution.
+
+    Besides a number: empty or `s` skips this reading (`s REASON` says why), `b` goes back to type
+    the reading before it again (`ReEnterLast`)."""
 
     def __init__(self, ask: Callable[[str], str], range_mm: tuple[float, float] = (0.0, 12.7),
                  resolution_mm: float = 0.01, name: str = "dial gauge (typed in)") -> None:
@@ -120,14 +127,19 @@ class ManualDial:
                               "type the value exactly as the gauge shows it")
         return value
 
-    def read_mm(self) -> float:
-        """Ask until a valid reading is typed; an empty answer gives up on this reading."""
-        prompt = f"reading in mm ({self.range_mm[0]:g}…{self.range_mm[1]:g}, empty to skip)"
+    def read_mm(self, what: str = "") -> float:
+        """Ask until a valid reading is typed; `what`: which reading (spot, face, the zero)."""
+        prompt = (f"{what}: " if what else "") + (f"reading in mm ({self.range_mm[0]:g}…{self.range_mm[1]:g}; "
+                                                  "empty or s REASON skips, b re-enters the last)")
         problem = ""
         while True:
-            text = self.ask(f"{problem} — {prompt}" if problem else prompt)
-            if not text.strip():
-                raise DeviceError(f"{self.name}: no reading entered", "the spot is recorded as skipped")
+            text = self.ask(f"{problem} — {prompt}" if problem else prompt).strip()
+            if not text or text == "s" or text.startswith("s "):
+                why = text[2:].strip() or "no reason given"
+                raise DeviceError(f"{self.name}: skipped ({why})" if text else f"{self.name}: no reading entered",
+                                  "the reading is recorded as skipped and asked again when the test resumes")
+            if text == "b":
+                raise ReEnterLast()
             try:
                 return self.parse(text)
             except DeviceError as exc:

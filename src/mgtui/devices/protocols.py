@@ -136,7 +136,8 @@ class Dial(Protocol):
     range_mm: tuple[float, float]
     resolution_mm: float
 
-    def read_mm(self) -> float:
-        """One reading in mm; DeviceError if none arrives or it cannot be trusted."""
+    def read_mm(self, what: str = "") -> float:
+        """One reading in mm; DeviceError if none arrives or it cannot be trusted. `what` says which
+        reading it is (a spot's face, the zero) for a person typing it in."""
 
     def close(self) -> None: ...

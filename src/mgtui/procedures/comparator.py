@@ -26,6 +26,7 @@ from mgtui.core.frames import UserFrame, two_point_frame
 from mgtui.core.kinematics import Pose, Tool
 from mgtui.core.plate import SIDES, PlateSpec, contact_in_plate
 from mgtui.core.stats import ErrorTable, error_table
+from mgtui.devices.dial import ReEnterLast
 from mgtui.devices.protocols import Dial, Robot
 from mgtui.errors import DeviceError, MgtuiError, OutsideMappedArea, ProcedureError
 from mgtui.procedures.job import Eta, Job, ProgressFn, check_cancel, no_progress
@@ -82,6 +83,8 @@ class _Presser:
         self.mount = mount
         self._tool: Tool | None = None
         self._zero = 0.0
+        self.last: Reading | None = None
+        """The last reading journaled (`b` at a typed reading types it again)."""
 
     def press(self, base: Reading, kind: str, frame: UserFrame, p_plate: np.ndarray, d_plate: np.ndarray,
               command: np.ndarray, uncorrected: np.ndarray) -> Reading:
@@ -104,24 +107,49 @@ class _Presser:
             self.robot.move_to(Pose(*p, r_deg))
         self.robot.move_to(Pose(*command, r_deg), Pose(*uncorrected, r_deg))
         try:
-            raw, problem = self.dial.read_mm(), ""
+            raw, problem = self._read(_label(base)), ""
         except DeviceError as exc:
             raw, problem = None, exc.what
         for p in reversed(path):
             self.robot.move_to(Pose(*p, r_deg))
         rec = replace(base, commanded_mm=tuple(float(v) for v in command), zero_mm=self._zero)
-        if raw is None:
-            return replace(rec, skipped=problem)
-        pressed = raw - self._zero
-        axis = "xyz".index(base.axis)
+        return replace(rec, skipped=problem) if raw is None else self._result(rec, raw)
+
+    def _result(self, rec: Reading, raw: float) -> Reading:
+        """The reading `raw` against the zero `rec` was pressed with: compression and error along the axis."""
+        pressed = raw - rec.zero_mm
+        d_plate = contact_in_plate(self.plate, rec.spot, rec.axis, rec.side)[1]
         return replace(rec, raw_mm=raw, pressed_mm=pressed, contact=bool(pressed > self.dial.resolution_mm),
-                       error_mm=float((pressed - preload) * d_plate[axis]))
+                       error_mm=float((pressed - rec.preload_mm) * d_plate["xyz".index(rec.axis)]), skipped=None)
+
+    def _read(self, what: str) -> float:
+        """One reading; `b` typed first re-enters the last reading journaled, then this one is asked again."""
+        ask = what
+        while True:
+            try:
+                return self.dial.read_mm(ask)
+            except ReEnterLast:
+                ask = f"{self._re_enter_last()}; now {what}"
+
+    def _re_enter_last(self) -> str:
+        """Type the last reading again; what became of it."""
+        last = self.last
+        if last is None:
+            return "no reading before this one"
+        if last.raw_mm is None:
+            return f"{_label(last)} was skipped: it is asked again when the test resumes"
+        try:
+            raw = self.dial.read_mm(f"again, {_label(last)} (was {last.raw_mm:g})")
+        except (ReEnterLast, DeviceError):
+            return f"{_label(last)} kept at {last.raw_mm:g}"
+        self.last = self.session.append(self._result(last, raw))
+        return f"{_label(last)} now {raw:g}"
 
     def _read_zero(self, frame: UserFrame, kind: str, r_deg: float) -> float:
         """The gauge with the plunger free, above the first spot."""
         free = frame.to_base(np.array([0.0, 0.0, self.settings.clearance_mm + self.settings.standoff_mm]))
         self.robot.move_to(Pose(*free, r_deg))
-        zero = self.dial.read_mm()
+        zero = self._read(f"the zero ({kind} mounting), plunger free above spot (0, 0)")
         self.session.append(DialZero(tool=kind, raw_mm=zero))
         return zero
 
@@ -161,7 +189,7 @@ def method_frame(session: Journal, plate: PlateSpec, settings: ComparatorSetting
     tops = []
     for spot in teach_spots(plate):
         along: dict = {}
-        for r in session.records(Reading, method=TEACH, spot=spot):
+        for r in latest_readings(session, method=TEACH, spot=spot):
             if not r.contact:
                 continue
             c = np.array(r.commanded_mm)
@@ -209,7 +237,7 @@ class _Tally:
 
     def __init__(self, session: Journal, steps) -> None:
         self.keys = {_step_key(s) for s in steps}
-        self.done = {r.key for r in session.records(Reading)} & self.keys
+        self.done = {r.key for r in latest_readings(session) if not _asked_again(r)} & self.keys
         self.eta = Eta(len(self.keys), len(self.done))
 
     def report(self, key, message: str):
@@ -246,10 +274,39 @@ def _run(presser: _Presser, steps, profiles, frames: dict[str, UserFrame | str],
         except OutsideMappedArea as exc:
             rec = session.append(replace(base, skipped=exc.what))
         else:
-            rec = session.append(presser.press(base, kind, frame, p_plate, d_plate, command, uncorrected))
+            rec = presser.last = session.append(presser.press(base, kind, frame, p_plate, d_plate, command,
+                                                              uncorrected))
         what = rec.skipped or f"{rec.error_mm:+.3f} mm"
         progress(tally.report(rec.key, f"{method}: spot {tuple(spot)} {axis}{side}: {what}"))
     return len(tally.done)
+
+
+def _label(r: Reading) -> str:
+    return f"{r.method}: spot {r.spot} {r.axis}{r.side}"
+
+
+def latest_readings(session: Journal, **match) -> list[Reading]:
+    """The readings that stand: for each axis, method, spot and side the last one journaled (a
+    reading typed again supersedes the earlier one)."""
+    last: dict = {}
+    for r in session.records(Reading, **match):
+        last[r.key] = r
+    return list(last.values())
+
+
+def comparator_complete(session: Journal) -> bool:
+    """Every reading of the plan stands (for the methods the plate frames were placed for)."""
+    m = session.manifest
+    methods = [r.method for r in session.records(PlateFrame)]
+    if m.plate is None or not methods:
+        return False
+    steps = {_step_key(s) for s in teach_steps(m.plate) + plan(m.plate, methods)}
+    return steps <= {r.key for r in latest_readings(session) if not _asked_again(r)}
+
+
+def _asked_again(r: Reading) -> bool:
+    """Skipped at the gauge (pressed, but no reading): asked again when the test resumes."""
+    return r.skipped is not None and r.commanded_mm is not None
 
 
 def _turn(frame: UserFrame, d_plate: np.ndarray) -> np.ndarray:
@@ -273,7 +330,7 @@ def _spot_error(session: Journal, method: str, spot) -> np.ndarray | None:
     """Plate-axis error of one spot (x and y: the mean of both sides), None unless every
     axis has a reading in contact."""
     per_axis: dict = {}
-    for r in session.records(Reading, method=method, spot=tuple(spot)):
+    for r in latest_readings(session, method=method, spot=tuple(spot)):
         if r.contact:
             per_axis.setdefault(r.axis, []).append(r.error_mm)
     if not all(a in per_axis for a in "xyz"):
@@ -284,7 +341,7 @@ def _spot_error(session: Journal, method: str, spot) -> np.ndarray | None:
 def spot_errors(session: Journal, method: str) -> tuple[np.ndarray, dict]:
     """(N, 3) base-frame errors of the spots measured on all three axes, and counts of the
     readings left out (skipped: off scale, outside the map; no contact)."""
-    readings = session.records(Reading, method=method)
+    readings = latest_readings(session, method=method)
     rows = []
     for spot in sorted({r.spot for r in readings}):
         e = _spot_error(session, method, spot)
@@ -304,7 +361,7 @@ taught — the absolute error the thesis's "no correction" column reports (two s
 def comparator_tables(session: Journal) -> dict[str, ErrorTable]:
     """Thesis-style error tables per method, the teaching spots first (as `AS_DRAWN`)."""
     out = {}
-    for m in dict.fromkeys(r.method for r in session.records(Reading)):
+    for m in dict.fromkeys(r.method for r in latest_readings(session)):
         e, _ = spot_errors(session, m)
         if len(e):
             out[AS_DRAWN if m == TEACH else m] = error_table(e)

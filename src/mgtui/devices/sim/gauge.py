@@ -38,7 +38,7 @@ class SimComparator:
                     face, d = contact(plate, spot, axis, side)
                     self._faces.append((face + d * rng.uniform(-MILLING_MM, MILLING_MM), d))
 
-    def read_mm(self) -> float:
+    def read_mm(self, what: str = "") -> float:
         tip = self.robot.true_tcp_mm()
         _, r = self.robot.true_flange()
         px, py, pz = self.plungers[self.robot.tool]

@@ -145,3 +145,16 @@ def test_camera_commands_journal_the_tilt_and_set_the_measured_tool(tmp_path, ca
     assert "this session gathers with it" in out
     with Session.open(s) as session:                    # the session's tool: gather uses it without --tool
         assert session.manifest.gather.tool == Tool(*tcp[0]["tool_mm"])
+
+
+@pytest.mark.parametrize("tilt_deg, scatter_deg, ok, says", [
+    (0.04, 0.01, True, "within 0.05°"),                      # square, and the check resolves it
+    (0.06, 0.01, True, "own scatter"),                       # over, but not by more than the check can tell
+    (0.20, 0.01, False, "turn the mount"),
+    (0.04, 0.15, True, "finer images"),                      # the check cannot tell 0.05° apart: it says so
+])
+def test_the_orientation_verdict_weighs_the_checks_own_scatter(tilt_deg, scatter_deg, ok, says):
+    from mgtui.procedures.orientation import verdict
+
+    o = verdict(tilt_deg, 0.0, 0.05, "dot pattern", scatter_deg)
+    assert o.ok == ok and says in o.advice

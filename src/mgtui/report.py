@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from mgtui.core.stats import ErrorTable, error_table
+from mgtui.core.stats import ErrorTable, error_table, rp_mm
 from mgtui.procedures.moved_board import METHODS as TEST_METHODS
 from mgtui.storage.records import TRAIN, BoardLanding, PlateFrame, Point, Repeat
 from mgtui.storage.session import Journal
@@ -69,7 +69,7 @@ def moved_board_tables(session: Journal, phase: str) -> str:
 
 def comparator_report(session: Journal) -> str:
     """The comparator test's tables side by side, one column per method (thesis §5.12 layout)."""
-    from mgtui.procedures.comparator import AS_DRAWN, TEACH, comparator_tables, spot_errors
+    from mgtui.procedures.comparator import AS_DRAWN, comparator_tables
 
     tables = comparator_tables(session)
     if not tables:
@@ -82,15 +82,36 @@ def comparator_report(session: Journal) -> str:
         for row, title in (("mean", "Average"), ("std", "Std"), ("max", "Max")):
             lines.append(f"{title:<14}" + "".join(f"{getattr(getattr(tables[n], col), row):>14.3f}" for n in names))
     lines += ["", f"{'spots':<14}" + "".join(f"{tables[n].n:>14d}" for n in names)]
-    refused = {r.method: r.refused for r in session.records(PlateFrame) if r.refused is not None}
-    for n, why in refused.items():
-        lines.append(f"  {n}: not tested — {why}")
+    return "\n".join(lines + _comparator_notes(session, names))
+
+
+def comparator_summary(session: Journal) -> str:
+    """The comparator test in a few lines, one row per method (the terminal app's view; the
+    thesis layout is `comparator_report`)."""
+    from mgtui.procedures.comparator import AS_DRAWN, comparator_tables
+
+    tables = comparator_tables(session)
+    if not tables:
+        return "no spot measured on all three axes yet: the table fills in as the readings arrive"
+    lines = [f"{'error in mm':<16}{'tot avg':>9}{'tot max':>9}{'x avg':>8}{'y avg':>8}{'z avg':>8}{'spots':>7}"]
+    for name, t in tables.items():
+        lines.append(f"{name[:15]:<16}{t.total.mean:>9.3f}{t.total.max:>9.3f}{t.x.mean:>8.3f}{t.y.mean:>8.3f}"
+                     f"{t.z.mean:>8.3f}{t.n:>7d}")
+    lines.append(f"({AS_DRAWN}: teaching spots against the drawing; others against the taught frame)")
+    return "\n".join(lines + _comparator_notes(session, list(tables)))
+
+
+def _comparator_notes(session: Journal, names: list[str]) -> list[str]:
+    """What the tables leave out: methods not tested, readings skipped or without contact."""
+    from mgtui.procedures.comparator import AS_DRAWN, TEACH, spot_errors
+
+    lines = [f"  {r.method}: not tested — {r.refused}" for r in session.records(PlateFrame) if r.refused is not None]
     for n in names:
         left = spot_errors(session, TEACH if n == AS_DRAWN else n)[1]
         if left["skipped"] or left["no_contact"]:
             lines.append(f"  {n}: {left['skipped']} reading(s) skipped (off scale or outside the map), "
                          f"{left['no_contact']} without contact")
-    return "\n".join(lines)
+    return lines
 
 
 def session_report(session: Journal) -> str:
@@ -102,6 +123,10 @@ def session_report(session: Journal) -> str:
             ("Repeatability: miss on returning to each point (thesis Table 5.1)", "Repeat. (mm)", repeatability(session))):
         if table:
             parts += ["", title, table.format(label)]
+    misses_mm = [float(np.linalg.norm(r.displacement_mm)) for r in session.records(Repeat, phase=TRAIN)]
+    if misses_mm:
+        parts.append(f"RP = l̄ + 3·S = {rp_mm(misses_mm):.3f} mm (ISO 9283's form, l the miss at each of "
+                     f"{len(misses_mm)} returns)")
     for phase in sorted({r.phase for r in session.records(BoardLanding)}):
         parts += ["", moved_board_tables(session, phase)]
     return "\n".join(parts)

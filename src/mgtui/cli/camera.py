@@ -47,7 +47,8 @@ def cmd_camera(args) -> int:
         job = Job(cell, session, progress=StderrProgress("tcp"))
         if args.step == "orient":
             o = orientation.run(job, args.threshold)
-            print(f"tilt about the flange's x axis {o.tilt_x_deg:+.3f}°, y axis {o.tilt_y_deg:+.3f}° "
+            scatter = f" ±{o.scatter_deg:.3f}°" if o.scatter_deg is not None else ""
+            print(f"tilt about the flange's x axis {o.tilt_x_deg:+.3f}°, y axis {o.tilt_y_deg:+.3f}°{scatter} "
                   f"({o.method}): {o.advice}")
             return 0 if o.ok else EXIT_ADJUST
         guess = job.settings.tool

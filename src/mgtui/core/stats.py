@@ -81,8 +81,11 @@ def iso9283_pose(commanded_mm, attained_mm) -> IsoPose:
     bary = p.mean(axis=0)
     ap_xyz = bary - c
     l = np.linalg.norm(p - bary, axis=1)
-    l_mean = float(l.mean())
-    s_l = float(np.sqrt(np.sum((l - l_mean) ** 2) / (len(l) - 1)))
-    return IsoPose(
-        float(np.linalg.norm(ap_xyz)), tuple(float(v) for v in ap_xyz), l_mean + 3.0 * s_l, l_mean, len(p)
-    )
+    return IsoPose(float(np.linalg.norm(ap_xyz)), tuple(float(v) for v in ap_xyz), rp_mm(l), float(l.mean()), len(p))
+
+
+def rp_mm(distances_mm) -> float:
+    """RP = l̄ + 3·S_l over distances l from a reference (S_l the sample standard deviation,
+    n − 1); NaN with fewer than two."""
+    l = np.asarray(distances_mm, dtype=float).ravel()
+    return float(l.mean() + 3.0 * l.std(ddof=1)) if len(l) > 1 else float("nan")

@@ -35,6 +35,8 @@ class Orientation(NamedTuple):
     advice: str
     method: str
     """`dot pattern` or `two heights`."""
+    scatter_deg: float | None = None
+    """The averaged tilt's own scatter, σ/√n over the frames (None: one measurement, two heights)."""
 
 
 def run(job: Job, threshold_deg: float = DEFAULT_THRESHOLD_DEG) -> Orientation:
@@ -53,19 +55,30 @@ def run(job: Job, threshold_deg: float = DEFAULT_THRESHOLD_DEG) -> Orientation:
     else:
         o = check_orientation(robot, probe, pose, threshold_deg)
     job.session.append(OrientationRecord(camera=probe.name, method=method, tilt_x_deg=o.tilt_x_deg,
-                                         tilt_y_deg=o.tilt_y_deg, threshold_deg=threshold_deg, ok=o.ok))
+                                         tilt_y_deg=o.tilt_y_deg, threshold_deg=threshold_deg, ok=o.ok,
+                                         scatter_deg=o.scatter_deg))
     return o
 
 
-def _verdict(tx: float, ty: float, threshold_deg: float, method: str) -> Orientation:
-    ok = max(abs(tx), abs(ty)) <= threshold_deg
-    if ok:
-        advice = f"square to the board within {threshold_deg:g}°"
-    else:
-        parts = [f"turn the mount {abs(a):.3f}° {'back' if a > 0 else 'forward'} about the flange's {axis} axis"
-                 for a, axis in ((tx, "x"), (ty, "y")) if abs(a) > threshold_deg]
-        advice = "; ".join(parts) + ", then check again"
-    return Orientation(tx, ty, ok, advice, method)
+def resolves(threshold_deg: float, scatter_deg: float | None) -> bool:
+    """Whether the check tells a tilt at the threshold from none: its scatter at most half the threshold."""
+    return scatter_deg is None or 2 * scatter_deg <= threshold_deg
+
+
+def verdict(tx: float, ty: float, threshold_deg: float, method: str, scatter_deg: float | None = None) -> Orientation:
+    """Square when the tilt is under the threshold, or within twice the check's own scatter of it:
+    an adjustment cannot do better than the check can tell (no chasing noise)."""
+    worst = max(abs(tx), abs(ty))
+    coarse = "" if resolves(threshold_deg, scatter_deg) else \
+        f"; the check's scatter (±{scatter_deg:.3f}°) is over half the threshold: finer images tell more"
+    if worst <= threshold_deg:
+        return Orientation(tx, ty, True, f"square to the board within {threshold_deg:g}°{coarse}", method, scatter_deg)
+    if scatter_deg is not None and worst - 2 * scatter_deg <= threshold_deg:
+        return Orientation(tx, ty, True, f"at the {threshold_deg:g}° threshold within the check's own scatter "
+                           f"(±{scatter_deg:.3f}°): no adjustment can do better{coarse}", method, scatter_deg)
+    parts = [f"turn the mount {abs(a):.3f}° {'back' if a > 0 else 'forward'} about the flange's {axis} axis"
+             for a, axis in ((tx, "x"), (ty, "y")) if abs(a) > threshold_deg]
+    return Orientation(tx, ty, False, "; ".join(parts) + ", then check again", method, scatter_deg)
 
 
 def check_orientation_two_heights(robot: Robot, probe: ImageProbe, over_dot: Pose, rise_mm: float = 10.0,
@@ -78,20 +91,34 @@ def check_orientation_two_heights(robot: Robot, probe: ImageProbe, over_dot: Pos
     robot.move_to(over_dot)
     lean = -np.array([high.dx_mm - low.dx_mm, high.dy_mm - low.dy_mm]) / rise_mm   # optical axis, per mm down
     fx, fy = rot2(-over_dot.r_deg) @ lean                                           # in flange axes
-    return _verdict(float(np.degrees(np.arcsin(np.clip(fy, -1, 1)))),
+    return verdict(float(np.degrees(np.arcsin(np.clip(fy, -1, 1)))),
                     float(np.degrees(-np.arcsin(np.clip(fx, -1, 1)))), threshold_deg, TWO_HEIGHTS)
 
 
 def check_orientation(robot: Robot, probe: ImageProbe, over_cell_centre: Pose,
-                      threshold_deg: float = DEFAULT_THRESHOLD_DEG, frames: int = 3) -> Orientation:
-    """From the perspective of the four dots around the image centre, averaged over `frames`."""
+                      threshold_deg: float = DEFAULT_THRESHOLD_DEG, min_frames: int = 3,
+                      max_frames: int = 40) -> Orientation:
+    """From the perspective of the four dots around the image centre, averaged over frames until
+    the average's own scatter (σ/√n between them) is a third of the threshold, or `max_frames`."""
     robot.move_to(over_cell_centre)
-    normals = []
-    for _ in range(frames):
+    normals, tilts = [], []
+    while len(normals) < max_frames:
         dots = probe.dots_in_view()
         if len(dots) < 4:
             raise ProcedureError(f"{probe.name}: {len(dots)} whole dots in view, the tilt needs four",
                                  "put the camera over the middle of a cell of the board, at the working height")
         normals.append(board_normal_in_camera(dots, probe.pitch_mm, probe.model, probe.dot_radius_mm))
+        tilts.append(mount_tilt_deg(normals[-1] / np.linalg.norm(normals[-1])))
+        scatter = _scatter_of_mean(tilts)
+        if len(tilts) >= min_frames and scatter is not None and 3 * scatter <= threshold_deg:
+            break
     n = np.mean(normals, axis=0)
-    return _verdict(*mount_tilt_deg(n / np.linalg.norm(n)), threshold_deg, DOT_PATTERN)
+    return verdict(*mount_tilt_deg(n / np.linalg.norm(n)), threshold_deg, DOT_PATTERN, _scatter_of_mean(tilts))
+
+
+def _scatter_of_mean(tilts_deg: list) -> float | None:
+    """σ/√n of the tilts about either axis, the larger (None under two frames)."""
+    if len(tilts_deg) < 2:
+        return None
+    t = np.asarray(tilts_deg)
+    return float(t.std(axis=0, ddof=1).max() / np.sqrt(len(t)))

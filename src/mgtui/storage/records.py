@@ -285,6 +285,8 @@ class Orientation(Record):
     tilt_y_deg: float = _value(_number)
     threshold_deg: float = _value(_number)
     ok: bool = _value(_flag)
+    scatter_deg: float | None = _value(_number, optional=True)
+    """σ of the tilt between the frames the check averaged."""
 
 
 @record

@@ -98,6 +98,22 @@ def test_the_app_needs_a_robot(capsys):
     assert "mgtui --sim" in capsys.readouterr().err
 
 
+@pytest.mark.parametrize("args, named", [(["--sim", "--seed", "-3"], "--seed: -3 is out of range"),
+                                          (["--sim", "--camera", "9"], "--camera: 9 is out of range"),
+                                          (["--sim", "--camera", "x"], "--camera: 'x' is not a whole number"),
+                                          (["--sim", "--step", "dial"], "--step: invalid choice: 'dial'")])
+def test_the_apps_options_are_checked_before_it_opens(capsys, args, named):
+    with pytest.raises(SystemExit) as exit_:
+        main(args)
+    assert exit_.value.code == 2 and named in capsys.readouterr().err
+
+
+def test_a_file_where_the_session_should_be_is_named(capsys, tmp_path):
+    (tmp_path / "s").write_text("not a session")
+    assert main(["gather", "--sim", "--session", str(tmp_path / "s")]) == 1
+    assert "a file is in the way, not a session directory" in capsys.readouterr().err
+
+
 def test_fit_help_lists_every_method(capsys):
     with pytest.raises(SystemExit):
         main(["fit", "--help"])

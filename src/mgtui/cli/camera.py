@@ -26,7 +26,7 @@ def register(sub) -> None:
                      "the camera is now, tcp needs --origin and --x-point")
     options.add_frame_dots(cam, "tcp on a cell: ")
     cam.add_argument("--session", type=Path, required=True, help="session directory (created, or resumed)")
-    cam.add_argument("--binning", type=int, default=2, help="simulator: camera binning (default 2)")
+    cam.add_argument("--binning", type=options.whole(1, 8), default=2, help="simulator: camera binning, 1 to 8 (default 2)")
     cam.add_argument("--mount", type=options.point, default=CAMERA_MOUNT_MM, metavar="X,Y,Z",
                      help="simulator: the camera's true offset from the flange, mm (hidden from the procedure)")
     cam.add_argument("--tilt", type=options.pair, default=(0.0, 0.0), metavar="TX,TY",

@@ -17,7 +17,7 @@ def register(sub) -> None:
                         description="A protocol-faithful fake MG400 on loopback with a simulated arm behind it, "
                         "a fake DVS that answers its trigger with the dot under the simulated camera, and a fake "
                         "dial gauge. Everything that talks to a real cell can run against it. Stop it with Ctrl-C.")
-    fr.add_argument("--seed", type=int, default=0, help="simulated robot (default 0)")
+    fr.add_argument("--seed", type=options.whole(0), default=0, help="simulated robot (default 0)")
     fr.add_argument("--host", default="127.0.0.1")
     fr.add_argument("--dashboard-port", type=int, default=29999)
     fr.add_argument("--motion-port", type=int, default=30003)

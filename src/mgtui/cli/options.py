@@ -43,6 +43,21 @@ def dot(text: str) -> tuple[int, int]:
     return c, r
 
 
+def whole(low: int, high: int | None = None):
+    """An argument type: a whole number from `low` (to `high`)."""
+    span = f"from {low} to {high}" if high is not None else f"{low} or more"
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+        if value < low or (high is not None and value > high):
+            raise argparse.ArgumentTypeError(f"{value} is out of range: {span}")
+        return value
+    return parse
+
+
 def fault(text: str) -> tuple[str, int]:
     kind, _, n = text.partition("@")
     if kind not in ("alarm", "link") or not n.isdigit():
@@ -65,7 +80,7 @@ def add_cell(p: argparse.ArgumentParser, sim_help: str = "use the built-in simul
     where.add_argument("--sim", action="store_true", help=sim_help)
     where.add_argument("--host", help=host_help)
     add_station(p)
-    p.add_argument("--seed", type=int, default=None, help="simulated robot for a new session (default 0)")
+    p.add_argument("--seed", type=whole(0), default=None, help="simulated robot for a new session (default 0)")
 
 
 def add_station(p: argparse.ArgumentParser) -> None:

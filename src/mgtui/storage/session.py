@@ -70,7 +70,11 @@ class Session:
         if (path / MANIFEST).exists():
             raise MgtuiError(f"{path}: a session already exists here",
                              "resume it, or choose another session directory")
-        path.mkdir(parents=True, exist_ok=True)
+        try:
+            path.mkdir(parents=True, exist_ok=True)
+        except (FileExistsError, NotADirectoryError):
+            raise MgtuiError(f"{path}: a file is in the way, not a session directory",
+                             "give a directory for the session (a new one is created)") from None
         full = replace(manifest, name=path.name, created=now_iso())
         _write_atomic(path / MANIFEST, tomli_w.dumps(full.to_dict()).encode())
         (path / JOURNAL).touch()

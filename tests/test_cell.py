@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from conftest import SMALL, gather_board, sim_session
 
-from mgtui.cell import PLATE, FakeCell, Mg400, Person, Simulator, open_cell
+from mgtui.cell import PLATE, Cell, FakeCell, Mg400, Person, Simulator, open_cell
 from mgtui.core.kinematics import Tool
 from mgtui.devices.mg400.fake import FakeFaults
 from mgtui.devices.sim import SimFaults
@@ -84,10 +84,10 @@ def test_the_plate_on_the_table_lowers_the_floor_and_a_real_cell_builds_without_
     station = Station()
     assert open_cell(Simulator(), station, fixture=PLATE).envelope.floor_z_mm == -119.0
     assert open_cell(Simulator(), station).envelope.floor_z_mm == -90.0
-    cell = __import__("mgtui.cell", fromlist=["Cell"]).Cell(Mg400("192.0.2.1"), station)
+    cell = Cell(Mg400("192.0.2.1"), station)
     assert cell.envelope.floor_z_mm == -90.0 and not cell.state().connected and "192.0.2.1" in cell.label
     with pytest.raises(MgtuiError, match="backend is sim, but the robot is real"):
-        cell.probe
+        _ = cell.probe
 
 
 def test_the_measured_camera_tcp_is_kept_in_the_station_file_and_nothing_else_changes(tmp_path):

@@ -8,7 +8,7 @@ import pytest
 from conftest import SMALL as SMALL_SETTINGS
 from conftest import settle
 
-from mgtui.cell import Mg400, Person
+from mgtui.cell import Mg400
 from mgtui.cell.fake import FakeServers
 from mgtui.cli import main
 from mgtui.devices.sim import CAMERA_MOUNT_MM, SimFaults
@@ -16,6 +16,8 @@ from mgtui.devices.sim.gauge import plate_gauge
 from mgtui.station import Station, load_station
 from mgtui.storage.manifest import GatherSettings
 from mgtui.storage.records import Point
+from mgtui.tui.app import MgtuiApp
+from mgtui.tui.person import TuiPerson
 
 SMALL = ["--cols", "6", "--rows", "4"]
 
@@ -114,26 +116,21 @@ def test_the_comparator_over_tcp_with_typed_readings(tmp_path, fake_cell, full_p
                  "--manual", "--profile", f"bilinear={profile_path}"]) == 0
     out = capsys.readouterr().out
     assert "uncorrected" in out and "bilinear" in out and len(prompts) == 10 + 80 + 2 * 3   # three mountings, each read at its zero
-    assert prompts[0].startswith("mount the dial gauge horizontally") and "empty to skip" in prompts[1]
-
-
-def cell_app(tmp_path, station, guesses):
-    from mgtui.tui.app import MgtuiApp
-
-    person = Person(frame_poses=tuple(p.xyz for p in guesses))
-    return MgtuiApp(Mg400(), load_station(station), tmp_path / "s", GatherSettings(cols=6, rows=4), person,
-                    tmp_path / "profiles")
+    assert prompts[0].startswith("mount the dial gauge horizontally") and "empty or s REASON skips" in prompts[1]
 
 
 async def test_the_terminal_app_gathers_over_tcp(tmp_path, fake_cell):
     fake, station, guesses = fake_cell
-    app = cell_app(tmp_path, station, guesses)
+    person = TuiPerson(origin=guesses[0].xyz, x_point=guesses[1].xyz)      # as if taken on the jog screen
+    app = MgtuiApp(Mg400(), load_station(station), tmp_path / "s", GatherSettings(cols=6, rows=4), person,
+                   tmp_path / "profiles", step="gather")
     async with app.run_test(size=(80, 24)) as pilot:
         await settle(app, pilot)
         await pilot.press("g")
         await settle(app, pilot)
-        assert "MG400 at 127.0.0.1" in app.gather.sub_title
-        assert len(app.gather.session.records(Point)) == 24
+        assert app.bench.cell.label.startswith("MG400 at 127.0.0.1")
+        assert len(app.bench.session.records(Point)) == 24
+    app.bench.close()
     assert any(c == "RobotMode()" for c in fake.commands[-3:])          # closing checked the robot is still
 
 

@@ -1,88 +1,301 @@
 """The terminal app driven with Pilot at 80 × 24, keyboard only."""
 
+import re
+import time
+
+import pytest
 from conftest import settle
-from textual.widgets import DataTable, RichLog
+from textual.widgets import Input, Label, RichLog
 
-from mgtui.cell import Simulator
+from mgtui.cell import FakeCell, Simulator
+from mgtui.devices.mg400.fake import FakeFaults
 from mgtui.devices.sim import SimFaults
-from mgtui.station import Station
-from mgtui.storage.records import Point
+from mgtui.runtime import load_profile
+from mgtui.station import PlateConfig, Station
+from mgtui.storage.manifest import GatherSettings
+from mgtui.storage.records import Point, Reading
 from mgtui.tui.app import MgtuiApp
-from mgtui.tui.dialogs import ErrorDialog
+from mgtui.tui.dialogs import ErrorDialog, HelpDialog
+from mgtui.tui.steps import NAMES, STEPS
+
+SMALL = GatherSettings(cols=6, rows=4, frame_approaches=2)
 
 
-def small_app(tmp_path, **kw):
-    return MgtuiApp(Simulator(seed=0, **kw), Station(), tmp_path / "s", profiles_dir=tmp_path / "profiles")
+def app_on(tmp_path, target=None, settings=SMALL, station=Station(), step="station"):
+    return MgtuiApp(target or Simulator(seed=0), station, tmp_path / "sessions" / "s", settings,
+                    profiles_dir=tmp_path / "profiles", step=step)
 
 
-async def test_gather_then_fit_and_export(tmp_path):
-    app = small_app(tmp_path)
+def log_text(app) -> str:
+    return "\n".join(str(line.text) for line in app.screen.query_one("#log", RichLog).lines)
+
+
+async def go(app, pilot, step: str) -> None:
+    while app.current_step != step:
+        await pilot.press("right_square_bracket")
+        await pilot.pause()
+
+
+async def answer_questions(app, pilot, answers, typed: bool = True) -> int:
+    """Answer what the screen asks (the job waits for it) until the job ends, each answer
+    `answers(prompt)`: typed key by key, or (`typed=False`, quicker) put in the field; how many."""
+    answered = 0
+    while app.screen.busy:
+        if app.screen.has_class("asking"):
+            prompt = str(app.screen.query_one("#question-text", Label).render())
+            text = answers(prompt)
+            if typed:
+                await pilot.press(*text)
+            else:
+                app.screen.query_one("#answer", Input).value = text
+            await pilot.press("enter")
+            answered += 1
+        await pilot.pause(0.01)
+    return answered
+
+
+async def test_every_step_opens_at_80_by_24_and_the_app_quits_cleanly(tmp_path):
+    for step in NAMES:
+        app = app_on(tmp_path, step=step)
+        async with app.run_test(size=(80, 24)) as pilot:
+            await settle(app, pilot)
+            assert app.current_step == step and not isinstance(app.screen, ErrorDialog)
+            bar = str(app.screen.query_one("#steps").render())
+            assert all(label in bar for label in ("station", "gather", "export")) and "station✓" in bar
+            await pilot.press("f1")
+            await pilot.pause()
+            assert isinstance(app.screen, HelpDialog)
+            await pilot.press("escape")
+            await pilot.press("ctrl+q")
+        app.bench.close()
+
+
+def test_the_cli_offers_the_apps_steps_and_every_help_fits_its_dialog():
+    from mgtui.cli import STEP_NAMES
+
+    assert STEP_NAMES == NAMES
+    for step in STEPS:
+        kept = [line for line in step.screen.HELP.splitlines() if line.startswith(" ")]   # not reflowed
+        assert all(len(line) <= 70 for line in kept), step.name
+
+
+async def test_the_arrows_jog_and_the_footer_shows_them(tmp_path):
+    app = app_on(tmp_path, step="jog")
     async with app.run_test(size=(80, 24)) as pilot:
         await settle(app, pilot)
-        assert "g gathers the board" in str(app.gather.query_one("#status").render())
-        await pilot.press("g")
+        x0_mm = app.screen.pose.x_mm
+        for n in range(30):                              # a full log must not take the arrows for scrolling
+            app.screen.query_one("#log", RichLog).write(f"line {n}")
+        await pilot.press("right")
         await settle(app, pilot)
-        table = app.gather.query_one("#results", DataTable)
-        assert table.row_count == 3 and table.has_class("shown")
-        log = app.gather.query_one("#log", RichLog)
-        assert any("dot (25, 10)" in str(line.text) for line in log.lines)
-        await pilot.press("r")
+        await pilot.press("minus", "left", "pageup")
         await settle(app, pilot)
-        assert table.row_count == 6
-        await pilot.press("f")
-        await settle(app, pilot)
-        assert app.gather.exported == tmp_path / "profiles" / "s.toml" and app.gather.exported.exists()
-    assert len(app.gather.session.records(Point)) == 286
+        pose = app.screen.pose
+        assert pose.x_mm == pytest.approx(x0_mm + 1.0 - 0.1, abs=1e-3) and "0.1 mm" in \
+            str(app.screen.query_one("#facts").render())
+        footer = " ".join(str(w.render()) for w in app.screen.query_one("Footer").query("FooterKey, FooterLabel"))
+        assert all(key in footer for key in ("←", "→", "↑", "↓", "PgUp", "PgDn", "Jog", "Origin"))
+    app.bench.close()
 
 
-async def test_a_robot_fault_opens_a_dialog_and_resuming_keeps_the_points(tmp_path):
-    app = small_app(tmp_path, faults=SimFaults(link_drop_after_moves=400))
+async def test_a_robot_fault_opens_a_dialog_and_going_on_keeps_the_points(tmp_path):
+    app = app_on(tmp_path, Simulator(seed=0, faults=SimFaults(link_drop_after_moves=60)), step="gather")
     async with app.run_test(size=(80, 24)) as pilot:
         await settle(app, pilot)
         await pilot.press("g")
         await settle(app, pilot)
-        assert isinstance(app.screen, ErrorDialog)
-        assert "link dropped" in str(app.screen.query_one("#text").render())
+        assert isinstance(app.screen, ErrorDialog) and "link dropped" in str(app.screen.query_one("#text").render())
         await pilot.press("g")                       # keys go to the dialog, not to the robot
         assert isinstance(app.screen, ErrorDialog)
         await pilot.press("enter")
         await pilot.pause()
-        assert not isinstance(app.screen, ErrorDialog)
-        kept = len(app.gather.session.records(Point))
+        kept = len(app.bench.session.records(Point))
         await pilot.press("g")                       # going on reconnects the dropped link
         await settle(app, pilot)
         assert not isinstance(app.screen, ErrorDialog)
-    assert 0 < kept < 286 and len({p.dot for p in app.gather.session.records(Point)}) == 286
+        assert 0 < kept < 24 and len({p.dot for p in app.bench.session.records(Point)}) == 24
+    app.bench.close()
 
 
-async def test_escape_cancels_a_running_gathering(tmp_path):
-    app = small_app(tmp_path, seconds_per_move=0.002)
+async def test_an_error_while_opening_leaves_the_station_usable(tmp_path):
+    from mgtui.cell import Mg400
+
+    app = app_on(tmp_path, Mg400("127.0.0.1", {"dashboard": 9}))
+    async with app.run_test(size=(80, 24)) as pilot:
+        await settle(app, pilot)
+        assert isinstance(app.screen, ErrorDialog) and "cannot connect" in str(app.screen.query_one("#text").render())
+        await pilot.press("enter")
+        await pilot.pause()
+        assert app.current_step == "station" and "not connected" in str(app.screen.query_one("#facts").render())
+        await pilot.press("c")                       # the keys still work: it tries again
+        await settle(app, pilot)
+        assert isinstance(app.screen, ErrorDialog)
+    app.bench.close()
+
+
+async def test_pause_and_escape_stop_a_gathering_and_g_goes_on(tmp_path):
+    app = app_on(tmp_path, Simulator(seed=0, seconds_per_move=0.002), GatherSettings(), step="gather")
     async with app.run_test(size=(80, 24)) as pilot:
         await settle(app, pilot)
         await pilot.press("g")
         await pilot.pause(0.5)
+        await pilot.press("p")
+        await settle(app, pilot)
+        assert "cancelled" in log_text(app) and not app.screen.busy
+        kept = len(app.bench.session.records(Point))
+        assert 0 < kept < 286
+        await pilot.press("g")
+        await pilot.pause(0.3)
         await pilot.press("escape")
         await settle(app, pilot)
-        log = app.gather.query_one("#log", RichLog)
-        assert any("cancelled" in str(line.text) for line in log.lines)
-        assert not app.gather.busy and 0 < len(app.gather.session.records(Point)) < 286
+        assert kept < len(app.bench.session.records(Point)) < 286
+    app.bench.close()
+
+
+async def test_the_event_loop_never_waits_long_while_a_gathering_runs(tmp_path):
+    app = app_on(tmp_path, Simulator(seed=0, seconds_per_move=0.002), GatherSettings(cols=12, rows=6),
+                 step="gather")
+    gaps = []
+    async with app.run_test(size=(80, 24)) as pilot:
+        await settle(app, pilot)
+        last = [time.perf_counter()]
+
+        def tick():
+            now = time.perf_counter()
+            gaps.append(now - last[0])
+            last[0] = now
+
+        timer = app.set_interval(0.01, tick)
+        await pilot.press("g")
+        await settle(app, pilot)
+        timer.stop()
+        assert len(app.bench.session.records(Point)) == 72
+    app.bench.close()
+    assert len(gaps) > 20 and max(gaps) < 0.1, max(gaps)
 
 
 async def test_after_a_dropped_link_the_app_reconnects_when_asked_to_go_on(tmp_path):
-    from mgtui.cell import FakeCell
-    from mgtui.devices.mg400.fake import FakeFaults
-    from mgtui.storage.manifest import GatherSettings
-
     target = FakeCell(fake_faults=FakeFaults(drop_dashboard_after=100))       # after the frame, mid-grid
-    app = MgtuiApp(target, Station(), tmp_path / "s", GatherSettings(cols=6, rows=4), profiles_dir=tmp_path)
+    app = app_on(tmp_path, target, step="gather")
     async with app.run_test(size=(80, 24)) as pilot:
         await settle(app, pilot)
         await pilot.press("g")
         await settle(app, pilot)
         assert isinstance(app.screen, ErrorDialog) and "dashboard" in str(app.screen.query_one("#text").render())
-        kept = len(app.gather.session.records(Point))
+        kept = len(app.bench.session.records(Point))
         await pilot.press("enter")
         await pilot.press("g")
         await settle(app, pilot)
-        assert not isinstance(app.screen, ErrorDialog) and "fake cell" in app.gather.sub_title
-        assert 0 < kept < 24 and len(app.gather.session.records(Point)) == 24
+        assert not isinstance(app.screen, ErrorDialog)
+        assert 0 < kept < 24 and len(app.bench.session.records(Point)) == 24
+    app.bench.close()
+
+
+def simulated_value(prompt: str) -> str:
+    """What the practice prompt says the simulated gauge shows (nothing: a skip)."""
+    shown = re.search(r"gauge shows (-?[0-9.]+) mm", prompt)
+    return shown.group(1) if shown else ""
+
+
+async def test_the_whole_workflow_on_the_simulator_with_typed_readings(tmp_path):
+    """station → orient → tcp → frame → gather → repeatability → fit → test → comparator → export,
+    from the screens' own keys; the profile it writes loads and corrects."""
+    settings = GatherSettings(cols=8, rows=6, frame_approaches=2, camera_binning=4)
+    plate = PlateConfig(cols=2, rows=1, origin_mm=(365.0, -150.0, -120.0))      # inside the mapped area
+    app = app_on(tmp_path, Simulator(seed=1), settings, Station(plate=plate))
+    async with app.run_test(size=(80, 24)) as pilot:
+        await settle(app, pilot)
+        assert "connected" in str(app.screen.query_one("#facts").render())
+        for step, key in (("orient", "o"), ("tcp", "t"), ("frame", "f"), ("gather", "g"), ("repeatability", "r")):
+            await go(app, pilot, step)
+            await pilot.press(key)
+            await settle(app, pilot)
+            assert not isinstance(app.screen, ErrorDialog), step
+            assert app.bench.status()[step].done, step
+            if step == "gather":
+                assert "points 48 of 48" in str(app.screen.query_one("#facts").render())
+                assert "██" in str(app.screen.query_one("#heatmap").render())
+            if step == "repeatability":
+                assert "over 48 of 48 points" in str(app.screen.query_one("#facts").render())
+        await go(app, pilot, "fit")
+        await pilot.press("c")                                   # compare every method, side by side
+        await settle(app, pilot)
+        assert "Total Average" in str(app.screen.query_one("#scores").render())
+        await pilot.press("w")                                   # the auto pick, written
+        await settle(app, pilot)
+        written = tmp_path / "profiles" / "s.toml"
+        assert app.bench.profile_path == written and written.exists()
+        kept = written.read_text()
+        await pilot.press("w")                                   # never replaced without asking
+        await settle(app, pilot)
+        await pilot.press("n")
+        await settle(app, pilot)
+        assert written.read_text() == kept
+        await go(app, pilot, "test")
+        await pilot.press("t")
+        await settle(app, pilot)
+        assert "Corrected" in str(app.screen.query_one("#result").render())
+        await go(app, pilot, "comparator")
+        await pilot.press("m", "k")                              # typed readings, then run
+        answered = await answer_questions(app, pilot, simulated_value, typed=False)
+        await settle(app, pilot)
+        assert not isinstance(app.screen, ErrorDialog)
+        readings = app.bench.comparator_session.records(Reading)
+        assert answered == len(readings) + 3 == 30 + 3               # each reading, and the gauge zeroed 3 times
+        assert not any(r.skipped for r in readings) and app.bench.status()["comparator"].done
+        report = str(app.screen.query_one("#report").render())
+        assert "tot avg" in report and all(re.search(rf"^{m} +\d", report, re.M) for m in ("uncorrected", "s")), report
+        await go(app, pilot, "export")
+        assert str(written.absolute()) in str(app.screen.query_one("#facts").render())
+    app.bench.close()
+    profile = load_profile(written)
+    inside = profile.model.area.frame.to_base([[40.0, 20.0, 0.0]])[0]
+    assert abs(sum(a - b for a, b in zip(profile.correct(*inside), inside))) > 0.01
+
+
+async def test_the_comparator_asks_again_for_a_skipped_reading_and_b_retypes_the_last(tmp_path):
+    app = app_on(tmp_path, Simulator(seed=0), station=Station(plate=PlateConfig(cols=2, rows=1)), step="comparator")
+    typed = ["0", "1.5", "b", "1.6", "s glare", "b", ""]  # the zero, a reading, back, its fix, a skip, back, a skip
+    prompts = []
+
+    async with app.run_test(size=(80, 24)) as pilot:
+        await settle(app, pilot)
+        await pilot.press("m", "k")
+        while typed:
+            await pilot.pause(0.01)
+            if app.screen.has_class("asking"):
+                prompts.append(str(app.screen.query_one("#question-text", Label).render()))
+                app.screen.query_one("#answer", Input).value = typed.pop(0)
+                await pilot.press("enter")
+        assert "again" in prompts[3] and "(was 1.5)" in prompts[3], prompts
+        assert "was skipped: it is asked again when the test resumes" in prompts[6], prompts
+        await pilot.pause(0.3)
+        await pilot.press("escape")
+        await settle(app, pilot)
+        readings = app.bench.comparator_session.records(Reading)
+        assert [r.raw_mm for r in readings[:2]] == [1.5, 1.6] and readings[0].key == readings[1].key
+        skipped = [r for r in readings if r.skipped]
+        assert len(skipped) == 2 and "glare" in skipped[0].skipped and "no reading" in skipped[1].skipped
+        await pilot.press("k")                                   # going on asks the skipped ones first
+        while not app.screen.has_class("asking"):
+            await pilot.pause(0.05)
+        prompt = str(app.screen.query_one("#question-text", Label).render())
+        assert "zero" in prompt
+        await pilot.press("0", "enter")
+        while not app.screen.has_class("asking"):
+            await pilot.pause(0.05)
+        prompt = str(app.screen.query_one("#question-text", Label).render())
+        assert f"spot {skipped[0].spot}" in prompt and f"{skipped[0].axis}{skipped[0].side}" in prompt, prompt
+        await pilot.press("escape")
+        await settle(app, pilot)
+    app.bench.close()
+
+
+@pytest.mark.parametrize("text", ["", "s", "s no contact"])
+def test_a_typed_skip_is_a_device_error_that_says_why(text):
+    from mgtui.devices.dial import ManualDial
+    from mgtui.errors import DeviceError
+
+    with pytest.raises(DeviceError, match="skipped|no reading entered") as err:
+        ManualDial(lambda p: text).read_mm("spot (0, 0) x-")
+    assert ("no contact" in str(err.value)) == (text == "s no contact")

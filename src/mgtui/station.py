@@ -12,6 +12,8 @@ import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
+import tomli_w
+
 from mgtui.core.camera import NOMINAL_CAMERA_TOOL
 from mgtui.core.kinematics import Tool
 from mgtui.core.plate import PlateSpec
@@ -307,3 +309,18 @@ def keep_camera_tcp(path: str | Path, tool: Tool) -> None:
         raise MgtuiError(f"{path}: [camera] tcp_mm did not read back as written",
                          f"add `{value}` under [camera] by hand")
     tmp.replace(path)
+
+
+def keep_station(station: Station, path: str | Path) -> Path:
+    """Write every value of `station` to the station file at `path` (replaced whole, atomically)."""
+    def plain(v):
+        return list(v) if isinstance(v, tuple) else v
+
+    doc = {name: {f.name: plain(getattr(getattr(station, name), f.name)) for f in fields(cls)}
+           for name, cls in SECTIONS.items()}
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(tomli_w.dumps(doc), encoding="utf-8")
+    load_station(tmp)
+    tmp.replace(path)
+    return path

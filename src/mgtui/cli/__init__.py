@@ -14,6 +14,9 @@ from pathlib import Path
 from mgtui.cli import app, camera, comparator, data, devices, gathering, options
 from mgtui.errors import Cancelled, MgtuiError
 
+STEP_NAMES = ("station", "jog", "orient", "tcp", "frame", "gather", "repeatability", "fit", "test", "comparator",
+              "export")
+"""The app's steps (tui/steps.py; listed here so `mgtui --help` does not load the app)."""
 EXIT_FAILURE = 1
 EXIT_CANCELLED = 130
 
@@ -24,11 +27,14 @@ def build_parser() -> argparse.ArgumentParser:
     face = ap.add_mutually_exclusive_group()
     face.add_argument("--sim", action="store_true", help="open the terminal app on the built-in simulator")
     face.add_argument("--host", help="open the terminal app on the MG400 at this address (see --config)")
-    ap.add_argument("--seed", type=int, default=None, help="simulated robot (with --sim; default 0)")
+    ap.add_argument("--seed", type=options.whole(0), default=None, help="simulated robot (with --sim; default 0)")
     ap.add_argument("--session", type=Path, help="session directory to open or resume")
-    ap.add_argument("--camera", type=int, default=0, metavar="BINNING",
-                    help="with --sim: measure from rendered camera images at this binning (e.g. 2); "
-                         "default 0, a direct probe")
+    ap.add_argument("--camera", type=options.whole(0, 8), default=4, metavar="BINNING",
+                    help="with --sim, a new session: measure from camera images rendered at this binning "
+                         "(0 to 8, default 4; 1 is the full sensor, slower; 0 a direct probe, quick, but no camera "
+                         "orientation or TCP steps)")
+    ap.add_argument("--step", choices=STEP_NAMES, default="station", metavar="NAME",
+                    help=f"open the app at this step: {', '.join(STEP_NAMES)} (default station)")
     options.add_station(ap)
     options.add_frame_dots(ap, "with --host, a new session: ")
     ap.set_defaults(run=app.run_app)

@@ -18,6 +18,7 @@ def run_app(args) -> int:
               "`mgtui --host ADDRESS` for an MG400", file=sys.stderr)
         return 1
     from mgtui.tui.app import MgtuiApp
+    from mgtui.tui.person import TuiPerson
 
     station = options.station(args)
     stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
@@ -25,5 +26,9 @@ def run_app(args) -> int:
     args.seconds_per_move = SIM_SECONDS_PER_MOVE
     target = options.target(args)
     settings = station.gather_settings(camera_binning=args.camera)
-    MgtuiApp(target, station, session, settings, options.person(args, on_terminal=False)).run(mouse=False)
+    app = MgtuiApp(target, station, session, settings, TuiPerson(args.origin, args.x_point), step=args.step)
+    try:
+        app.run(mouse=False)
+    finally:
+        app.bench.close()          # off the event loop: the robot is left stopped, every link released
     return 0

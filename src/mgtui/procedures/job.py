@@ -91,5 +91,6 @@ def image_probe(job: Job) -> ImageProbe:
     probe = job.cell.probe
     if not isinstance(probe, ImageProbe):
         raise MgtuiError(f"{probe.name}: camera set-up needs the dot's place in the image",
-                         "use a camera back-end, or a DVS flow that reports x, y, radius in pixels")
+                         "use a camera back-end, or a DVS flow that reports x, y, radius in pixels "
+                         "(on the simulator: rendered camera images, binning 1 or more)")
     return probe

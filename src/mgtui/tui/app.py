@@ -1,36 +1,77 @@
-"""`mgtui --sim` / `mgtui --host H`: the terminal app. 80×24 friendly, keyboard only, ctrl+q quits.
+"""`mgtui --sim` / `mgtui --host H`: the guided terminal app. 80×24 friendly, keyboard only.
 
-The app holds no state of its own: each screen owns its workers, its cell and its session.
-Later screens (camera set-up, TCP, comparator) join the gathering screen here.
+One screen per step (tui/steps.py) over one workbench (the cell, the sessions, the profile);
+the step bar shows where you are, what is done and what is next; `[` and `]` move between
+steps, F1 explains the one on screen, ctrl+q quits (the caller closes the bench: the robot is
+left stopped and every link released).
+
+Once the screens are up, the cyclic garbage collector is told to leave them alone (gc.freeze):
+its full passes over the app's long-lived objects stalled the event loop for ~0.1 s mid-run.
 """
 
 from __future__ import annotations
 
+import gc
 from pathlib import Path
 
 from textual.app import App
 from textual.binding import Binding
 
-from mgtui.cell import Person, Target
+from mgtui.cell import Target
 from mgtui.station import Station
 from mgtui.storage.manifest import GatherSettings
-from mgtui.tui.gather_screen import GatherScreen
+from mgtui.tui.bench import Workbench
+from mgtui.tui.person import TuiPerson
+from mgtui.tui.steps import NAMES, STEPS
 
 
 class MgtuiApp(App):
     TITLE = "mgtui"
+    ENABLE_COMMAND_PALETTE = False
     BINDINGS = [Binding("ctrl+q", "quit", "Quit", priority=True)]
 
     def __init__(self, target: Target, station: Station, session_dir: Path, settings: GatherSettings | None = None,
-                 person: Person | None = None, profiles_dir: Path = Path("profiles")) -> None:
+                 person: TuiPerson | None = None, profiles_dir: Path = Path("profiles"), step: str = "station") -> None:
         """`settings`: the gathering for a new session (an existing one keeps its own)."""
         super().__init__()
-        self.gather = GatherScreen(target, station, Path(session_dir), settings or station.gather_settings(),
-                                   person, profiles_dir)
+        if step not in NAMES:
+            raise ValueError(f"unknown step {step!r}")
+        self.bench = Workbench(target, station, Path(session_dir), settings or station.gather_settings(),
+                               person or TuiPerson(), profiles_dir)
+        self.first_step = step
 
     def on_mount(self) -> None:
-        self.push_screen(self.gather)
+        for s in STEPS:
+            self.install_screen(s.screen(), name=s.name)
+        self.push_screen(self.first_step)
+        self.call_after_refresh(self._open_bench)
+        self.call_after_refresh(gc.freeze)
+
+    def on_unmount(self) -> None:
+        gc.unfreeze()
+
+    def _open_bench(self) -> None:
+        def work():
+            self.bench.open()
+            self.bench.look()
+        self.step_screen().run_job(work)
+
+    def step_screen(self):
+        return self.get_screen(self.current_step)
+
+    @property
+    def current_step(self) -> str:
+        name = getattr(self.screen, "STEP", "")
+        return name if name in NAMES else self.first_step
+
+    def step_labels(self) -> list[tuple[str, str]]:
+        return [(s.name, s.label) for s in STEPS]
+
+    def go_step(self, delta: int) -> None:
+        k = (NAMES.index(self.current_step) + delta) % len(NAMES)
+        self.switch_screen(NAMES[k])
 
     async def action_quit(self) -> None:
-        self.gather.stop()
+        for name in NAMES:
+            self.get_screen(name).stop()
         self.exit()

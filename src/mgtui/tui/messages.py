@@ -1,24 +1,12 @@
-"""Messages thread workers post to the app; workers never touch widgets."""
+"""Messages thread workers post to their screen; workers never touch widgets."""
 
 from __future__ import annotations
+
+import threading
 
 from textual.message import Message
 
 from mgtui.procedures.job import Progress
-
-
-class CellOpened(Message):
-    def __init__(self, text: str) -> None:
-        super().__init__()
-        self.text = text
-
-
-class SessionReady(Message):
-    def __init__(self, summary: str, points: int, total: int) -> None:
-        super().__init__()
-        self.summary = summary
-        self.points = points
-        self.total = total
 
 
 class WorkProgress(Message):
@@ -38,22 +26,25 @@ class LogLine(Message):
         self.text = text
 
 
-class Tables(Message):
-    """Result tables: title → rows of (label, total, x, y, z)."""
+class JobDone(Message):
+    """A job's result in words, for the log."""
 
-    def __init__(self, tables: dict[str, list[tuple[str, ...]]]) -> None:
-        super().__init__()
-        self.tables = tables
-
-
-class WorkFailed(Message):
-    def __init__(self, title: str, text: str) -> None:
-        super().__init__()
-        self.title = title
-        self.text = text
-
-
-class WorkFinished(Message):
     def __init__(self, text: str) -> None:
         super().__init__()
         self.text = text
+
+
+class Refresh(Message):
+    """The bench changed: redraw what stands now (coalescing)."""
+
+    def can_replace(self, message: Message) -> bool:
+        return isinstance(message, Refresh)
+
+
+class Question(Message):
+    """The job asks the technician; it waits until `answered` is set (the answer on the person)."""
+
+    def __init__(self, prompt: str, answered: threading.Event) -> None:
+        super().__init__()
+        self.prompt = prompt
+        self.answered = answered

@@ -1,0 +1,190 @@
+"""What the app works on, shared by every screen: the cell, the session, the profiles.
+
+Opening, closing and every other device or file operation here is called from thread workers;
+the screens read the in-memory state (`status`, `summary`) on the event loop.
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import replace
+from pathlib import Path
+from typing import NamedTuple
+
+from mgtui.cell import BOARD, PLATE, Cell, Target, open_cell
+from mgtui.devices.protocols import RobotState
+from mgtui.errors import MgtuiError
+from mgtui.procedures.comparator import comparator_complete
+from mgtui.procedures.job import Job, ProgressFn, no_progress
+from mgtui.station import Station, load_station
+from mgtui.storage.manifest import GatherSettings
+from mgtui.storage.records import TRAIN, BoardLanding, Frame, Orientation, Point, Reading, Repeat, TcpMeasured
+from mgtui.storage.session import MANIFEST, Session
+from mgtui.tui.person import TuiPerson
+
+
+class StepState(NamedTuple):
+    done: bool
+    note: str = ""
+    """A short word on where it stands ("120/286", "adjust", …)."""
+
+
+class SessionInfo(NamedTuple):
+    """One session directory, for the station screen's list."""
+
+    path: Path
+    robot: str
+    holds: str
+
+
+class Workbench:
+    def __init__(self, target: Target, station: Station, session_dir: Path, settings: GatherSettings,
+                 person: TuiPerson, profiles_dir: Path) -> None:
+        self.target, self.station, self.session_dir, self.settings = target, station, Path(session_dir), settings
+        self.person, self.profiles_dir = person, Path(profiles_dir)
+        self.cell: Cell | None = None
+        self.session: Session | None = None
+        self.comparator_session: Session | None = None
+        self.profile_path: Path | None = None
+        """The profile the fit step wrote (tested and exported by the later steps)."""
+        self.robot_state: RobotState | None = None
+        """As last read (`look`), for the screens."""
+        self.known_sessions: list[SessionInfo] = []
+        self._lock = threading.Lock()
+
+    # --- in workers ---------------------------------------------------------------------------
+    def open(self, fixture: str = BOARD) -> None:
+        """Connect the cell (with `fixture` on the table) and open the gathering session through it,
+        unless they are open and connected already."""
+        with self._lock:
+            if self.cell is not None and self.cell.fixture == fixture and self.cell.state().connected:
+                return
+            self._close_all()
+            self.cell = open_cell(self.target, self.station, fixture=fixture, person=self.person)
+            self.session = self.cell.session(self.session_dir, "tui", gather=self.settings)
+
+    def use_session(self, path: Path) -> None:
+        """Make `path` the gathering session (made on this cell if it is new)."""
+        with self._lock:
+            self._close_all()
+            self.session_dir = Path(path)
+        self.open()
+
+    def use_target(self, target: Target) -> None:
+        with self._lock:
+            self._close_all()
+            self.target = target
+        self.open()
+
+    def reload_station(self, path: Path | None = None) -> None:
+        with self._lock:
+            self._close_all()
+            self.station = load_station(path or self.station.path or None)
+            self.settings = self.station.gather_settings(camera_binning=self.settings.camera_binning)
+        self.open()
+
+    def comparator(self, manual: bool) -> Session:
+        """The cell with the plate on the table, and the comparator session beside the gathering's."""
+        target = replace(self.target, manual_dial=manual)
+        if target != self.target:
+            with self._lock:
+                self._close_all()
+                self.target = target
+        self.open(PLATE)
+        if self.comparator_session is None:
+            self.comparator_session = self.cell.session(self.comparator_dir, "tui",
+                                                        comparator=self.station.comparator_settings())
+        return self.comparator_session
+
+    @property
+    def comparator_dir(self) -> Path:
+        """The comparator test's session, beside the gathering's."""
+        return self.session_dir.with_name(self.session_dir.name + "-comparator")
+
+    def look(self) -> None:
+        """Read the robot's state, list the sessions, find the session's profile if one was written."""
+        self.robot_state = self.cell.state() if self.cell is not None else None
+        self.known_sessions = self.sessions()
+        mine = self.profiles_dir / f"{self.session_dir.name}.toml"
+        if self.profile_path is None and mine.exists():
+            self.profile_path = mine
+
+    def comparator_holds(self) -> str | None:
+        """What the comparator session on disk holds, as last listed (None: there is none)."""
+        mine = self.comparator_dir.absolute()
+        return next((s.holds for s in self.known_sessions if s.path.absolute() == mine), None)
+
+    def job(self, cancel: threading.Event | None = None, progress: ProgressFn = no_progress) -> Job:
+        """A job on the gathering session, the board on the table."""
+        if self.cell is None or self.cell.fixture != BOARD:
+            self.open(BOARD)
+        return Job(self.cell, self.session, cancel, progress)
+
+    def sessions(self) -> list[SessionInfo]:
+        """The session directories next to this one, newest first, with what each holds."""
+        root = self.session_dir.parent
+        found = []
+        if root.is_dir():
+            for d in sorted((p for p in root.iterdir() if (p / MANIFEST).exists()),
+                            key=lambda p: p.stat().st_mtime, reverse=True):
+                try:
+                    with Session.open(d) as s:
+                        found.append(SessionInfo(d, s.manifest.robot.name, holds(s)))
+                except MgtuiError as exc:
+                    found.append(SessionInfo(d, "?", exc.what))
+        return found
+
+    def close(self) -> None:
+        with self._lock:
+            self._close_all()
+
+    def _close_all(self) -> None:
+        """Sessions are opened through a cell (the simulator's is drawn from its session): both go."""
+        for s in (self.session, self.comparator_session):
+            if s is not None:
+                s.close()
+        self.session = self.comparator_session = None
+        if self.cell is not None:
+            cell, self.cell = self.cell, None
+            cell.close()
+
+    # --- on the event loop (memory only) --------------------------------------------------------
+    def status(self) -> dict[str, StepState]:
+        s, c = self.session, self.comparator_session
+        out = {"station": StepState(self.cell is not None and s is not None), "jog": StepState(False)}
+        if s is None or s.manifest.gather is None:
+            return out
+        g = s.manifest.gather
+        orient = s.records(Orientation)
+        out["orient"] = StepState(bool(orient) and orient[-1].ok, "adjust" if orient and not orient[-1].ok else "")
+        out["tcp"] = StepState(bool(s.records(TcpMeasured)))
+        out["frame"] = StepState(bool(s.records(Frame, phase=TRAIN)))
+        points = len(s.records(Point, phase=TRAIN))
+        out["gather"] = StepState(points == g.total_points, f"{points}/{g.total_points}" if points else "")
+        repeats = len(s.records(Repeat, phase=TRAIN, pass_no=1))
+        out["repeatability"] = StepState(points > 0 and repeats == points, f"{repeats}/{points}" if repeats else "")
+        out["fit"] = StepState(self.profile_path is not None)
+        out["test"] = StepState(bool(s.records(BoardLanding)))
+        out["comparator"] = StepState(c is not None and comparator_complete(c))
+        out["export"] = StepState(False)
+        return out
+
+    def summary(self) -> str:
+        if self.session is None:
+            return f"session {self.session_dir}: not open"
+        return f"session {self.session.path}: {holds(self.session)}"
+
+
+def holds(session: Session) -> str:
+    """What a session holds, in a few words."""
+    m = session.manifest
+    if m.gather is None:
+        return f"comparator test, {len(session.records(Reading))} readings"
+    parts = [f"{len(session.records(Point, phase=TRAIN))}/{m.gather.total_points} points"]
+    if session.records(TcpMeasured):
+        parts.append("TCP measured")
+    if session.records(Repeat):
+        parts.append("repeatability")
+    if session.records(BoardLanding):
+        parts.append("tested")
+    return ", ".join(parts)

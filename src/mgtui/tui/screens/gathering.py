@@ -1,0 +1,202 @@
+"""Steps `frame`, `gather` and `repeatability`: the board frame, the grid, the return to every point."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.widgets import DataTable
+
+from mgtui.core.stats import error_table, rp_mm
+from mgtui.procedures import frame, gather, repeatability
+from mgtui.report import position_errors
+from mgtui.storage.records import TRAIN, Frame, Point, Repeat
+from mgtui.tui.messages import JobDone, WorkProgress
+from mgtui.tui.screens.base import StepScreen
+from mgtui.tui.widgets import Heatmap
+
+REDRAW_S = 0.3
+"""How often a running gathering redraws the heat map and the counts."""
+
+
+class FrameScreen(StepScreen):
+    STEP, TITLE = "frame", "teach the board frame"
+    KEYS = "f teach the frame on dot (0, 0) and the last dot of row 0"
+    HELP = """\
+The board frame the grid is gathered in: the camera is centred on dot (0, 0) and on the last dot
+of row 0, each from several fresh approaches (averaged, so one landing's scatter does not tilt
+the whole frame). The origin also fixes the reference height.
+
+The spacing check compares how far apart the two dots were found with what the board says; a
+frame taught on the wrong dot is refused (it would tilt or stretch everything after it).
+
+On a real cell take the rough poses on the jog screen first (o over dot (0, 0), x over the last
+dot of row 0); on the simulator its technician jogs there.
+
+Keys: f teach; Esc cancels; F1 this help."""
+    BINDINGS = [Binding("f", "teach", "Teach")]
+
+    def job_actions(self) -> set[str]:
+        return {"teach"}
+
+    def facts(self) -> str:
+        s = self.bench.session
+        found = s.records(Frame, phase=TRAIN) if s is not None else []
+        if not found:
+            return "not taught yet — f teaches it"
+        f, g = found[-1], s.manifest.gather
+        apart = math.dist(f.origin_mm[:2], f.x_point_mm[:2])
+        expected = (g.cols - 1) * g.pitch_mm
+        o, x = f.origin_mm, f.x_point_mm
+        return (f"origin   {o[0]:.3f}, {o[1]:.3f}, {o[2]:.3f} mm over dot {f.dots[0]}\n"
+                f"x point  {x[0]:.3f}, {x[1]:.3f}, {x[2]:.3f} mm over dot {f.dots[1]}; x axis at {f.angle_deg:.3f}°\n"
+                f"spacing  {apart:.3f} mm found, {expected:.3f} on the board ({apart - expected:+.3f} mm: "
+                f"the arm's error)\n"
+                f"height   camera {f.height_ref_mm:.3f} mm above the board (the reference for every dot)")
+
+    def action_teach(self) -> None:
+        def work():
+            f = frame.run(self.bench.job(self._cancel, self.progress))
+            self.post_message(JobDone(f"frame taught: x axis at {f.angle_deg:.3f}°"))
+        self.run_job(work)
+
+
+class GatherScreen(StepScreen):
+    STEP, TITLE = "gather", "gather the grid"
+    KEYS = "g gather or go on · p pause · a heat map axis — nothing measured is lost"
+    HELP = """\
+The camera is re-centred over every dot of the grid (thesis §4.3.4): move, measure, correct by
+what was seen, until the residual is under the threshold; the command that centred it is stored.
+Every landing is journaled as it happens, so a pause, a cancel, a dropped link or a crash loses
+nothing: g goes on where it stopped.
+
+The heat map shows the correction each dot needed (command − desired) for one axis at a time, on
+one scale shared by x, y and z (a cycles total, x, y, z); the log keeps the last points.
+
+Keys: g gather or go on; p pause (after the landing under way); Esc cancel; a heat map axis;
+F1 this help."""
+    BINDINGS = [Binding("g", "gather", "Gather"), Binding("p", "pause", "Pause"), Binding("a", "axis", "Axis")]
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.axis = 0
+        self._drawn = 0.0
+
+    def compose_body(self) -> ComposeResult:
+        yield Heatmap(id="heatmap")
+
+    def job_actions(self) -> set[str]:
+        return {"gather"}
+
+    def facts(self) -> str:
+        s = self.bench.session
+        if s is None:
+            return "no session open — see the station step"
+        g = s.manifest.gather
+        pts = s.records(Point, phase=TRAIN)
+        planes = f", planes {', '.join(f'{d:+g}' for d in g.planes_dz_mm)} mm" if len(g.planes_dz_mm) > 1 else ""
+        speed = self.bench.cell.envelope.default_speed_percent if self.bench.cell is not None else "?"
+        line = (f"grid   {g.cols} × {g.rows} at {g.pitch_mm:g} mm{planes}; threshold {g.threshold_mm:g} mm; "
+                f"speed {speed} %\npoints {len(pts)} of {g.total_points}")
+        if pts:
+            moves = [p.moves for p in pts]
+            t = position_errors(s)
+            line += (f"; {np.mean(moves):.2f} landings each, {sum(not p.converged for p in pts)} not converged; "
+                     f"error mean {t.total.mean:.3f} mm, max {t.total.max:.3f} mm")
+        return line
+
+    def update_body(self) -> None:
+        s = self.bench.session
+        if s is None or s.manifest.gather is None:
+            return
+        g = s.manifest.gather
+        pts = s.records(Point, phase=TRAIN)
+        plane = pts[-1].plane if pts else 0
+        cells = [(p.plane, p.dot, np.subtract(p.commanded_mm, p.desired_mm)) for p in pts if p.plane == plane]
+        self.query_one(Heatmap).show(g.cols, g.rows, cells, Heatmap.AXES[self.axis])
+
+    def on_work_progress(self, m: WorkProgress) -> None:
+        super().on_work_progress(m)
+        now = time.monotonic()
+        if now - self._drawn >= REDRAW_S:                 # the map and the counts, a few times a second
+            self._drawn = now
+            self.query_one("#facts").update(self.facts())
+            self.update_body()
+
+    def check_action(self, action: str, parameters: tuple) -> bool | None:
+        if action == "pause":
+            return self.busy
+        return super().check_action(action, parameters)
+
+    def action_pause(self) -> None:
+        self.action_cancel()
+        self.query_one("#eta").update("pausing after this landing… g goes on")
+
+    def action_axis(self) -> None:
+        self.axis = (self.axis + 1) % len(Heatmap.AXES)
+        self.update_body()
+
+    def action_gather(self) -> None:
+        def work():
+            job = self.bench.job(self._cancel, self.progress)
+            frame.run(job)
+            summary = gather.run(job)
+            self.post_message(JobDone(f"gathered {summary.points} points ({summary.gathered_now} this run, "
+                                      f"{summary.moves_mean:.2f} landings per point)"))
+        self.run_job(work)
+
+
+class RepeatabilityScreen(StepScreen):
+    STEP, TITLE = "repeatability", "return to every point"
+    KEYS = "r return to every gathered point and measure the miss"
+    HELP = """\
+The repeatability pass (thesis §4.4.2): the robot returns to every gathered command, from its
+approach, and the camera measures how far it lands from where it landed when the point was
+gathered. Shown: the mean and max miss, and the ISO 9283 figure RP = l̄ + 3·S over the points
+(l the miss at each point, the gathered landing taken as the reference), always with the count
+of points it is based on. A corrected point cannot land closer than this.
+
+Keys: r run (or go on); Esc cancels; F1 this help."""
+    BINDINGS = [Binding("r", "run_pass", "Run")]
+    DEFAULT_CSS = StepScreen.DEFAULT_CSS + "RepeatabilityScreen #points { height: 7; }"
+
+    def compose_body(self) -> ComposeResult:
+        yield DataTable(id="points", show_cursor=False, zebra_stripes=True)
+
+    def on_mount(self) -> None:
+        self.query_one("#points", DataTable).add_columns("dot", "plane", "x (mm)", "y (mm)", "z (mm)", "miss (mm)")
+        super().on_mount()
+
+    def job_actions(self) -> set[str]:
+        return {"run_pass"}
+
+    def _repeats(self) -> list[Repeat]:
+        s = self.bench.session
+        return s.records(Repeat, phase=TRAIN, pass_no=1) if s is not None else []
+
+    def facts(self) -> str:
+        reps = self._repeats()
+        points = len(self.bench.session.records(Point, phase=TRAIN)) if self.bench.session else 0
+        if not reps:
+            return f"not run yet — r returns to the {points} gathered points" if points else \
+                "nothing gathered yet — gather first, then r returns to every point"
+        t = error_table([r.displacement_mm for r in reps])
+        rp = rp_mm(np.linalg.norm([r.displacement_mm for r in reps], axis=1))
+        return (f"miss   mean {t.total.mean:.3f} mm, max {t.total.max:.3f} mm (x {t.x.mean:.3f}, y {t.y.mean:.3f}, "
+                f"z {t.z.mean:.3f})\nISO    RP = l̄ + 3·S = {rp:.3f} mm, over {len(reps)} of {points} points")
+
+    def update_body(self) -> None:
+        table = self.query_one("#points", DataTable)
+        table.clear()
+        for r in self._repeats():
+            d = r.displacement_mm
+            table.add_row(str(r.dot), str(r.plane), *(f"{v:+.3f}" for v in d), f"{math.hypot(*d):.3f}")
+
+    def action_run_pass(self) -> None:
+        def work():
+            n = repeatability.run(self.bench.job(self._cancel, self.progress))
+            self.post_message(JobDone(f"repeatability pass: {n} points"))
+        self.run_job(work)

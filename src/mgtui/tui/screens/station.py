@@ -1,0 +1,144 @@
+"""Step `station`: which cell, its state, the station file, and the session worked on."""
+
+from __future__ import annotations
+
+from datetime import datetime
+
+from textual import on
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.widgets import DataTable, Input
+
+from mgtui.cell import FakeCell, Mg400, Simulator
+from mgtui.station import DEFAULT_PATH, keep_station
+from mgtui.tui.dialogs import ConfirmDialog
+from mgtui.tui.messages import JobDone
+from mgtui.tui.screens.base import StepScreen
+
+
+class StationScreen(StepScreen):
+    STEP, TITLE = "station", "the cell and the session"
+    KEYS = "c connect · e enable · a alarm · l/w load/write mgtui.toml · tab fields"
+    HELP = """\
+The cell mgtui works on and the session it journals into.
+
+Robot: the simulator (type `sim` in the robot field), a fake cell behind the real clients
+(`fake`), or an MG400's address (its ports, camera and dial gauge come from the station file
+mgtui.toml). The state line says whether it is connected and enabled, and names an alarm with
+the controller's id and meaning.
+
+Keys
+  c      connect (again): after a dropped link, or to read the state
+  e      enable the arm (asks first)
+  a      clear the alarm once its cause is fixed (asks first; an
+         emergency stop cannot be cleared from here)
+  l      load the station file again (after editing it)
+  w      write the station file with the values in use (asks first)
+  Enter  on a session in the list: open it (a gathering resumes
+         where it stopped)
+  tab    to the robot field (Enter applies it) or the new-session
+         field (a name, Enter)
+  [ ]    previous / next step; F1 this help
+  ctrl+q quit (the robot is left stopped)
+
+Every session is a directory: manifest.toml and journal.jsonl; nothing measured is lost."""
+    DEFAULT_CSS = StepScreen.DEFAULT_CSS + """
+    StationScreen #sessions { height: 6; }
+    StationScreen Input { margin: 0 1; width: 1fr; }
+    """
+    BINDINGS = [Binding("c", "connect", "Connect"), Binding("e", "enable", "Enable"),
+                Binding("a", "clear_alarm", "Alarm"), Binding("l", "load_station", "Load"),
+                Binding("w", "write_station", "Write")]
+    AUTO_FOCUS = "#sessions"
+
+    def compose_body(self) -> ComposeResult:
+        yield Input(placeholder="robot: sim, fake, or the MG400's address — Enter applies", id="robot", compact=True)
+        yield DataTable(id="sessions", cursor_type="row", zebra_stripes=True)
+        yield Input(placeholder="new session: a name (in the sessions folder) — Enter makes it", id="new-session",
+                    compact=True)
+
+    def on_mount(self) -> None:
+        super().on_mount()
+        self.query_one("#sessions", DataTable).add_columns("session", "robot", "holds")
+
+    def job_actions(self) -> set[str]:
+        return {"connect", "enable", "clear_alarm", "load_station", "write_station"}
+
+    def facts(self) -> str:
+        b = self.bench
+        s = b.robot_state
+        if b.cell is None:
+            robot = "not connected — c connects"
+        elif s is None:
+            robot = f"{b.cell.label}: connected"
+        else:
+            mode = f"{s.mode}" + (f" (mode {s.mode_id})" if s.mode_id is not None else "")
+            robot = f"{b.cell.label}: {'connected' if s.connected else 'not connected'}, {mode}"
+        alarm = "none" if s is None or s.alarm is None else f"{s.alarm[0]}: {s.alarm[1]} — fix the cause, then a"
+        st = b.station
+        c, d = st.camera, st.dial
+        return (f"robot    {robot}\nalarm    {alarm}\n"
+                f"station  {st.path or 'defaults (no mgtui.toml)'} · camera {c.backend} · dial {d.port} ({d.format})\n"
+                f"{b.summary()}")
+
+    def update_body(self) -> None:
+        table = self.query_one("#sessions", DataTable)
+        table.clear()
+        for info in self.bench.known_sessions:
+            table.add_row(info.path.name, info.robot, info.holds, key=str(info.path))
+
+    # --- jobs -------------------------------------------------------------------------------
+    def _with_state(self, change=None):
+        def work():
+            if change is not None:
+                change()
+            self.bench.open()
+            self.bench.look()
+        return work
+
+    def action_connect(self) -> None:
+        self.run_job(self._with_state())
+
+    def action_enable(self) -> None:
+        def enable(yes: bool) -> None:
+            if yes:
+                self.run_job(self._with_state(lambda: (self.bench.open(), self.bench.cell.robot.enable())))
+        self.app.push_screen(ConfirmDialog("Enable the arm? It may move when a step runs."), enable)
+
+    def action_clear_alarm(self) -> None:
+        def clear(yes: bool) -> None:
+            if yes:
+                self.run_job(self._with_state(lambda: (self.bench.open(), self.bench.cell.clear_alarm())))
+        self.app.push_screen(ConfirmDialog("Clear the alarm? Only once its cause is fixed."), clear)
+
+    def action_load_station(self) -> None:
+        self.run_job(self._with_state(self.bench.reload_station))
+
+    def action_write_station(self) -> None:
+        path = self.bench.station.path or str(DEFAULT_PATH)
+
+        def write(yes: bool) -> None:
+            if yes:
+                self.run_job(lambda: self.post_message(JobDone(f"wrote {keep_station(self.bench.station, path)}")))
+        self.app.push_screen(ConfirmDialog(f"Write the station values in use to {path}? An existing file is "
+                                           "replaced (its comments too)."), write)
+
+    @on(Input.Submitted, "#robot")
+    def robot_submitted(self, event: Input.Submitted) -> None:
+        text = event.value.strip()
+        target = Simulator() if text == "sim" else FakeCell() if text == "fake" else Mg400(text) if text else None
+        if target is not None:
+            self.run_job(self._with_state(lambda: self.bench.use_target(target)))
+
+    @on(Input.Submitted, "#new-session")
+    def new_session(self, event: Input.Submitted) -> None:
+        name = event.value.strip() or datetime.now().strftime("%Y%m%d-%H%M%S")
+        path = self.bench.session_dir.parent / name
+        self.run_job(self._with_state(lambda: self.bench.use_session(path)))
+
+    @on(DataTable.RowSelected, "#sessions")
+    def session_chosen(self, event: DataTable.RowSelected) -> None:
+        from pathlib import Path
+
+        path = Path(event.row_key.value)
+        self.run_job(self._with_state(lambda: self.bench.use_session(path)))

@@ -2,7 +2,6 @@
 change after looking at it: the pictures are in __snapshots__/, open them in a browser)."""
 
 import shutil
-import tempfile
 from pathlib import Path
 
 import pytest
@@ -20,9 +19,9 @@ SMALL = GatherSettings(cols=6, rows=4, frame_approaches=2)
 
 @pytest.fixture
 def app_here(monkeypatch):
-    """An app on simulated robot 0 working in a fresh directory with the same path on every run
-    (the export step shows absolute paths)."""
-    here = Path(tempfile.gettempdir()) / "mgtui-snapshots"
+    """An app on simulated robot 0 working in a fresh directory with the same path on every run and
+    machine, whatever TMPDIR says (the export step shows absolute paths)."""
+    here = Path("/tmp/mgtui-snapshots")
     shutil.rmtree(here, ignore_errors=True)
     here.mkdir()
     monkeypatch.chdir(here)

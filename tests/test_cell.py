@@ -59,6 +59,7 @@ def test_a_session_is_only_resumed_on_the_robot_it_was_made_on(tmp_path):
         open_cell(Simulator(seed=4)).session(tmp_path / "s", "gather")
     resumed = open_cell(Simulator()).session(tmp_path / "s", "gather")
     assert resumed.manifest.robot.seed == 3 and "seed 3" in cell.label
+    resumed.close()
     with open_cell(FakeCell()) as fake, pytest.raises(MgtuiError, match="not on MG400 at 127.0.0.1"):
         fake.session(tmp_path / "s", "gather")
     with pytest.raises(MgtuiError, match="no session here"):

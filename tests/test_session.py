@@ -113,3 +113,54 @@ def test_a_complete_but_damaged_last_line_is_an_error_not_a_silent_loss(tmp_path
         fh.write("{not json}\n")
     with pytest.raises(FileFormatError, match="line 2"):
         Session.open(tmp_path / "s")
+
+
+def test_one_writer_at_a_time_and_the_second_is_told_who_holds_it(tmp_path):
+    s = new(tmp_path / "s")
+    with pytest.raises(MgtuiError, match=r"in use by mgtui \(pid \d+ on .*\) — close mgtui there"):
+        Session.open(tmp_path / "s")
+    with pytest.raises(MgtuiError, match="in use by"):
+        new(tmp_path / "s")
+    s.close()
+    Session.open(tmp_path / "s").close()                       # closing let go of it
+
+
+def test_a_killed_writer_leaves_the_session_free(tmp_path):
+    import subprocess
+    import sys
+
+    new(tmp_path / "s").close()
+    holder = subprocess.Popen([sys.executable, "-c", "import sys, time; from mgtui.storage.session import Session; "
+                               f"Session.open({str(tmp_path / 's')!r}); print('held', flush=True); time.sleep(60)"],
+                              stdout=subprocess.PIPE, text=True)
+    assert holder.stdout.readline().strip() == "held"
+    with pytest.raises(MgtuiError, match=f"pid {holder.pid}"):
+        Session.open(tmp_path / "s")
+    holder.kill()                                                # kill -9: the OS drops the lock
+    holder.wait()
+    Session.open(tmp_path / "s").close()
+
+
+def test_readers_take_no_lock_and_never_write(tmp_path):
+    s = new(tmp_path / "s")
+    s.append(Start(command="a"))
+    with open(tmp_path / "s" / JOURNAL, "a") as fh:
+        fh.write('{"type": "start", "comm')                       # a write in flight
+    before = (tmp_path / "s" / JOURNAL).read_bytes()
+    look = Session.read(tmp_path / "s")                            # while the writer holds it
+    assert len(look.records(Start)) == 1 and (tmp_path / "s" / JOURNAL).read_bytes() == before
+    with pytest.raises(MgtuiError, match="opened to read only"):
+        look.append(Start(command="b"))
+    look.close()
+    s.close()
+
+
+def test_a_journal_without_its_manifest_is_refused_not_restarted(tmp_path):
+    s = new(tmp_path / "s")
+    s.append(Start(command="a"))
+    s.close()
+    (tmp_path / "s" / MANIFEST).unlink()
+    for attempt in (lambda: Session.open(tmp_path / "s"), lambda: new(tmp_path / "s", GatherSettings())):
+        with pytest.raises(MgtuiError, match="the journal is here but its manifest.toml is missing"):
+            attempt()
+    assert len((tmp_path / "s" / JOURNAL).read_text().splitlines()) == 1

@@ -138,7 +138,7 @@ def cmd_report(args) -> int:
     from mgtui.report import session_report
     from mgtui.storage.session import Session
 
-    with Session.open(args.session) as session:
+    with Session.read(args.session) as session:
         print(session_report(session))
     return 0
 
@@ -147,7 +147,7 @@ def cmd_points(args) -> int:
     from mgtui.storage.points_csv import write_points_csv
     from mgtui.storage.session import Session, gathered_points
 
-    with Session.open(args.session) as session:
+    with Session.read(args.session) as session:
         points = gathered_points(session)
     write_points_csv(args.output, points)
     print(f"wrote {points.count} points to {args.output}")

@@ -45,7 +45,7 @@ def load_source(source: str | Path, plane: int | None = None, tool: Tool | None 
     frames: dict = {}
     statistics: dict = {}
     if source.is_dir():
-        with Session.open(source) as session:
+        with Session.read(source) as session:
             points = gathered_points(session)
             m = session.manifest
             g = m.needs_gather()

@@ -3,12 +3,18 @@
 Every record is one JSON line, flushed and fsynced before the call returns, so a
 session killed at any instant loses at most the record being written — which was
 never reported — and resumes from the last complete line. See docs/formats.md.
+
+One process at a time writes a session: the writer holds an OS lock on its `.lock` file
+(released when it closes the session or dies, kill -9 included). Readers take no lock and
+never write: a torn last line is left for the writer to repair.
 """
 
 from __future__ import annotations
 
+import fcntl
 import json
 import os
+import socket
 import tomllib
 from dataclasses import replace
 from datetime import datetime, timezone
@@ -25,6 +31,7 @@ from mgtui.storage.records import TRAIN, Point, Record, from_json
 
 MANIFEST = "manifest.toml"
 JOURNAL = "journal.jsonl"
+LOCK = ".lock"
 
 R = TypeVar("R", bound=Record)
 
@@ -52,13 +59,15 @@ class Journal(Protocol):
 
 
 class Session:
-    """Open with `Session.create` (new) or `Session.open` (existing, repairs a torn tail)."""
+    """Open with `Session.create` (new) or `Session.open` (existing, repairs a torn tail), both
+    holding the session's lock; `Session.read` for a look without writing."""
 
-    def __init__(self, path: Path, manifest: Manifest, records: list[Record]) -> None:
+    def __init__(self, path: Path, manifest: Manifest, records: list[Record], lock: int | None) -> None:
         self.path = path
         self.manifest = manifest
         self._records = records
-        self._fh = open(path / JOURNAL, "a", encoding="utf-8")
+        self._lock = lock
+        self._fh = open(path / JOURNAL, "a", encoding="utf-8") if lock is not None else None
 
     @property
     def name(self) -> str:
@@ -67,33 +76,43 @@ class Session:
     @classmethod
     def create(cls, path: str | Path, manifest: Manifest) -> "Session":
         path = Path(path)
-        if (path / MANIFEST).exists():
-            raise MgtuiError(f"{path}: a session already exists here",
-                             "resume it, or choose another session directory")
         try:
             path.mkdir(parents=True, exist_ok=True)
         except (FileExistsError, NotADirectoryError):
             raise MgtuiError(f"{path}: a file is in the way, not a session directory",
                              "give a directory for the session (a new one is created)") from None
+        lock = _hold(path)
+        if (path / MANIFEST).exists() or (path / JOURNAL).exists():
+            _release(lock)
+            _read_manifest(path)                      # names a journal whose manifest is missing
+            raise MgtuiError(f"{path}: a session already exists here",
+                             "resume it, or choose another session directory")
         full = replace(manifest, name=path.name, created=now_iso())
         _write_atomic(path / MANIFEST, tomli_w.dumps(full.to_dict()).encode())
         (path / JOURNAL).touch()
-        return cls(path, full, [])
+        return cls(path, full, [], lock)
 
     @classmethod
     def open(cls, path: str | Path) -> "Session":
+        """The session at `path`, to write (resume); refused while another process holds it."""
         path = Path(path)
-        mpath = path / MANIFEST
-        if not mpath.exists():
-            raise MgtuiError(f"{path}: no session here ({MANIFEST} missing)",
-                             "give the directory a gathering created")
+        manifest = _read_manifest(path)
+        lock = _hold(path)
         try:
-            doc = tomllib.loads(mpath.read_text(encoding="utf-8"))
-        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-            raise FileFormatError(mpath, "(file)", f"not valid TOML: {exc}") from None
-        return cls(path, Manifest.from_dict(mpath, doc), _read_journal(path / JOURNAL))
+            return cls(path, manifest, _read_journal(path / JOURNAL, repair=True), lock)
+        except BaseException:
+            _release(lock)
+            raise
+
+    @classmethod
+    def read(cls, path: str | Path) -> "Session":
+        """The session at `path` as it stands, to read only (a gathering may be writing it)."""
+        path = Path(path)
+        return cls(path, _read_manifest(path), _read_journal(path / JOURNAL, repair=False), None)
 
     def append(self, record: R) -> R:
+        if self._fh is None:
+            raise MgtuiError(f"{self.path}: opened to read only", "open it with Session.open to write")
         rec = replace(record, seq=len(self._records), at=now_iso())
         self._fh.write(json.dumps(rec.to_json(), separators=(",", ":")) + "\n")
         self._fh.flush()
@@ -107,11 +126,18 @@ class Session:
 
     def update_manifest(self, manifest: Manifest) -> None:
         """Rewrite the manifest atomically (the camera TCP measured before the gathering began)."""
+        if self._fh is None:
+            raise MgtuiError(f"{self.path}: opened to read only", "open it with Session.open to write")
         self.manifest = replace(manifest, name=self.manifest.name, created=self.manifest.created)
         _write_atomic(self.path / MANIFEST, tomli_w.dumps(self.manifest.to_dict()).encode())
 
     def close(self) -> None:
-        self._fh.close()
+        if self._fh is not None:
+            self._fh.close()
+            self._fh = None
+        if self._lock is not None:
+            _release(self._lock)
+            self._lock = None
 
     def __enter__(self) -> "Session":
         return self
@@ -120,8 +146,49 @@ class Session:
         self.close()
 
 
-def _read_journal(path: Path) -> list[Record]:
-    """Parse the journal; drop a torn final line (the write the kill interrupted)."""
+def _read_manifest(path: Path) -> Manifest:
+    mpath = path / MANIFEST
+    if not mpath.exists():
+        if (path / JOURNAL).exists():
+            raise MgtuiError(f"{path}: the journal is here but its {MANIFEST} is missing",
+                             f"restore {MANIFEST} from a backup; a new gathering needs another directory")
+        raise MgtuiError(f"{path}: no session here ({MANIFEST} missing)", "give the directory a gathering created")
+    try:
+        doc = tomllib.loads(mpath.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise FileFormatError(mpath, "(file)", f"not valid TOML: {exc}") from None
+    return Manifest.from_dict(mpath, doc)
+
+
+def _hold(path: Path) -> int:
+    """Take the session's lock (held until `_release` or the process's end); refused, naming the
+    holder, while another process has it."""
+    fd = os.open(path / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+    if not _try_lock(fd):
+        holder = os.pread(fd, 200, 0).decode("utf-8", "replace").strip() or "another process"
+        os.close(fd)
+        raise MgtuiError(f"{path}: the session is in use by {holder}",
+                         "close mgtui there (or let it finish), then try again; or use another session")
+    os.ftruncate(fd, 0)
+    os.pwrite(fd, f"mgtui (pid {os.getpid()} on {socket.gethostname()}, since {now_iso()})".encode(), 0)
+    return fd
+
+
+def _release(fd: int) -> None:
+    os.close(fd)                                    # closing the descriptor drops the lock
+
+
+def _try_lock(fd: int) -> bool:
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return False
+    return True
+
+
+def _read_journal(path: Path, repair: bool) -> list[Record]:
+    """Parse the journal; a torn final line (the write a kill interrupted) is left out, and cut
+    off the file when `repair` (the writer's opening)."""
     if not path.exists():
         raise FileFormatError(path, "(file)", "journal missing", "the session directory is incomplete")
     data = path.read_bytes()
@@ -141,8 +208,9 @@ def _read_journal(path: Path) -> list[Record]:
                 raise ValueError("not a record")
         except (ValueError, UnicodeDecodeError) as exc:
             if is_last:  # no newline yet: an interrupted append, which was never reported
-                with open(path, "r+b") as fh:
-                    fh.truncate(good_bytes)
+                if repair:
+                    with open(path, "r+b") as fh:
+                        fh.truncate(good_bytes)
                 break
             raise FileFormatError(path, f"line {number}", f"unreadable record ({exc})",
                                   "the journal was edited or damaged; restore it from a backup") from None

@@ -128,7 +128,7 @@ class Workbench:
             for d in sorted((p for p in root.iterdir() if (p / MANIFEST).exists()),
                             key=lambda p: p.stat().st_mtime, reverse=True):
                 try:
-                    with Session.open(d) as s:
+                    with Session.read(d) as s:
                         found.append(SessionInfo(d, s.manifest.robot.name, holds(s)))
                 except MgtuiError as exc:
                     found.append(SessionInfo(d, "?", exc.what))

@@ -10,7 +10,8 @@ border, and two dots equally near the centre must never yield a position. TCP: m
 least squares on simulated robots 0–4 (means), on the same 5 dots at 3 orientations (the thesis's way)
 and on the grid (5 flange places × 3 orientations, the dots tied by the board's pitch and the
 angle of the board frame taught with the camera on two dots 375 mm apart). Tilt: the orientation check from the
-pattern of four dots, against random mount tilts (procedures/orientation.py).
+pattern of four dots, against random mount tilts (procedures/orientation.py), and its scatter
+run to run on an untouched camera at 1, 2 and 4 × binning against what each run reports.
 """
 
 from __future__ import annotations
@@ -115,6 +116,7 @@ def main() -> int:
         "printed_board_z_err_mm_mean": printed,
         **tcp_over_robots(),
         **tilt_figures(rng),
+        "tilt_scatter_by_binning": tilt_scatter(),
     }
     print(json.dumps(doc, indent=None if args.json else 2))
     return 0
@@ -197,6 +199,26 @@ def tilt_figures(rng, trials: int = 8) -> dict:
     return {"tilt_err_deg": round(float(np.mean(errs)), 4), "tilt_err_deg_max": round(float(np.max(errs)), 4),
             "tilt_method": "dot pattern", "tilt_err_deg_two_heights": round(float(np.mean(two)), 4),
             "tilt_trials": trials}
+
+
+def tilt_scatter(binnings=(1, 2, 4), runs: int = 5, tilt_deg: float = 0.2) -> dict:
+    """The orientation check run again and again on a camera nobody touches (mount tilted
+    `tilt_deg` about x): how far the runs scatter, against the scatter each run reports (σ/√n)
+    and the 0.05° threshold the app uses."""
+    out = {}
+    for b in binnings:
+        cell = SimCell.create(0)
+        cell.robot.set_tool(Tool(59.45, 4.905))
+        probe = CameraProbe(SimCamera(cell, CameraModel().binned(b), Mount(tilt_x_deg=tilt_deg)), PITCH_MM,
+                            DOT_RADIUS_MM)
+        centre = (cell.board.dot_mm(5, 3) + cell.board.dot_mm(6, 4)) / 2
+        checks = [check_orientation(cell.robot, probe, Pose(centre[0], centre[1], -20.0, 0.0)) for _ in range(runs)]
+        tilts = np.array([(o.tilt_x_deg, o.tilt_y_deg) for o in checks])
+        out[str(b)] = {"run_to_run_sd_deg": round(float(tilts.std(axis=0, ddof=1).max()), 4),
+                       "reported_scatter_deg_mean": round(float(np.mean([o.scatter_deg for o in checks])), 4),
+                       "tilt_x_err_deg_mean": round(float(np.mean(np.abs(tilts[:, 0] - tilt_deg))), 4),
+                       "verdicts_square": sum(o.ok for o in checks), "runs": runs}
+    return out
 
 
 def quality_frames(cam: CameraModel, rng) -> dict:

@@ -164,3 +164,20 @@ def test_a_journal_without_its_manifest_is_refused_not_restarted(tmp_path):
         with pytest.raises(MgtuiError, match="the journal is here but its manifest.toml is missing"):
             attempt()
     assert len((tmp_path / "s" / JOURNAL).read_text().splitlines()) == 1
+
+
+def test_a_file_that_does_not_read_back_never_replaces_the_good_one(tmp_path):
+    from mgtui.storage.atomic import write_atomic
+
+    good = tmp_path / "p.toml"
+    good.write_text("good")
+
+    def refuse(tmp):
+        assert tmp.read_bytes() == b"half"
+        raise MgtuiError("does not read back")
+
+    with pytest.raises(MgtuiError, match="does not read back"):
+        write_atomic(good, b"half", refuse)
+    assert good.read_text() == "good" and [p.name for p in tmp_path.iterdir()] == ["p.toml"]
+    write_atomic(good, b"new", lambda tmp: None)
+    assert good.read_text() == "new"

@@ -19,6 +19,7 @@ from mgtui.core.kinematics import Tool
 from mgtui.core.plate import PlateSpec
 from mgtui.devices.safety import Envelope
 from mgtui.errors import FileFormatError, MgtuiError
+from mgtui.storage.atomic import write_text_atomic
 from mgtui.storage.manifest import ComparatorSettings, GatherSettings
 
 DEFAULT_PATH = Path("mgtui.toml")
@@ -295,20 +296,17 @@ def keep_camera_tcp(path: str | Path, tool: Tool) -> None:
         while k > 0 and not lines[k - 1].strip():
             k -= 1
         lines.insert(k, value)
-    text = "\n".join(lines) + "\n"
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    try:
-        kept = load_station(tmp).camera.tcp_mm
-    except FileFormatError as exc:
-        tmp.unlink()
-        raise MgtuiError(f"{path}: the camera TCP could not be written in ({exc.what})",
-                         f"add `{value}` under [camera] by hand") from None
-    if tuple(kept) != (tool.x_mm, tool.y_mm, tool.z_mm):
-        tmp.unlink()
-        raise MgtuiError(f"{path}: [camera] tcp_mm did not read back as written",
-                         f"add `{value}` under [camera] by hand")
-    tmp.replace(path)
+    def check(tmp: Path) -> None:
+        try:
+            kept = load_station(tmp).camera.tcp_mm
+        except FileFormatError as exc:
+            raise MgtuiError(f"{path}: the camera TCP could not be written in ({exc.what})",
+                             f"add `{value}` under [camera] by hand") from None
+        if tuple(kept) != (tool.x_mm, tool.y_mm, tool.z_mm):
+            raise MgtuiError(f"{path}: [camera] tcp_mm did not read back as written",
+                             f"add `{value}` under [camera] by hand")
+
+    write_text_atomic(path, "\n".join(lines) + "\n", check)
 
 
 def keep_station(station: Station, path: str | Path) -> Path:
@@ -318,9 +316,4 @@ def keep_station(station: Station, path: str | Path) -> Path:
 
     doc = {name: {f.name: plain(getattr(getattr(station, name), f.name)) for f in fields(cls)}
            for name, cls in SECTIONS.items()}
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(tomli_w.dumps(doc), encoding="utf-8")
-    load_station(tmp)
-    tmp.replace(path)
-    return path
+    return write_text_atomic(path, tomli_w.dumps(doc), load_station)

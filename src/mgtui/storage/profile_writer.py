@@ -2,18 +2,18 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import tomli_w
 
-from mgtui.storage.profile_format import FORMAT, SCHEMA, checksum
+from mgtui.storage.atomic import write_atomic
+from mgtui.storage.profile_format import FORMAT, SCHEMA, checksum, read_profile
 from mgtui.storage.session import now_iso
 
 
 def write_profile(path: str | Path, name: str, method: str, model, gathered: dict,
                   frames: dict, statistics: dict, selection: dict | None = None) -> dict:
-    """Assemble, checksum and atomically write a profile; returns the document written."""
+    """Assemble, checksum and write a profile (whole, and only once it reads back); the document written."""
     doc = {
         "profile": {"format": FORMAT, "schema": SCHEMA, "name": name, "created": now_iso(), "method": method},
         "gathered": gathered,
@@ -24,12 +24,5 @@ def write_profile(path: str | Path, name: str, method: str, model, gathered: dic
     if selection:
         doc["selection"] = selection
     doc["profile"]["checksum"] = checksum(doc)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    with open(tmp, "wb") as fh:
-        tomli_w.dump(doc, fh)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    write_atomic(path, tomli_w.dumps(doc).encode("utf-8"), read_profile)   # the old profile stays unless this one reads
     return doc

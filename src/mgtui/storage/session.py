@@ -26,6 +26,7 @@ import tomli_w
 
 from mgtui.core.dataset import GatheredPoints
 from mgtui.errors import FileFormatError, MgtuiError
+from mgtui.storage.atomic import write_atomic
 from mgtui.storage.manifest import Manifest
 from mgtui.storage.records import TRAIN, Point, Record, from_json
 
@@ -88,7 +89,7 @@ class Session:
             raise MgtuiError(f"{path}: a session already exists here",
                              "resume it, or choose another session directory")
         full = replace(manifest, name=path.name, created=now_iso())
-        _write_atomic(path / MANIFEST, tomli_w.dumps(full.to_dict()).encode())
+        write_atomic(path / MANIFEST, tomli_w.dumps(full.to_dict()).encode())
         (path / JOURNAL).touch()
         return cls(path, full, [], lock)
 
@@ -129,7 +130,7 @@ class Session:
         if self._fh is None:
             raise MgtuiError(f"{self.path}: opened to read only", "open it with Session.open to write")
         self.manifest = replace(manifest, name=self.manifest.name, created=self.manifest.created)
-        _write_atomic(self.path / MANIFEST, tomli_w.dumps(self.manifest.to_dict()).encode())
+        write_atomic(self.path / MANIFEST, tomli_w.dumps(self.manifest.to_dict()).encode())
 
     def close(self) -> None:
         if self._fh is not None:
@@ -217,15 +218,6 @@ def _read_journal(path: Path, repair: bool) -> list[Record]:
         records.append(from_json(doc, f"{path}: line {number}"))
         good_bytes += len(line) + 1
     return records
-
-
-def _write_atomic(path: Path, data: bytes) -> None:
-    tmp = path.with_suffix(path.suffix + ".tmp")
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
 
 
 def gathered_points(session: Journal, phase: str = TRAIN) -> GatheredPoints:

@@ -147,3 +147,25 @@ def test_gather_takes_the_camera_tcp_given_or_kept_in_the_station(tmp_path, caps
                  "--rows", "3"]) == 0
     with Session.open(tmp_path / "t") as s:
         assert s.manifest.gather.tool == Tool(60.1, 4.4, 0.0)
+
+
+def test_pallet_prints_or_writes_the_slots_and_keeps_the_corners(capsys, tmp_path, full_profile):
+    _, profile_path, p, _ = full_profile
+    g = p.model.frame
+    corners = p.correct_many(g.to_base(np.array([[30.0, 20, 0], [340, 25, 0], [335, 130, 0], [25, 125, 0]])))
+    given = [",".join(f"{v:.4f}" for v in c) for c in corners]
+    assert main(["pallet", str(profile_path), "--corners", *given, "--rows", "3", "--cols", "4"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "layer,row,col,x,y,z" and len(lines) == 1 + 12
+    assert lines[1] == "0,0,0," + given[0] and lines[4] == "0,0,3," + given[1]
+    out = tmp_path / "slots.lua"
+    assert main(["pallet", str(profile_path), "--corners", *given, "--rows", "3", "--cols", "4", "--lua",
+                 "-o", str(out)]) == 0
+    lua = out.read_text()
+    assert lua.startswith(f"-- {p.name} ({p.method}): 3 x 4 slots") and lua.count("{") == 1 + 3 + 12
+    with pytest.raises(SystemExit):
+        main(["pallet", str(profile_path), "--corners", *given, "--rows", "0", "--cols", "4"])
+    assert "--rows: 0 is out of range" in capsys.readouterr().err
+    far = ["5000,0,0", *given[1:]]
+    assert main(["pallet", str(profile_path), "--corners", *far, "--rows", "2", "--cols", "2"]) == 1
+    assert "outside the mapped area" in capsys.readouterr().err

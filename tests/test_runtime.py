@@ -6,6 +6,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from mgtui.core.kinematics import Pose
+from mgtui.core.pallet import blend_slots
+from mgtui.errors import MgtuiError
 from mgtui.runtime import OutsideMappedArea, load_profile
 
 
@@ -60,3 +63,50 @@ def test_frames_keep_their_taught_origin(full_profile):
     f = p.frame(origin, x_point)
     assert np.allclose(f.frame.origin_mm, g.to_base(np.array([20.0, 10.0, 0.0])), atol=1e-4)
     assert f.correct(100.0, 5.0, 0.0) == pytest.approx(tuple(f.correct_many([[100.0, 5.0, 0.0]])[0]))
+
+
+def teach(robot, target, r_deg):
+    """What a technician jogging the tool tip onto `target` reads off the pendant."""
+    command = np.array(target, dtype=float)
+    for _ in range(4):
+        robot.move_to(Pose(*command, r_deg))
+        command = command + (target - robot.true_tcp_mm())
+    return command
+
+
+def landed(robot, command, r_deg):
+    robot.move_to(Pose(command[0], command[1], command[2] + 10.0, r_deg))       # from above, as a pallet program
+    robot.move_to(Pose(*command, r_deg))
+    return robot.true_tcp_mm()
+
+
+def test_a_pallet_from_taught_corners_lands_where_its_slots_are(full_profile):
+    _, _, p, cell = full_profile
+    robot, g = cell.robot, p.model.frame
+    corners_true = g.to_base(np.array([[30.0, 20.0, 0.0], [340.0, 25.0, 0.0], [335.0, 130.0, 0.0], [25.0, 125.0, 0.0]]))
+    taught = np.array([teach(robot, c, p.r_deg) for c in corners_true])
+    slots = p.pallet(taught, rows=3, cols=12)
+    assert slots.shape == (3, 12, 3)
+    assert np.array_equal(slots[[0, 0, -1, -1], [0, -1, -1, 0]], taught)           # the corners as taught
+    truth = blend_slots(corners_true, 3, 12)[0]
+    naive = blend_slots(taught, 3, 12)[0]
+    err = [np.linalg.norm(landed(robot, s, p.r_deg) - t) for s, t in zip(slots.reshape(-1, 3), truth.reshape(-1, 3))]
+    err_naive = [np.linalg.norm(landed(robot, s, p.r_deg) - t) for s, t in zip(naive.reshape(-1, 3), truth.reshape(-1, 3))]
+    assert np.mean(err) < 0.1 and np.mean(err) < 0.6 * np.mean(err_naive), (np.mean(err), np.mean(err_naive))
+
+
+def test_pallet_layers_and_frames_and_bad_arguments(full_profile):
+    _, _, p, _ = full_profile
+    g = p.model.frame
+    corners = np.array(p.correct_many(g.to_base(np.array([[30.0, 20, 0], [340, 25, 0], [335, 130, 0], [25, 125, 0]]))))
+    stacked = p.pallet(corners, 2, 3, layers=3, layer_step_mm=5.0)
+    assert stacked.shape == (3, 2, 3, 3) and np.allclose(stacked[0], p.pallet(corners, 2, 3))
+    assert 9.0 < stacked[2, 0, 0, 2] - stacked[0, 0, 0, 2] < 11.0                   # two 5 mm layers up, corrected
+    frame = p.frame(corners[0], corners[1])
+    in_frame = frame.pallet([[0, 0, 0], [0, 100, 0], [50, 100, 0], [50, 0, 0]], 2, 3)
+    assert np.allclose(in_frame[1, 2], frame.correct(50.0, 100.0, 0.0))
+    assert np.allclose(in_frame[0, 1], frame.correct(0.0, 50.0, 0.0))
+    for args, named in [((corners, 0, 3), "rows = 0"), ((corners[:3], 2, 3), "shape"),
+                        ((corners, 2, 3, 2), "layer_step_mm"), ((corners * np.nan, 2, 3), "finite")]:
+        with pytest.raises(MgtuiError, match=named):
+            p.pallet(*args)

@@ -6,6 +6,7 @@
     pallet = profile.frame(taught_origin, taught_x_point)  # a board or pallet frame
     slid = profile.translated_frame(taught_origin)         # the board slid, axes unchanged
     x, y, z = pallet.correct(30.0, 15.0, 0.0)               # pallet coords → base command
+    slots = profile.pallet([p1, p2, p3, p4], rows=3, cols=12)  # taught corners → (3, 12, 3) commands
 
     pointer = profile.with_tool(Tool(40.0, -15.0, -30.0))  # the same correction for another tool
 
@@ -26,6 +27,7 @@ from mgtui.core.correction_model import Lookup
 from mgtui.core.frames import UserFrame, two_point_frame
 from mgtui.core.inverse import invert
 from mgtui.core.kinematics import Tool, tool_shift_mm
+from mgtui.core.pallet import blend_slots, check_pallet
 from mgtui.errors import OutsideMappedArea
 from mgtui.storage.profile_format import read_profile
 
@@ -80,6 +82,29 @@ class Profile:
         """Inverse of `correct_many`: where in the map's terms each command really lands."""
         result = invert(lambda p: self.correct_many(p, extrapolate=extrapolate), commands, scheme)
         return result.points_mm
+
+    def pallet(self, corners, rows: int, cols: int, layers: int = 1, layer_step_mm: float | None = None, *,
+               extrapolate: bool = False) -> np.ndarray:
+        """Base-frame commands for every slot of a pallet taught by its four corners.
+
+        `corners`: the commands taught (read off the pendant) at slots (0, 0), (0, cols−1),
+        (rows−1, cols−1), (rows−1, 0) — PalletCreate's {P1, P2, P3, P4}. A taught command already
+        absorbs the arm's error at its corner, so blending commands bends the slots with the error
+        in between; here the corners are inverted through the correction to where they really are,
+        the true slots blended there, and each slot corrected. The taught corners come back as
+        taught. Returns (rows, cols, 3), or (layers, rows, cols, 3) with layers > 1 stacked
+        `layer_step_mm` apart along base z.
+        """
+        taught = check_pallet(corners, rows, cols, layers, layer_step_mm)
+        try:
+            real = self.landing(taught, extrapolate=extrapolate)
+        except OutsideMappedArea as exc:
+            raise OutsideMappedArea(f"a taught pallet corner is outside the mapped area: {exc.what}",
+                                    "teach the corners on the gathered area, or pass extrapolate=True") from None
+        slots = blend_slots(real, rows, cols, layers, layer_step_mm)
+        out = self.correct_many(slots.reshape(-1, 3), extrapolate=extrapolate).reshape(slots.shape)
+        out[0, 0, 0], out[0, 0, -1], out[0, -1, -1], out[0, -1, 0] = taught   # exact, not within the inverse's 1e-6
+        return out if layers > 1 else out[0]
 
     @property
     def gathering_frame(self) -> UserFrame:
@@ -142,6 +167,16 @@ class FrameCorrection:
     def correct_many(self, points_frame) -> np.ndarray:
         p = np.asarray(points_frame, dtype=float).reshape(-1, 3) @ self._R.T + self._t
         return self.profile.correct_many(p, extrapolate=self.extrapolate) + self.offset_mm
+
+    def pallet(self, corners_frame, rows: int, cols: int, layers: int = 1,
+               layer_step_mm: float | None = None) -> np.ndarray:
+        """Base-frame commands for every slot of a pallet whose corners are given in this frame
+        (where they are, e.g. from its drawing; order as `Profile.pallet`). Layers stack along the
+        frame's z. Returns (rows, cols, 3), or (layers, rows, cols, 3) with layers > 1."""
+        corners = check_pallet(corners_frame, rows, cols, layers, layer_step_mm)
+        slots = blend_slots(corners, rows, cols, layers, layer_step_mm)
+        out = self.correct_many(slots.reshape(-1, 3)).reshape(slots.shape)
+        return out if layers > 1 else out[0]
 
 
 def load_profile(path: str | Path) -> Profile:

@@ -45,6 +45,29 @@ def register(sub) -> None:
     a.add_argument("--extrapolate", action="store_true", help="extend the edge cells beyond the mapped area")
     a.set_defaults(run=cmd_apply)
 
+    pl = sub.add_parser("pallet", help="corrected pallet slots from the four taught corners",
+                        description="Commands for every slot of a pallet taught by its corners, in "
+                                    "PalletCreate's order: slots (0, 0), (0, cols-1), (rows-1, cols-1), "
+                                    "(rows-1, 0). The corners come back as taught; every slot in between "
+                                    "lands where the blend of the real corners puts it.")
+    pl.add_argument("profile", type=Path)
+    pl.add_argument("--corners", nargs=4, type=options.point, required=True, metavar="X,Y,Z",
+                    help="the four taught commands (base frame, mm, read off the pendant)")
+    pl.add_argument("--rows", type=options.whole(1), required=True, help="slots from P1 towards P4")
+    pl.add_argument("--cols", type=options.whole(1), required=True, help="slots from P1 towards P2")
+    pl.add_argument("--layers", type=options.whole(1), default=1, help="layers stacked along z (default 1)")
+    pl.add_argument("--layer-step", type=float, dest="layer_step_mm", help="mm from one layer to the next")
+    pl.add_argument("--tool", type=options.tool, metavar="X,Y,Z",
+                    help="the tool the corners were taught with, if not the one the profile was gathered with")
+    pl.add_argument("--extrapolate", action="store_true", help="extend the edge cells beyond the mapped area")
+    how = pl.add_mutually_exclusive_group()
+    how.add_argument("--csv", action="store_const", const="csv", dest="format",
+                     help="layer,row,col,x,y,z rows, 0-based (the default)")
+    how.add_argument("--lua", action="store_const", const="lua", dest="format",
+                     help="a Lua table: slots[row][col] = {x, y, z} (1-based; slots[layer][row][col] with layers)")
+    pl.add_argument("-o", "--output", type=Path, help="write to this file (whole or not at all) instead of stdout")
+    pl.set_defaults(run=cmd_pallet, format="csv")
+
     r = sub.add_parser("report", help="print a session's tables")
     r.add_argument("session", type=Path)
     r.set_defaults(run=cmd_report)
@@ -110,6 +133,40 @@ def cmd_apply(args) -> int:
     for p, c in zip(pts, out, strict=True):
         print(",".join(f"{v:.4f}" for v in (*p, *c)))
     return 0
+
+
+def cmd_pallet(args) -> int:
+    import numpy as np
+
+    from mgtui.runtime import load_profile
+    from mgtui.storage.atomic import write_text_atomic
+
+    profile = load_profile(args.profile)
+    if args.tool is not None:
+        profile = profile.with_tool(args.tool)
+    slots = profile.pallet(args.corners, args.rows, args.cols, args.layers, args.layer_step_mm,
+                           extrapolate=args.extrapolate)
+    stacked = slots if args.layers > 1 else slots[None]
+    if args.format == "lua":
+        text = f"-- {profile.name} ({profile.method}): {args.rows} x {args.cols} slots" + (
+            f" x {args.layers} layers" if args.layers > 1 else "") + "\nslots = " + _lua_table(slots) + "\n"
+    else:
+        rows = ["layer,row,col,x,y,z"] + [f"{k},{i},{j}," + ",".join(f"{v:.4f}" for v in stacked[k, i, j])
+                                          for k, i, j in np.ndindex(stacked.shape[:3])]
+        text = "\n".join(rows) + "\n"
+    if args.output is None:
+        print(text, end="")
+    else:
+        write_text_atomic(args.output, text)
+        print(f"wrote {stacked[0].size // 3 * args.layers} slots to {args.output}")
+    return 0
+
+
+def _lua_table(a) -> str:
+    """Nested Lua table constructors; numbers as Python's shortest repr, which reads back exactly."""
+    if a.ndim == 1:
+        return "{" + ", ".join(repr(float(v)) for v in a) + "}"
+    return "{" + ", ".join(_lua_table(sub) for sub in a) + "}"
 
 
 def _read_xyz_csv(path: Path) -> list[tuple[float, float, float]]:

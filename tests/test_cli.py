@@ -169,3 +169,18 @@ def test_pallet_prints_or_writes_the_slots_and_keeps_the_corners(capsys, tmp_pat
     far = ["5000,0,0", *given[1:]]
     assert main(["pallet", str(profile_path), "--corners", *far, "--rows", "2", "--cols", "2"]) == 1
     assert "outside the mapped area" in capsys.readouterr().err
+
+
+def test_apply_filters_a_csv_into_a_file_whole_or_not_at_all(capsys, tmp_path, full_profile):
+    _, profile_path, p, _ = full_profile
+    inside = p.model.frame.to_base(np.array([[20.0, 10.0, 0.0], [200.0, 80.0, 0.0]]))
+    src, out = tmp_path / "in.csv", tmp_path / "out.csv"
+    src.write_text("x,y,z\n" + "".join(",".join(f"{v:.3f}" for v in q) + "\n" for q in inside))
+    assert main(["apply", str(profile_path), "--csv", str(src), "-o", str(out)]) == 0
+    rows = out.read_text().splitlines()
+    assert len(rows) == 3 and np.allclose([float(v) for v in rows[2].split(",")[3:]], p.correct(*inside[1]), atol=1e-3)
+    kept = out.read_text()
+    src.write_text(src.read_text() + "5000,0,0\n")
+    assert main(["apply", str(profile_path), "--csv", str(src), "-o", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert f"{src}: line 4: point (5000.000" in err and "--extrapolate" in err and out.read_text() == kept

@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from mgtui.cli import options
-from mgtui.errors import MgtuiError
+from mgtui.errors import MgtuiError, OutsideMappedArea
 
 
 def register(sub) -> None:
@@ -43,6 +43,8 @@ def register(sub) -> None:
     a.add_argument("--translated", type=options.point, metavar="ORIGIN",
                    help="points are in the gathering frame slid to this taught origin (fixed offset)")
     a.add_argument("--extrapolate", action="store_true", help="extend the edge cells beyond the mapped area")
+    a.add_argument("-o", "--output", type=Path,
+                   help="write the desired,command CSV to this file (whole, or not at all) instead of stdout")
     a.set_defaults(run=cmd_apply)
 
     pl = sub.add_parser("pallet", help="corrected pallet slots from the four taught corners",
@@ -56,7 +58,8 @@ def register(sub) -> None:
     pl.add_argument("--rows", type=options.whole(1), required=True, help="slots from P1 towards P4")
     pl.add_argument("--cols", type=options.whole(1), required=True, help="slots from P1 towards P2")
     pl.add_argument("--layers", type=options.whole(1), default=1, help="layers stacked along z (default 1)")
-    pl.add_argument("--layer-step", type=float, dest="layer_step_mm", help="mm from one layer to the next")
+    pl.add_argument("--layer-step", type=float, dest="layer_step_mm", metavar="MM",
+                    help="from one layer to the next, mm")
     pl.add_argument("--tool", type=options.tool, metavar="X,Y,Z",
                     help="the tool the corners were taught with, if not the one the profile was gathered with")
     pl.add_argument("--extrapolate", action="store_true", help="extend the edge cells beyond the mapped area")
@@ -115,23 +118,47 @@ def cmd_apply(args) -> int:
     from mgtui.runtime import load_profile
 
     profile = load_profile(args.profile)
-    pts = list(args.points)
+    given = [(f"point {k} on the command line", p) for k, p in enumerate(args.points, start=1)]
     if args.csv:
-        pts += _read_xyz_csv(args.csv)
-    if not pts:
+        given += [(f"{args.csv}: line {n}", p) for n, p in _read_xyz_csv(args.csv)]
+    if not given:
         raise MgtuiError("no points given", "pass x,y,z arguments or --csv FILE")
     if args.frame and args.translated:
         raise MgtuiError("--frame and --translated are two different frames", "give one of them")
-    if args.frame:
-        target = profile.frame(*args.frame, extrapolate=args.extrapolate)
-        out = target.correct_many(np.array(pts))
-    elif args.translated:
-        out = profile.translated_frame(args.translated, extrapolate=args.extrapolate).correct_many(np.array(pts))
+    try:
+        if args.frame:
+            target = profile.frame(*args.frame, extrapolate=args.extrapolate)
+        elif args.translated:
+            target = profile.translated_frame(args.translated, extrapolate=args.extrapolate)
+        else:
+            target = None
+    except OutsideMappedArea as exc:
+        raise OutsideMappedArea(exc.what, "teach the frame on the gathered area, or pass --extrapolate") from None
+
+    def correct(points):
+        p = np.array(points, dtype=float)
+        return target.correct_many(p) if target is not None else profile.correct_many(p, extrapolate=args.extrapolate)
+
+    pts = [p for _, p in given]
+    try:
+        out = correct(pts)
+    except OutsideMappedArea:
+        for where, p in given:                          # name the first point that is outside
+            try:
+                correct([p])
+            except OutsideMappedArea as exc:
+                raise OutsideMappedArea(f"{where}: {exc.what}", "keep points on the gathered board area, or pass "
+                                        "--extrapolate (nothing was written)") from None
+        raise
+    rows = ["desired_x,desired_y,desired_z,command_x,command_y,command_z"]
+    rows += [",".join(f"{v:.4f}" for v in (*p, *c)) for p, c in zip(pts, out, strict=True)]
+    if args.output is None:
+        print("\n".join(rows))
     else:
-        out = profile.correct_many(np.array(pts), extrapolate=args.extrapolate)
-    print("desired_x,desired_y,desired_z,command_x,command_y,command_z")
-    for p, c in zip(pts, out, strict=True):
-        print(",".join(f"{v:.4f}" for v in (*p, *c)))
+        from mgtui.storage.atomic import write_text_atomic
+
+        write_text_atomic(args.output, "\n".join(rows) + "\n")
+        print(f"wrote {len(pts)} corrected points to {args.output}")
     return 0
 
 
@@ -169,7 +196,8 @@ def _lua_table(a) -> str:
     return "{" + ", ".join(_lua_table(sub) for sub in a) + "}"
 
 
-def _read_xyz_csv(path: Path) -> list[tuple[float, float, float]]:
+def _read_xyz_csv(path: Path) -> list[tuple[int, tuple[float, float, float]]]:
+    """(line number, x y z) for each row."""
     from mgtui.errors import FileFormatError
 
     out = []
@@ -179,7 +207,7 @@ def _read_xyz_csv(path: Path) -> list[tuple[float, float, float]]:
             continue
         if len(cells) < 3 or not all(_is_number(c) for c in cells[:3]):
             raise FileFormatError(path, f"line {n}", f"expected x,y,z in mm, found {line.strip()!r}")
-        out.append(tuple(float(c) for c in cells[:3]))
+        out.append((n, tuple(float(c) for c in cells[:3])))
     return out
 
 

@@ -42,7 +42,8 @@ class StepBar(Static):
 
 class Heatmap(Static):
     """The gathered corrections (commanded − desired) of one plane as coloured cells, one axis at a
-    time on one scale shared by x, y and z, so the axes compare at a glance."""
+    time on one scale shared by x, y and z, so the axes compare at a glance (the total on its own,
+    0 to its largest)."""
 
     DEFAULT_CSS = "Heatmap { height: auto; }"
     AXES = ("total", "x", "y", "z")
@@ -53,11 +54,13 @@ class Heatmap(Static):
             self.update(Text("the map fills in as the dots are gathered", style="dim"))
             return
         c = np.array([p[2] for p in points])
-        scale = float(np.abs(c).max()) or 1.0
         values = np.linalg.norm(c, axis=1) if axis == "total" else c[:, "xyz".index(axis)]
+        scale = float(values.max() if axis == "total" else np.abs(c).max()) or 1.0
         grid: dict = {p[1]: v for p, v in zip(points, values)}
         text = Text()
         for row in range(rows):
+            if row:
+                text.append("\n")
             for col in range(cols):
                 v = grid.get((col, row))
                 if v is None:
@@ -70,7 +73,6 @@ class Heatmap(Static):
                 text.append(" one scale for x, y, z")
             elif row == 2:
                 text.append(" a: next axis")
-            text.append("\n")
         self.update(text)
 
 

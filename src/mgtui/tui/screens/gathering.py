@@ -189,11 +189,19 @@ Keys: r run (or go on); Esc cancels; F1 this help."""
                 f"z {t.z.mean:.3f})\nISO    RP = l̄ + 3·S = {rp:.3f} mm, over {len(reps)} of {points} points")
 
     def update_body(self) -> None:
+        """The table gains the points measured since it was last drawn (newest in view)."""
         table = self.query_one("#points", DataTable)
-        table.clear()
-        for r in self._repeats():
+        reps = self._repeats()
+        if len(reps) < table.row_count:
+            table.clear()
+        for r in reps[table.row_count:]:
             d = r.displacement_mm
             table.add_row(str(r.dot), str(r.plane), *(f"{v:+.3f}" for v in d), f"{math.hypot(*d):.3f}")
+        table.scroll_end(animate=False)
+
+    def on_work_progress(self, m: WorkProgress) -> None:
+        super().on_work_progress(m)
+        self.refresh_view()
 
     def action_run_pass(self) -> None:
         def work():

@@ -79,9 +79,12 @@ class Profile:
         return p + self.model.evaluate(p, extrapolate, self._lookup)
 
     def landing(self, commands, *, extrapolate: bool = False, scheme: str = "fixed-point") -> np.ndarray:
-        """Inverse of `correct_many`: where in the map's terms each command really lands."""
-        result = invert(lambda p: self.correct_many(p, extrapolate=extrapolate), commands, scheme)
-        return result.points_mm
+        """Inverse of `correct_many`: where in the map's terms each command really lands (the
+        steps towards it may pass off the map; where it lands must be on it unless `extrapolate`)."""
+        points = invert(lambda p: self.correct_many(p, extrapolate=True), commands, scheme).points_mm
+        if not extrapolate:
+            self.model.area.check(points + np.asarray(self._lookup.shift_mm))
+        return points
 
     def pallet(self, corners, rows: int, cols: int, layers: int = 1, layer_step_mm: float | None = None, *,
                extrapolate: bool = False) -> np.ndarray:

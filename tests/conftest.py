@@ -7,6 +7,7 @@ from mgtui.procedures.job import Job, no_progress
 from mgtui.storage.manifest import GatherSettings
 
 SMALL = GatherSettings(cols=6, rows=4, frame_approaches=2)
+PLANES = GatherSettings(cols=7, rows=5, frame_approaches=2, planes_dz_mm=(0.0, 10.0, 20.0))
 
 
 def sim_session(path, settings=SMALL, command="test", **target):
@@ -45,6 +46,26 @@ def full_profile(tmp_path_factory):
     session.close()
     profile = export_profile(tmp / "full", tmp / "full.toml")
     return tmp / "full", tmp / "full.toml", profile, cell
+
+
+@pytest.fixture(scope="session")
+def planes_session(tmp_path_factory):
+    """A 7 × 5 gathering on three planes (0, 10, 20 mm) on simulated robot 2."""
+    d = tmp_path_factory.mktemp("planes") / "s"
+    cell, session = sim_session(d, PLANES, seed=2)
+    with cell, session:
+        gather_board(cell, session)
+    return d
+
+
+@pytest.fixture(scope="session")
+def profiles(planes_session, tmp_path_factory):
+    """A profile of every model kind but bilinear (one plane only) from `planes_session`."""
+    from mgtui.core.model_kinds import KINDS
+    from mgtui.procedures.export import export_profile
+
+    out = tmp_path_factory.mktemp("profiles")
+    return {m: export_profile(planes_session, out / f"{m}.toml", m) for m in KINDS if m != "bilinear"}
 
 
 async def settle(app, pilot):

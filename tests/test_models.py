@@ -15,24 +15,6 @@ from mgtui.storage.manifest import GatherSettings
 from mgtui.storage.records import TRAIN, Point
 from mgtui.storage.session import Session
 
-PLANES = GatherSettings(cols=7, rows=5, frame_approaches=2, planes_dz_mm=(0.0, 10.0, 20.0))
-
-
-@pytest.fixture(scope="module")
-def planes_session(tmp_path_factory):
-    d = tmp_path_factory.mktemp("planes") / "s"
-    cell, session = sim_session(d, PLANES, seed=2)
-    with cell, session:
-        gather_board(cell, session)
-    return d
-
-
-@pytest.fixture(scope="module")
-def profiles(planes_session, tmp_path_factory):
-    out = tmp_path_factory.mktemp("profiles")
-    return {m: export_profile(planes_session, out / f"{m}.toml", m) for m in KINDS if m != "bilinear"}
-
-
 def inside_points(profile, n=40, seed=0):
     a = profile.model.area
     rng = np.random.default_rng(seed)

@@ -11,7 +11,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from mgtui.cli import app, camera, comparator, data, devices, gathering, options
+from mgtui.cli import app, camera, comparator, data, deploy, devices, gathering, options
 from mgtui.errors import Cancelled, MgtuiError
 
 STEP_NAMES = ("station", "jog", "orient", "tcp", "frame", "gather", "repeatability", "fit", "test", "comparator",
@@ -39,7 +39,7 @@ def build_parser() -> argparse.ArgumentParser:
     options.add_frame_dots(ap, "with --host, a new session: ")
     ap.set_defaults(run=app.run_app)
     sub = ap.add_subparsers(dest="command", metavar="COMMAND")
-    for family in (gathering, data, camera, comparator, devices):
+    for family in (gathering, data, deploy, camera, comparator, devices):
         family.register(sub)
     return ap
 

@@ -1,0 +1,1 @@
+"""Getting corrections onto the robot: Lua for DobotStudio Pro projects."""

@@ -86,6 +86,15 @@ def test_test_run_on_a_slid_board_prints_the_thesis_tables(gathered, tmp_path, c
     assert main(["test", "--sim", "--session", str(gathered), "--profile", str(prof), "--shift", "4.2,3.1"]) == 0
     out = capsys.readouterr().out
     assert "Uncorrected" in out and "Corrected" in out and "outside the mapped area" in out
+    html_dir = tmp_path / "report"                                  # and the report with pictures
+    assert main(["report", str(gathered), "--html", str(html_dir)]) == 0
+    assert f"wrote {html_dir / 'index.html'}" in capsys.readouterr().out
+    page = (html_dir / "index.html").read_text()
+    pngs = sorted(p.name for p in html_dir.glob("*.png"))
+    assert pngs == ["gathered.png", "moved-test-after.png", "moved-test-histogram.png", "moved-test.png"]
+    assert page.count("data:image/png;base64,") == 4 and "http" not in page.replace("http-equiv", "")
+    assert "RP = l̄ + 3·S" in page and "AP, test test, corrected" in page and "Position errors" in page
+    assert all((html_dir / n).read_bytes().startswith(b"\x89PNG") for n in pngs)
 
 
 def test_points_export(gathered, tmp_path, capsys):

@@ -15,7 +15,7 @@ from mgtui.station import PlateConfig, Station
 from mgtui.storage.manifest import GatherSettings
 from mgtui.storage.records import Point, Reading
 from mgtui.tui.app import MgtuiApp
-from mgtui.tui.dialogs import ErrorDialog, HelpDialog
+from mgtui.tui.dialogs import ConfirmDialog, ErrorDialog, HelpDialog
 from mgtui.tui.steps import NAMES, STEPS
 
 SMALL = GatherSettings(cols=6, rows=4, frame_approaches=2)
@@ -247,6 +247,17 @@ async def test_the_whole_workflow_on_the_simulator_with_typed_readings(tmp_path)
         assert "tot avg" in report and all(re.search(rf"^{m} +\d", report, re.M) for m in ("uncorrected", "s")), report
         await go(app, pilot, "export")
         assert str(written.absolute()) in str(app.screen.query_one("#facts").render())
+        await pilot.press("l")                                   # the DobotStudio Pro project
+        await settle(app, pilot)
+        await pilot.press("r")                                   # the report with pictures
+        await settle(app, pilot)
+        facts = str(app.screen.query_one("#facts").render())
+        assert (tmp_path / "profiles" / "s-dobot" / "global.lua").exists() and "s-dobot" in facts
+        assert (tmp_path / "sessions" / "s-report" / "index.html").exists() and "s-report" in facts
+        await pilot.press("l")                                   # never written over without asking
+        await settle(app, pilot)
+        assert isinstance(app.screen, ConfirmDialog)
+        await pilot.press("n")
     app.bench.close()
     profile = load_profile(written)
     inside = profile.model.area.frame.to_base([[40.0, 20.0, 0.0]])[0]

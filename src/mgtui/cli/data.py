@@ -71,8 +71,10 @@ def register(sub) -> None:
     pl.add_argument("-o", "--output", type=Path, help="write to this file (whole or not at all) instead of stdout")
     pl.set_defaults(run=cmd_pallet, format="csv")
 
-    r = sub.add_parser("report", help="print a session's tables")
+    r = sub.add_parser("report", help="print a session's tables (--html: with pictures)")
     r.add_argument("session", type=Path)
+    r.add_argument("--html", type=Path, metavar="DIR",
+                   help="also write heat maps, histograms and index.html (opens from disk) into DIR")
     r.set_defaults(run=cmd_report)
 
     p = sub.add_parser("points", help="export a session's points as CSV")
@@ -225,6 +227,10 @@ def cmd_report(args) -> int:
 
     with Session.read(args.session) as session:
         print(session_report(session))
+        if args.html is not None:
+            from mgtui.report_pictures import write_html_report
+
+            print(f"wrote {write_html_report(session, args.html)}")
     return 0
 
 

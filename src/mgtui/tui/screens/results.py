@@ -3,6 +3,8 @@ and hand its path on."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from textual import on
 from textual.app import ComposeResult
 from textual.binding import Binding
@@ -10,6 +12,7 @@ from textual.containers import VerticalScroll
 from textual.widgets import Input, Static
 
 from mgtui.core.model_kinds import KINDS
+from mgtui.deploy.project import write_project
 from mgtui.procedures import moved_board
 from mgtui.procedures.export import AUTO, compare, export_profile
 from mgtui.report import moved_board_tables, profile_summary
@@ -170,24 +173,74 @@ Keys: t test (or go on); x origin only / with x axis; F1 this help."""
 
 class ExportScreen(StepScreen):
     STEP, TITLE = "export", "hand the profile on"
-    KEYS = "c copy the profile's path · s the session's (OSC 52, where the terminal allows)"
+    KEYS = "l Lua project · r report with pictures · c/s copy a path (OSC 52)"
     HELP = """\
-Where the results are: the profile (profiles/NAME.toml) a pallet program loads with
-mgtui.runtime.load_profile, and the session it was made from. c and s copy the paths to the
-clipboard with OSC 52, which works over SSH where the terminal allows it.
+Where the results go: the profile (profiles/NAME.toml) a Python pallet program loads with
+mgtui.runtime.load_profile; l writes a DobotStudio Pro project beside it (profiles/NAME-dobot:
+global.lua defines mgtui.correct, mgtui.frame and mgtui.pallet; src0.lua is an example pallet
+program; import it with File > Import project and teach P1..P4); r writes the session's report
+with heat maps before and after correction (sessions/NAME-report/index.html, opens from disk).
+An existing folder is never written over without asking. c and s copy the profile's and the
+session's paths to the clipboard with OSC 52, which works over SSH where the terminal allows.
 
-The Lua project for DobotStudio Pro and a report with pictures are not in this version yet.
+Keys: l Lua project; r report; c copy the profile path; s copy the session path; F1 this help."""
+    BINDINGS = [Binding("l", "lua", "Lua project"), Binding("r", "report", "Report"),
+                Binding("c", "copy('profile')", "Copy profile"), Binding("s", "copy('session')", "Copy session")]
 
-Keys: c copy the profile path; s copy the session path; F1 this help."""
-    BINDINGS = [Binding("c", "copy('profile')", "Copy profile"), Binding("s", "copy('session')", "Copy session")]
+    def job_actions(self) -> set[str]:
+        return {"lua", "report"}
 
     def facts(self) -> str:
         b = self.bench
         p = b.profile_path
+        lua, report = self._lua_dir(), self._report_dir()
         return (f"profile     {p.absolute() if p else 'none yet — write one in the fit step'}\n"
                 f"session     {b.session_dir.absolute()}\n"
                 f"comparator  {self._comparator()}\n"
-                f"lua, report not in this version yet")
+                f"lua         {lua.absolute() if lua and lua.exists() else 'not written (l)'}\n"
+                f"report      {report / 'index.html' if (report / 'index.html').exists() else 'not written (r)'}")
+
+    def _lua_dir(self) -> Path | None:
+        p = self.bench.profile_path
+        return p.with_name(p.stem + "-dobot") if p else None
+
+    def _report_dir(self) -> Path:
+        return self.bench.session_dir.absolute().with_name(self.bench.session_dir.name + "-report")
+
+    def action_lua(self) -> None:
+        folder = self._lua_dir()
+        if folder is None:
+            self.app.notify("no profile yet: write one in the fit step", severity="warning")
+            return
+
+        def work(replace: bool = False):
+            if folder.exists() and any(folder.iterdir()) and not replace:
+                self.app.call_from_thread(self._ask, f"{folder} is not empty. Write the project over it?",
+                                          lambda: work(replace=True))
+                return
+            write_project(load_profile(self.bench.profile_path), folder, replace=True)
+            self.post_message(JobDone(f"wrote the DobotStudio Pro project {folder.absolute()}"))
+        self.run_job(work)
+
+    def action_report(self) -> None:
+        folder = self._report_dir()
+
+        def work(replace: bool = False):
+            if (folder / "index.html").exists() and not replace:
+                self.app.call_from_thread(self._ask, f"{folder} holds a report. Write it again?",
+                                          lambda: work(replace=True))
+                return
+            from mgtui.report_pictures import write_html_report       # matplotlib: loaded when first needed
+
+            page = write_html_report(self.bench.session, folder)
+            self.post_message(JobDone(f"wrote {page}"))
+        self.run_job(work)
+
+    def _ask(self, question: str, again) -> None:
+        def answer(yes: bool) -> None:
+            if yes:
+                self.run_job(again)
+        self.app.push_screen(ConfirmDialog(question), answer)
 
     def _comparator(self) -> str:
         held = self.bench.comparator_holds()

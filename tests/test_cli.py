@@ -193,3 +193,32 @@ def test_apply_filters_a_csv_into_a_file_whole_or_not_at_all(capsys, tmp_path, f
     assert main(["apply", str(profile_path), "--csv", str(src), "-o", str(out)]) == 1
     err = capsys.readouterr().err
     assert f"{src}: line 4: point (5000.000" in err and "--extrapolate" in err and out.read_text() == kept
+
+
+def test_apply_filters_a_dobotstudio_point_json(capsys, tmp_path, full_profile):
+    import json
+
+    from mgtui.core import kinematics as kin
+
+    _, profile_path, p, _ = full_profile
+    flange = p.with_tool(kin.FLANGE)
+    inside = p.model.frame.to_base(np.array([[60.0, 40.0, 0.0], [250.0, 90.0, 0.0]]))
+    inside -= kin.tool_shift_mm(p.tool, kin.FLANGE, p.r_deg)               # the flange over those places
+    points = [{"id": k, "name": f"P{k}", "coordinate": [*map(float, q), 5.0, 0, 0], "tool": 0, "user": 0,
+               "armOrientation": "right", "joint": [0, 0, 0, 0, 0, 0]} for k, q in enumerate(inside, start=1)]
+    src, out = tmp_path / "point.json", tmp_path / "corrected.json"
+    src.write_text(json.dumps(points))
+    assert main(["apply", str(profile_path), "--points-json", str(src), "-o", str(out)]) == 0
+    got = json.loads(out.read_text())
+    assert [g["name"] for g in got] == ["P1", "P2"] and got[0]["coordinate"][3:] == [5.0, 0, 0]
+    assert np.allclose(got[1]["coordinate"][:3], flange.correct(*inside[1]), atol=1e-4)
+    q = kin.inverse(np.array(got[1]["coordinate"][:4]))
+    assert np.allclose(got[1]["joint"][:4], q, atol=1e-3) and got[1]["joint"][4:] == [0, 0]
+    points[1]["tool"], points[1]["user"] = 3, 0
+    src.write_text(json.dumps(points))
+    assert main(["apply", str(profile_path), "--points-json", str(src), "-o", str(tmp_path / "no.json")]) == 1
+    assert "[1] (P2): is for tool 3" in capsys.readouterr().err and not (tmp_path / "no.json").exists()
+    points[1]["user"] = 1
+    src.write_text(json.dumps(points))
+    assert main(["apply", str(profile_path), "--points-json", str(src), "-o", str(tmp_path / "no.json")]) == 1
+    assert "[1] (P2).user" in capsys.readouterr().err

@@ -38,11 +38,17 @@ def register(sub) -> None:
     a.add_argument("profile", type=Path)
     a.add_argument("points", nargs="*", type=options.point, metavar="x,y,z", help="desired TCP positions, mm")
     a.add_argument("--csv", type=Path, help="read x,y,z rows from this CSV (header optional)")
+    a.add_argument("--points-json", type=Path, metavar="FILE",
+                   help="a DobotStudio Pro point.json whose coordinates are desired positions (typed or computed, "
+                        "not jogged): each point corrected, its joints recomputed; needs -o")
     a.add_argument("--frame", nargs=2, type=options.point, metavar=("ORIGIN", "XPOINT"),
                    help="points are in the frame taught by these two points (iterative counter-correction)")
     a.add_argument("--translated", type=options.point, metavar="ORIGIN",
                    help="points are in the gathering frame slid to this taught origin (fixed offset)")
     a.add_argument("--extrapolate", action="store_true", help="extend the edge cells beyond the mapped area")
+    a.add_argument("--tool", type=options.tool, metavar="X,Y,Z",
+                   help="the TCP offset of the tool the points are for, if not the one the profile was gathered "
+                        "with (with --points-json: the tool of every point whose tool index is not 0)")
     a.add_argument("-o", "--output", type=Path,
                    help="write the desired,command CSV to this file (whole, or not at all) instead of stdout")
     a.set_defaults(run=cmd_apply)
@@ -120,6 +126,17 @@ def cmd_apply(args) -> int:
     from mgtui.runtime import load_profile
 
     profile = load_profile(args.profile)
+    if args.points_json is not None:
+        if args.output is None or args.points or args.csv or args.frame or args.translated:
+            raise MgtuiError("--points-json filters one file into another",
+                             "give it with -o OUT only (no other points, no --frame)")
+        from mgtui.deploy.points_json import correct_points_json
+
+        n = correct_points_json(profile, args.points_json, args.output, args.tool, args.extrapolate)
+        print(f"wrote {n} corrected points to {args.output}")
+        return 0
+    if args.tool is not None:
+        profile = profile.with_tool(args.tool)
     given = [(f"point {k} on the command line", p) for k, p in enumerate(args.points, start=1)]
     if args.csv:
         given += [(f"{args.csv}: line {n}", p) for n, p in _read_xyz_csv(args.csv)]

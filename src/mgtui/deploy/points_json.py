@@ -1,0 +1,70 @@
+"""Filtering a DobotStudio Pro `point.json` through a profile (what RoboDK calls filtering a
+program): each point's coordinate, taken as the desired position, replaced by its correction,
+its joints recomputed with the nominal kinematics; the file written whole or not at all.
+
+Only points typed in or computed belong here: a point taught by jogging already carries the
+arm's error at that place, and correcting it again would double it.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from mgtui.core import kinematics as kin
+from mgtui.errors import FileFormatError, MgtuiError, OutsideMappedArea
+from mgtui.runtime import Profile
+from mgtui.storage.atomic import write_text_atomic
+
+
+def read_points_json(path: Path) -> list[dict]:
+    try:
+        doc = json.loads(Path(path).read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise FileFormatError(path, "(file)", f"cannot be read: {exc.strerror}") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+        raise FileFormatError(path, "(file)", f"not JSON: {exc}") from None
+    if not isinstance(doc, list):
+        raise FileFormatError(path, "(file)", "expected a list of points, as DobotStudio Pro writes point.json")
+    for n, p in enumerate(doc):
+        where = f"[{n}] ({p.get('name', '?')})" if isinstance(p, dict) else f"[{n}]"
+        c = p.get("coordinate") if isinstance(p, dict) else None
+        if not isinstance(c, list) or len(c) < 4 or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                                           and math.isfinite(v) for v in c[:4]):
+            raise FileFormatError(path, f"{where}.coordinate", "expected [x, y, z, r, …] in mm and degrees")
+        if p.get("user", 0) != 0:
+            raise FileFormatError(path, f"{where}.user", f"is {p.get('user')!r}: only base-frame points (user 0) "
+                                  "can be corrected", "re-teach the point with user 0, or leave it out")
+    return doc
+
+
+def correct_points_json(profile: Profile, src: str | Path, out: str | Path, tool: kin.Tool | None = None,
+                        extrapolate: bool = False) -> int:
+    """Write `src` corrected to `out`; how many points. A point of tool index 0 is the flange's;
+    any other index is the tool whose offset `tool` gives (refused without it)."""
+    points = read_points_json(Path(src))
+    fixed = []
+    for n, p in enumerate(points):
+        x, y, z, r = (float(v) for v in p["coordinate"][:4])
+        where = f"{src}: [{n}] ({p.get('name', '?')})"
+        index = p.get("tool", 0)
+        if index != 0 and tool is None:
+            raise MgtuiError(f"{where}: is for tool {index!r}, whose offset from the flange mgtui does not know",
+                             "give it with --tool X,Y,Z (nothing was written)")
+        t = kin.FLANGE if index == 0 else tool
+        try:
+            cx, cy, cz = profile.with_tool(t).correct(x, y, z, extrapolate=extrapolate)
+            q = kin.inverse(np.array([cx, cy, cz, r]), tool=t)
+        except OutsideMappedArea as exc:
+            raise MgtuiError(f"{where}: {exc.what}", "keep the points on the gathered board area, or pass "
+                             "--extrapolate (nothing was written)") from None
+        except kin.Unreachable as exc:
+            raise MgtuiError(f"{where}: {exc.what}", f"{exc.todo} (nothing was written)") from None
+        joints = [round(float(v), 4) for v in q] + list(p.get("joint", [0, 0, 0, 0, 0, 0]))[4:]
+        fixed.append({**p, "coordinate": [round(cx, 4), round(cy, 4), round(cz, 4), r, *p["coordinate"][4:]],
+                      "joint": joints})
+    write_text_atomic(out, json.dumps(fixed, separators=(",", ":")))
+    return len(fixed)

@@ -63,7 +63,7 @@ def _simulator(t: Simulator, station: Station, fixture: str, person: Person, bin
     b = binding or SimBinding(0 if t.seed is None else t.seed, 0, t.camera_binning or 0, station.camera.tool)
     sim = SimCell.create(b.seed, spec=board_spec(station), faults=replace(t.faults) if t.faults else None, run=b.run,
                          seconds_per_move=t.seconds_per_move, envelope=station.envelope(fixture),
-                         surface_z_mm=station.board.surface_z_mm)
+                         surface_z_mm=station.board.surface_z_mm, joint_zero_shift_deg=t.joint_zero_shift_deg)
 
     def open_probe() -> DotProbe:
         if not b.camera_binning:

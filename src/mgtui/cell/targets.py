@@ -30,6 +30,9 @@ class Simulator:
     own axes; the default puts no dot where one was)."""
     manual_dial: bool = False
     """Readings typed in (each prompt shows what the simulated gauge reads, to practise the flow)."""
+    joint_zero_shift_deg: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    """What a knock or a re-mastering did to the arm since its profile was made: added to its
+    joint zeros (`mgtui verify --disturb`)."""
 
 
 @dataclass(frozen=True)

@@ -54,6 +54,19 @@ def register(sub) -> None:
                         "without it only the origin is taught (fixed offset)")
     t.set_defaults(run=cmd_test)
 
+    v = sub.add_parser("verify", help="check a profile still holds, on a few dots instead of a full gathering",
+                       description="With the board where it was gathered, re-centre on a few dots spread over the "
+                       "map and compare each with what the profile predicts, beside the arm's repeatability "
+                       "today. Exit 0 when the profile still holds, 3 when it no longer does.")
+    options.add_cell(v)
+    v.add_argument("profile", type=Path)
+    v.add_argument("--session", type=Path, help="where to journal it (default sessions/verify-PROFILE-TIME)")
+    v.add_argument("--dots", type=options.whole(1, 100), default=9, help="about this many dots (default 9)")
+    v.add_argument("--disturb", type=float, nargs="?", const=0.1, default=None, metavar="DEG",
+                   help="simulator: shift the arm's J2 zero by DEG (default 0.1) since the profile, to see a "
+                        "failing check")
+    v.set_defaults(run=cmd_verify)
+
 
 def cmd_gather(args) -> int:
     station = options.station(args)
@@ -83,3 +96,33 @@ def cmd_test(args) -> int:
         moved_board.run(Job(cell, session, progress=StderrProgress("test")), args.name, profile, args.x_dot)
         print(moved_board_tables(session, moved_board_phase(args.name)))
     return 0
+
+
+EXIT_NO_LONGER_HOLDS = 3
+
+
+def cmd_verify(args) -> int:
+    from datetime import datetime
+
+    from mgtui.errors import MgtuiError
+    from mgtui.procedures import verify
+    from mgtui.runtime import load_profile
+
+    profile = load_profile(args.profile)
+    if args.disturb is not None and not args.sim:
+        raise MgtuiError("--disturb is for the simulator", "add --sim, or leave --disturb out on a real arm")
+    station = options.station(args)
+    settings = verify.settings_for(profile, station.gather_settings())
+    session = args.session or Path("sessions") / f"verify-{profile.name}-{datetime.now():%Y%m%d-%H%M%S}"
+    shift = {} if args.disturb is None else {"joint_zero_shift_deg": (0.0, args.disturb, 0.0, 0.0)}
+    with options.open_cell_for(args, station, **shift) as cell, \
+            cell.session(session, "verify", gather=settings) as journal:
+        result = verify.run(Job(cell, journal, threading.Event(), StderrProgress("verify")), profile, args.dots)
+    print(f"{'dot':<10}{'dx':>8}{'dy':>8}{'dz':>8}{'off by':>9}{'repeat':>9}   (mm; off by: now − the profile)")
+    for d in result.dots:
+        print(f"{str(d.dot):<10}" + "".join(f"{v:>+8.3f}" for v in d.residual_mm)
+              + f"{sum(v * v for v in d.residual_mm) ** 0.5:>9.3f}{d.miss_mm:>9.3f}")
+    print(result.text)
+    print(f"journaled in {session}")
+    return 0 if result.holds else EXIT_NO_LONGER_HOLDS
+

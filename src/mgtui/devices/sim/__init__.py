@@ -6,6 +6,8 @@ exist for benches and tests; procedures only see the `Robot` and `DotProbe` prot
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from mgtui.core.kinematics import Pose
@@ -44,19 +46,25 @@ class SimCell:
     @classmethod
     def create(cls, seed: int = 0, spec: BoardSpec | None = None, faults: SimFaults | None = None,
                run: int = 0, seconds_per_move: float = 0.0, bare: bool = False, envelope: Envelope | None = None,
-               surface_z_mm: float = BOARD_SURFACE_Z_MM) -> "SimCell":
+               surface_z_mm: float = BOARD_SURFACE_Z_MM,
+               joint_zero_shift_deg: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)) -> "SimCell":
         """Same `seed`: same robot and board placement; `run` varies only the random noise.
 
         The robot moves behind `envelope` (by default its floor `FLOOR_CLEARANCE_MM` above the
         board); `bare` leaves the gate out (the controller behind the fake MG400, whose client
-        holds the gate)."""
+        holds the gate). `joint_zero_shift_deg` moves the arm's joint zeros from the seed's (a
+        knock since its profile was made)."""
         board = SimBoard.placed(spec or BoardSpec(), np.random.default_rng([seed, 3]),
                                 first_dot_mm=(420.0, -187.5, surface_z_mm))
         if bare:
             envelope = None
         elif envelope is None:
             envelope = Envelope(floor_z_mm=float(board.dot_mm(0, 0)[2]) + FLOOR_CLEARANCE_MM)
-        robot = SimRobot(RobotErrorModel.from_seed(seed), np.random.default_rng([seed, 2, run]), faults,
+        model = RobotErrorModel.from_seed(seed)
+        if any(joint_zero_shift_deg):
+            model = replace(model, joint_offsets_deg=tuple(a + b for a, b in zip(model.joint_offsets_deg,
+                                                                                 joint_zero_shift_deg)))
+        robot = SimRobot(model, np.random.default_rng([seed, 2, run]), faults,
                          name=f"simulated MG400 (seed {seed})", seconds_per_move=seconds_per_move, envelope=envelope)
         probe = SimProbe(robot, board, np.random.default_rng([seed, 4, run]))
         return cls(robot, board, probe, np.random.default_rng([seed, 5, run]), seed, run)

@@ -10,7 +10,6 @@ from mgtui.cell.fake import FakeServers, board_spec
 from mgtui.cell.targets import FakeCell, Mg400, Simulator
 from mgtui.cell.technician import Person, Technician
 from mgtui.core.camera import CameraModel, Mount
-from mgtui.core.kinematics import Tool
 from mgtui.devices.camera_probe import CameraProbe, dvs_probe
 from mgtui.devices.dial import ManualDial, SerialDial
 from mgtui.devices.dvs import DvsLink
@@ -27,12 +26,11 @@ from mgtui.storage.manifest import RobotIdentity
 
 
 class SimBinding(NamedTuple):
-    """What a simulator session fixes: the robot, this run's noise, the probe, the gathering tool."""
+    """What a simulator session fixes: the robot, this run's noise, the probe."""
 
     seed: int
     run: int
     camera_binning: int
-    tool: Tool
 
 
 @dataclass
@@ -60,7 +58,7 @@ def build(target, station: Station, fixture: str, person: Person, binding: SimBi
 
 
 def _simulator(t: Simulator, station: Station, fixture: str, person: Person, binding: SimBinding | None) -> Parts:
-    b = binding or SimBinding(0 if t.seed is None else t.seed, 0, t.camera_binning or 0, station.camera.tool)
+    b = binding or SimBinding(0 if t.seed is None else t.seed, 0, t.camera_binning or 0)
     sim = SimCell.create(b.seed, spec=board_spec(station), faults=replace(t.faults) if t.faults else None, run=b.run,
                          seconds_per_move=t.seconds_per_move, envelope=station.envelope(fixture),
                          surface_z_mm=station.board.surface_z_mm, joint_zero_shift_deg=t.joint_zero_shift_deg)
@@ -70,7 +68,8 @@ def _simulator(t: Simulator, station: Station, fixture: str, person: Person, bin
             return sim.probe
         from mgtui.devices.camera import SimCamera
 
-        mount = Mount(t.camera_mount_mm or (b.tool.x_mm, b.tool.y_mm, b.tool.z_mm), *t.camera_tilt_deg)
+        tool = station.camera.tool                # where the camera was fitted, whatever a session has measured since
+        mount = Mount(t.camera_mount_mm or (tool.x_mm, tool.y_mm, tool.z_mm), *t.camera_tilt_deg)
         return _camera_probe(SimCamera(sim, CameraModel().binned(b.camera_binning), mount), station)
 
     def open_dial() -> Dial:

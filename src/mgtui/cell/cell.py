@@ -161,7 +161,7 @@ class Cell:
         binning = self.target.camera_binning
         if binning is None:
             binning = g.camera_binning if g else 0
-        binding = SimBinding(manifest.robot.seed, run, binning, g.tool if g else self.station.camera.tool)
+        binding = SimBinding(manifest.robot.seed, run, binning)
         self._release_probe_and_dial()
         self._parts = build(self.target, self.station, self.fixture, self._person, binding)
 

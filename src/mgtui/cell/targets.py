@@ -14,7 +14,8 @@ class Simulator:
 
     It measures with a direct probe or with a camera rendered at `camera_binning` (None: the
     session's `[gather] camera_binning`; 0: the direct probe), mounted at `camera_mount_mm`
-    (None: exactly where the session's gathering tool says, an ideal TCP) with its tilt."""
+    (None: exactly where the station's camera TCP says, an ideal TCP) with its tilt. The mount
+    stays where it was fitted whatever a session measures or is told since."""
 
     seed: int | None = None
     """The simulated robot (None: the session's, or robot 0 for a new session)."""

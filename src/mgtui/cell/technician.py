@@ -27,6 +27,9 @@ class Technician(Protocol):
     def move_board(self, first_time: bool) -> None:
         """Put the board where a test on a moved board wants it (asked once per test)."""
 
+    def board_as_gathered(self) -> None:
+        """Put the board back where it was gathered (asked once per verification)."""
+
     def mount_gauge(self, kind: str) -> None:
         """Re-mount the dial gauge for `kind` ("side" or "top") before it is needed."""
 
@@ -61,6 +64,9 @@ class Person:
     def move_board(self, first_time: bool) -> None:
         if first_time:
             self._prompt("move the board to where it is to be tested, then press Enter")
+
+    def board_as_gathered(self) -> None:
+        self._prompt("put the board where it was when the profile was gathered, then press Enter")
 
     def mount_gauge(self, kind: str) -> None:
         self._prompt(f"mount the dial gauge {GAUGE_MOUNTINGS[kind]}, then press Enter")

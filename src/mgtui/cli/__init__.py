@@ -15,7 +15,7 @@ from mgtui.cli import app, camera, comparator, data, deploy, devices, gathering,
 from mgtui.errors import Cancelled, MgtuiError
 
 STEP_NAMES = ("station", "jog", "orient", "tcp", "frame", "gather", "repeatability", "fit", "test", "comparator",
-              "export")
+              "export", "verify")
 """The app's steps (tui/steps.py; listed here so `mgtui --help` does not load the app)."""
 EXIT_FAILURE = 1
 EXIT_CANCELLED = 130

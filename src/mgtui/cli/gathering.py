@@ -62,6 +62,9 @@ def register(sub) -> None:
     v.add_argument("profile", type=Path)
     v.add_argument("--session", type=Path, help="where to journal it (default sessions/verify-PROFILE-TIME)")
     v.add_argument("--dots", type=options.whole(1, 100), default=9, help="about this many dots (default 9)")
+    v.add_argument("--camera", type=options.whole(0, 8), default=0, metavar="BINNING",
+                   help="simulator: measure from rendered camera images at this binning, as the gathering did "
+                        "(default 0, the direct probe)")
     v.add_argument("--disturb", type=float, nargs="?", const=0.1, default=None, metavar="DEG",
                    help="simulator: shift the arm's J2 zero by DEG (default 0.1) since the profile, to see a "
                         "failing check")
@@ -112,7 +115,7 @@ def cmd_verify(args) -> int:
     if args.disturb is not None and not args.sim:
         raise MgtuiError("--disturb is for the simulator", "add --sim, or leave --disturb out on a real arm")
     station = options.station(args)
-    settings = verify.settings_for(profile, station.gather_settings())
+    settings = verify.settings_for(profile, station.gather_settings(camera_binning=args.camera))
     session = args.session or Path("sessions") / f"verify-{profile.name}-{datetime.now():%Y%m%d-%H%M%S}"
     shift = {} if args.disturb is None else {"joint_zero_shift_deg": (0.0, args.disturb, 0.0, 0.0)}
     with options.open_cell_for(args, station, **shift) as cell, \

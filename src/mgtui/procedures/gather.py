@@ -28,7 +28,7 @@ class GatherSummary(NamedTuple):
 
 def run(job: Job) -> GatherSummary:
     """Gather every dot the session does not hold yet, on the frame taught by step `frame`."""
-    job.settings                                  # a gathering's session (a comparator's is refused)
+    job.session.manifest.needs_gather()          # a gathering's session (a comparator's is refused)
     rec = frame_record(job.session, TRAIN)
     if rec is None:
         raise ProcedureError("the session has no board frame yet", "teach the frame first (step frame)")

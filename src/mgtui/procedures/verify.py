@@ -7,8 +7,10 @@ so the arm's repeatability today is measured beside it. The profile holds while 
 stays within twice the noise floor (the larger of the repeatability recorded in the profile,
 today's, and the profile's own held-out error), in the mean and, at twice that, at every dot.
 
-The reference height is the origin dot's today (the camera measures heights relative to it),
-so a change that only raises or lowers the whole arm evenly is not seen in z.
+The camera measures heights relative to the origin dot's, measured again today with its own
+noise, so the height offset common to every dot is not the profile's to answer for: it is left
+out of the residual and reported beside it (a change that raises or lowers the whole arm evenly
+is not seen).
 """
 
 from __future__ import annotations
@@ -48,6 +50,8 @@ class Verdict(NamedTuple):
     floor_mm: float
     """The noise floor the residual is judged against."""
     floor_from: str
+    common_dz_mm: float
+    """The height offset shared by every dot, left out of the residuals."""
     holds: bool
     text: str
 
@@ -83,6 +87,7 @@ def run(job: Job, profile: Profile, n_dots: int = 9) -> Verdict:
     robot.set_tool(s.tool)
     rec = frame_record(job.session, VERIFY)
     if rec is None:
+        job.technician.board_as_gathered()
         origin = Pose(*profile.correct(*frame.origin_mm), s.r_deg)
         probe = ready_probe(job, origin)
         rec = teach_frame(robot, probe, job.session, VERIFY, origin, None, ((0, 0), None), s.centring,
@@ -123,9 +128,12 @@ def run(job: Job, profile: Profile, n_dots: int = 9) -> Verdict:
 
 
 def verdict(profile: Profile, points: list[Point], repeats: list[Repeat]) -> Verdict:
-    checks = [DotCheck(p.dot, tuple(float(v) for v in np.subtract(p.commanded_mm, profile.correct(*p.desired_mm))),
-                       float(np.linalg.norm(r.displacement_mm))) for p, r in zip(points, repeats, strict=True)]
-    res = np.array([np.linalg.norm(c.residual_mm) for c in checks])
+    off = np.array([np.subtract(p.commanded_mm, profile.correct(*p.desired_mm)) for p in points])
+    common_dz = float(off[:, 2].mean())
+    off[:, 2] -= common_dz
+    checks = [DotCheck(p.dot, tuple(float(v) for v in o), float(np.linalg.norm(r.displacement_mm)))
+              for p, o, r in zip(points, off, repeats, strict=True)]
+    res = np.linalg.norm(off, axis=1)
     floors = {"today's repeatability": float(np.mean([c.miss_mm for c in checks]))}
     stats = profile.meta.get("statistics", {})
     if "repeatability" in stats:
@@ -136,12 +144,13 @@ def verdict(profile: Profile, points: list[Point], repeats: list[Repeat]) -> Ver
     source, floor = max(floors.items(), key=lambda kv: kv[1])
     mean, worst = float(res.mean()), float(res.max())
     holds = mean <= MEAN_FACTOR * floor and worst <= POINT_FACTOR * floor
+    common = f"; heights all {common_dz:+.3f} mm, left out (measured from the origin dot)"
     if holds:
         text = (f"the profile still holds: {mean:.3f} mm mean from what it predicts (max {worst:.3f} mm) over "
-                f"{len(checks)} dots, within {MEAN_FACTOR:g}× the noise floor {floor:.3f} mm ({source})")
+                f"{len(checks)} dots, within {MEAN_FACTOR:g}× the noise floor {floor:.3f} mm ({source}){common}")
     else:
         text = (f"the profile no longer holds: {mean:.3f} mm mean from what it predicts (max {worst:.3f} mm) over "
                 f"{len(checks)} dots, beyond {MEAN_FACTOR:g}× the noise floor {floor:.3f} mm ({source}, a dot "
-                f"at most {POINT_FACTOR:g}×); has the arm been hit, re-mastered or serviced, or the board "
-                "moved? Gather it again and fit a new profile")
-    return Verdict(checks, mean, worst, floor, source, holds, text)
+                f"at most {POINT_FACTOR:g}×){common}. Has the arm been hit, re-mastered or serviced, or the "
+                "board moved? Gather it again and fit a new profile")
+    return Verdict(checks, mean, worst, floor, source, common_dz, holds, text)

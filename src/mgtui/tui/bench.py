@@ -166,7 +166,7 @@ class Workbench:
         out["fit"] = StepState(self.profile_path is not None)
         out["test"] = StepState(bool(s.records(BoardLanding)))
         out["comparator"] = StepState(c is not None and comparator_complete(c))
-        out["export"] = StepState(False)
+        out["export"] = out["verify"] = StepState(False)
         return out
 
     def summary(self) -> str:

@@ -11,6 +11,7 @@ from mgtui.tui.screens.gathering import FrameScreen, GatherScreen, Repeatability
 from mgtui.tui.screens.jog import JogScreen
 from mgtui.tui.screens.results import ExportScreen, FitScreen, MovedBoardScreen
 from mgtui.tui.screens.station import StationScreen
+from mgtui.tui.screens.verify import VerifyScreen
 
 
 class Step(NamedTuple):
@@ -24,6 +25,7 @@ STEPS = (Step("station", "station", StationScreen), Step("jog", "jog", JogScreen
          Step("orient", "orient", OrientScreen), Step("tcp", "tcp", TcpScreen), Step("frame", "frame", FrameScreen),
          Step("gather", "gather", GatherScreen), Step("repeatability", "repeat", RepeatabilityScreen),
          Step("fit", "fit", FitScreen), Step("test", "test", MovedBoardScreen),
-         Step("comparator", "dial", ComparatorScreen), Step("export", "export", ExportScreen))
+         Step("comparator", "dial", ComparatorScreen), Step("export", "export", ExportScreen),
+         Step("verify", "verify", VerifyScreen))
 
 NAMES = tuple(s.name for s in STEPS)

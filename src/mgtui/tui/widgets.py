@@ -12,6 +12,10 @@ from textual.widgets import Static
 from mgtui.devices.protocols import DotMeasurement
 
 
+UNTICKED = ("jog", "export", "verify")
+"""Steps used whenever needed, never "done": the bar does not point at them as next."""
+
+
 class StepBar(Static):
     """Every step on one line: done ones ticked, the current one highlighted, the next one marked."""
 
@@ -19,7 +23,7 @@ class StepBar(Static):
 
     def show(self, steps: list[tuple[str, str]], current: str, state: dict) -> None:
         """`steps`: (name, label) in order; `state`: name → StepState."""
-        todo = [n for n, _ in steps if n not in ("jog", "export") and not getattr(state.get(n), "done", False)]
+        todo = [n for n, _ in steps if n not in UNTICKED and not getattr(state.get(n), "done", False)]
         following = next((n for n in todo if n != current), None)
         line = Text()
         for k, (name, label) in enumerate(steps):
@@ -33,7 +37,7 @@ class StepBar(Static):
             elif done:
                 style = "green"
             else:
-                style = "dim" if name in ("jog", "export") else ""
+                style = "dim" if name in UNTICKED else ""
             line.append(text, style=style)
             if k < len(steps) - 1:
                 line.append(" ")

@@ -40,6 +40,9 @@ class SimTechnician:
     def move_board(self, first_time: bool) -> None:
         self.sim.place_board(self.board_shift_mm)
 
+    def board_as_gathered(self) -> None:
+        self.sim.place_board()
+
     def mount_gauge(self, kind: str) -> None:
         pass
 

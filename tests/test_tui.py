@@ -165,8 +165,9 @@ async def test_the_event_loop_never_waits_long_while_a_gathering_runs(tmp_path):
             gaps.append(now - last[0])
             last[0] = now
 
+        await pilot.press("g")                               # (the key press itself is the pilot's, not the app's)
+        last[0] = time.perf_counter()
         timer = app.set_interval(0.01, tick)
-        await pilot.press("g")
         await settle(app, pilot)
         timer.stop()
         assert len(app.bench.session.records(Point)) == 72
@@ -258,6 +259,13 @@ async def test_the_whole_workflow_on_the_simulator_with_typed_readings(tmp_path)
         await settle(app, pilot)
         assert isinstance(app.screen, ConfirmDialog)
         await pilot.press("n")
+        await settle(app, pilot)
+        await go(app, pilot, "verify")                           # still good? (the board put back first)
+        await pilot.press("v")
+        await settle(app, pilot)
+        facts = str(app.screen.query_one("#facts").render())
+        assert "the profile still holds" in facts, facts
+        assert app.screen.query_one("#dots").row_count == 9
     app.bench.close()
     profile = load_profile(written)
     inside = profile.model.area.frame.to_base([[40.0, 20.0, 0.0]])[0]

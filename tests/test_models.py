@@ -15,6 +15,7 @@ from mgtui.storage.manifest import GatherSettings
 from mgtui.storage.records import TRAIN, Point
 from mgtui.storage.session import Session
 
+
 def inside_points(profile, n=40, seed=0):
     a = profile.model.area
     rng = np.random.default_rng(seed)

@@ -230,7 +230,7 @@ Keys: l Lua project; r report; c copy the profile path; s copy the session path;
                 self.app.call_from_thread(self._ask, f"{folder} holds a report. Write it again?",
                                           lambda: work(replace=True))
                 return
-            from mgtui.report_pictures import write_html_report       # matplotlib: loaded when first needed
+            from mgtui.report_pictures import write_html_report  # matplotlib: loaded when first needed
 
             page = write_html_report(self.bench.session, folder)
             self.post_message(JobDone(f"wrote {page}"))

@@ -110,8 +110,14 @@ def test_the_app_needs_a_robot(capsys):
 @pytest.mark.parametrize("args, named", [(["--sim", "--seed", "-3"], "--seed: -3 is out of range"),
                                           (["--sim", "--camera", "9"], "--camera: 9 is out of range"),
                                           (["--sim", "--camera", "x"], "--camera: 'x' is not a whole number"),
-                                          (["--sim", "--step", "dial"], "--step: invalid choice: 'dial'")])
-def test_the_apps_options_are_checked_before_it_opens(capsys, args, named):
+                                          (["--sim", "--step", "dial"], "--step: invalid choice: 'dial'"),
+                                          (["--sim", "--dashboard-port", "70000"], "70000 is out of range"),
+                                          (["gather", "--sim", "--session", "s", "--cols", "0"], "--cols: 0 is out"),
+                                          (["gather", "--sim", "--session", "s", "--threshold", "nan"],
+                                           "'nan' is not a finite number"),
+                                          (["gather", "--sim", "--session", "s", "--max-moves", "0"], "0 is out"),
+                                          (["apply", "p.toml", "330,nan,0"], "three finite numbers")])
+def test_options_are_checked_before_anything_opens(capsys, args, named):
     with pytest.raises(SystemExit) as exit_:
         main(args)
     assert exit_.value.code == 2 and named in capsys.readouterr().err

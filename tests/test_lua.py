@@ -92,7 +92,9 @@ def test_bad_arguments_in_lua_are_errors_that_say_what(every_kind):
     lua = lua_with(global_lua(every_kind["bilinear"]), "5.4")
     for call, said in [("mgtui.pallet({}, 2, 2)", "four corners"),
                        ("mgtui.pallet({{1,2,3},{1,2,3},{1,2,3},{1,2,3}}, 0, 2)", "whole numbers"),
-                       ("mgtui.frame({1, 2}, {3, 4, 5})", "not a point")]:
+                       ("mgtui.frame({1, 2}, {3, 4, 5})", "not a point"),
+                       ("mgtui.correct(0/0, 1, 2)", "not three finite numbers"),
+                       ("mgtui.correct(1, math.huge, 2)", "not three finite numbers")]:
         with pytest.raises(lupa.lua54.LuaError, match=said):
             lua.execute(call)
 

@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 
 from mgtui.core.kinematics import Pose
 from mgtui.core.pallet import blend_slots
-from mgtui.errors import MgtuiError
+from mgtui.errors import MgtuiError, NotFinite
 from mgtui.runtime import OutsideMappedArea, load_profile
 
 
@@ -30,6 +30,16 @@ def test_correct_and_correct_many_agree(full_profile):
     one = np.array([p.correct(*q) for q in pts])
     assert np.allclose(many, one, atol=1e-12)
     assert np.all(np.abs(many - pts).max(axis=1) > 0.01)       # it really corrects
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), -float("inf")])
+def test_a_point_that_is_not_finite_is_named_not_corrected(full_profile, bad):
+    _, _, p, _ = full_profile
+    inside = p.model.frame.to_base(np.array([20.0, 10.0, 0.0]))
+    with pytest.raises(NotFinite, match="not three finite numbers"):
+        p.correct(inside[0], bad, inside[2])
+    with pytest.raises(ValueError, match=r"\(point 1\) is not three finite numbers"):
+        p.correct_many([inside, [inside[0], inside[1], bad]])
 
 
 def test_points_outside_the_map_raise_a_value_error(full_profile):

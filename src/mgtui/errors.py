@@ -4,7 +4,8 @@ The TUI shows these in a dialog and the CLI prints them on one line; anything el
 is a bug, shown as an internal error. This module imports nothing heavy: the runtime uses it.
 
 Who raises what, by DESIGN's layers:
-- core, runtime: `OutsideMappedArea` (a point off the measured map), `Unreachable` (core.kinematics:
+- core, runtime: `OutsideMappedArea` (a point off the measured map), `NotFinite` (a NaN or an
+  infinity given as a point), `Unreachable` (core.kinematics:
   out of the arm's reach), `FrameTooShort` (core.frames: frame points too close);
 - storage, station: `FileFormatError` (a session, profile, points CSV or station file, naming the
   file and the field);
@@ -43,6 +44,10 @@ class FileFormatError(MgtuiError, ValueError):
 
 class OutsideMappedArea(MgtuiError, ValueError):
     """A point lies outside the area the correction was measured on."""
+
+
+class NotFinite(MgtuiError, ValueError):
+    """A point with a NaN or an infinity in it."""
 
 
 class DeviceError(MgtuiError):

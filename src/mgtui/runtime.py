@@ -19,6 +19,7 @@ hybrid) is evaluated here with numpy alone. Points outside the mapped area raise
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -28,10 +29,10 @@ from mgtui.core.frames import UserFrame, two_point_frame
 from mgtui.core.inverse import invert
 from mgtui.core.kinematics import Tool, tool_shift_mm
 from mgtui.core.pallet import blend_slots, check_pallet
-from mgtui.errors import OutsideMappedArea
+from mgtui.errors import NotFinite, OutsideMappedArea
 from mgtui.storage.profile_format import read_profile
 
-__all__ = ["FrameCorrection", "OutsideMappedArea", "Profile", "Tool", "load_profile"]
+__all__ = ["FrameCorrection", "NotFinite", "OutsideMappedArea", "Profile", "Tool", "load_profile"]
 
 
 class Profile:
@@ -70,12 +71,17 @@ class Profile:
 
     def correct(self, x: float, y: float, z: float, *, extrapolate: bool = False) -> tuple[float, float, float]:
         """Desired TCP position (base frame, mm) → coordinates to send."""
+        if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
+            raise _not_finite((x, y, z))
         e = self.model.evaluate_one(x, y, z, extrapolate, self._lookup)
         return (x + e[0], y + e[1], z + e[2])
 
     def correct_many(self, points, *, extrapolate: bool = False) -> np.ndarray:
         """(N, 3) desired positions → (N, 3) commands."""
         p = np.asarray(points, dtype=float).reshape(-1, 3)
+        bad = ~np.isfinite(p).all(axis=1)
+        if bad.any():
+            raise _not_finite(p[int(np.argmax(bad))], int(np.argmax(bad)))
         return p + self.model.evaluate(p, extrapolate, self._lookup)
 
     def landing(self, commands, *, extrapolate: bool = False, scheme: str = "fixed-point") -> np.ndarray:
@@ -180,6 +186,12 @@ class FrameCorrection:
         slots = blend_slots(corners, rows, cols, layers, layer_step_mm)
         out = self.correct_many(slots.reshape(-1, 3)).reshape(slots.shape)
         return out if layers > 1 else out[0]
+
+
+def _not_finite(p, index: int | None = None) -> NotFinite:
+    which = "" if index is None else f" (point {index})"
+    return NotFinite(f"point ({', '.join(str(float(v)) for v in p)}){which} is not three finite numbers",
+                     "give x, y, z in mm")
 
 
 def load_profile(path: str | Path) -> Profile:

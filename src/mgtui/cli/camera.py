@@ -31,7 +31,7 @@ def register(sub) -> None:
                      help="simulator: the camera's true offset from the flange, mm (hidden from the procedure)")
     cam.add_argument("--tilt", type=options.pair, default=(0.0, 0.0), metavar="TX,TY",
                      help="simulator: the mount's tilt about the flange's x and y axes, degrees")
-    cam.add_argument("--threshold", type=float, default=orientation.DEFAULT_THRESHOLD_DEG,
+    cam.add_argument("--threshold", type=options.finite(above=0), default=orientation.DEFAULT_THRESHOLD_DEG,
                      help="orient: tilt accepted, degrees")
     cam.set_defaults(run=cmd_camera)
 

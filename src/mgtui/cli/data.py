@@ -23,13 +23,13 @@ def register(sub) -> None:
                    help="one of the methods below (default bilinear)")
     f.add_argument("-o", "--output", type=Path, required=True, help="profile file to write (.toml)")
     _source_options(f)
-    f.add_argument("--height-band", type=float, default=None,
+    f.add_argument("--height-band", type=options.finite(at_least=0), default=None,
                    help="mm beyond the gathered planes still accepted (default 25 for one plane, 2 for several)")
     f.set_defaults(run=cmd_fit)
 
     c = sub.add_parser("compare", help="cross-validate every method on held-out points")
     c.add_argument("source", type=Path, help="a session directory or a points CSV")
-    c.add_argument("--stride", type=int, default=2, help="train on every Nth row and column (default 2)")
+    c.add_argument("--stride", type=options.whole(2), default=2, help="train on every Nth row and column (default 2)")
     c.add_argument("--study", action="store_true", help="also thin the grid out: error against points used")
     _source_options(c)
     c.set_defaults(run=cmd_compare)
@@ -64,7 +64,7 @@ def register(sub) -> None:
     pl.add_argument("--rows", type=options.whole(1), required=True, help="slots from P1 towards P4")
     pl.add_argument("--cols", type=options.whole(1), required=True, help="slots from P1 towards P2")
     pl.add_argument("--layers", type=options.whole(1), default=1, help="layers stacked along z (default 1)")
-    pl.add_argument("--layer-step", type=float, dest="layer_step_mm", metavar="MM",
+    pl.add_argument("--layer-step", type=options.finite(), dest="layer_step_mm", metavar="MM",
                     help="from one layer to the next, mm")
     pl.add_argument("--tool", type=options.tool, metavar="X,Y,Z",
                     help="the tool the corners were taught with, if not the one the profile was gathered with")
@@ -92,7 +92,7 @@ def register(sub) -> None:
 def _source_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plane", type=int, help="fit only this plane (a session's plane number or a CSV's label)")
     p.add_argument("--tool", type=options.tool, metavar="X,Y,Z", help="for a CSV: the TCP the points were measured with")
-    p.add_argument("--r", type=float, dest="r_deg", help="for a CSV: the tool orientation kept, degrees")
+    p.add_argument("--r", type=options.finite(), dest="r_deg", help="for a CSV: the tool orientation kept, degrees")
 
 
 def cmd_fit(args) -> int:

@@ -19,22 +19,22 @@ def register(sub) -> None:
     options.add_cell(g)
     options.add_frame_dots(g)
     g.add_argument("--session", type=Path, required=True, help="session directory (created, or resumed)")
-    g.add_argument("--cols", type=int, default=None, help="dot columns (default: the station's board, 26)")
-    g.add_argument("--rows", type=int, default=None, help="dot rows (default: the station's board, 11)")
-    g.add_argument("--pitch", type=float, default=None, help="dot pitch in mm (default: the station's board, 15)")
-    g.add_argument("--threshold", type=float, default=0.02, help="re-centre until under this, mm")
-    g.add_argument("--max-moves", type=int, default=6, help="landings per dot at most")
+    g.add_argument("--cols", type=options.whole(2), default=None, help="dot columns (default: the station's board, 26)")
+    g.add_argument("--rows", type=options.whole(2), default=None, help="dot rows (default: the station's board, 11)")
+    g.add_argument("--pitch", type=options.finite(above=0), default=None, help="dot pitch in mm (default: the station's board, 15)")
+    g.add_argument("--threshold", type=options.finite(above=0), default=0.02, help="re-centre until under this, mm")
+    g.add_argument("--max-moves", type=options.whole(1), default=6, help="landings per dot at most")
     g.add_argument("--planes", type=options.floats, default=(0.0,), metavar="DZ,DZ,...",
                    help="heights above the taught plane to gather at, mm (e.g. 0,10,20; default 0)")
     g.add_argument("--repeatability", action="store_true", help="then return to every point (thesis §4.4.2)")
-    g.add_argument("--camera", type=int, default=0, metavar="BINNING",
+    g.add_argument("--camera", type=options.whole(0, 8), default=0, metavar="BINNING",
                    help="simulator: measure from rendered camera images at this binning (1: the full "
                         "2592 × 1944 sensor, 2 or 4 for speed); default 0, a direct probe")
     g.add_argument("--tool", type=options.tool, metavar="X,Y,Z",
                    help="camera TCP in the flange frame, mm, for a new session (default: the one "
                         "`mgtui camera tcp` kept in the station file, else the nominal 59.45,4.905,0)")
     g.add_argument("--fault", type=options.fault, help="simulate a fault: alarm@N or link@N")
-    g.add_argument("--seconds-per-move", type=float, default=0.0,
+    g.add_argument("--seconds-per-move", type=options.finite(at_least=0), default=0.0,
                    help="pace the simulated arm like a real one (default: instant)")
     g.set_defaults(run=cmd_gather)
 
@@ -65,7 +65,7 @@ def register(sub) -> None:
     v.add_argument("--camera", type=options.whole(0, 8), default=0, metavar="BINNING",
                    help="simulator: measure from rendered camera images at this binning, as the gathering did "
                         "(default 0, the direct probe)")
-    v.add_argument("--disturb", type=float, nargs="?", const=0.1, default=None, metavar="DEG",
+    v.add_argument("--disturb", type=options.finite(), nargs="?", const=0.1, default=None, metavar="DEG",
                    help="simulator: shift the arm's J2 zero by DEG (default 0.1) since the profile, to see a "
                         "failing check")
     v.set_defaults(run=cmd_verify)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 
 from mgtui.cell import Cell, Mg400, Person, Simulator, open_cell
@@ -18,8 +19,8 @@ def point(text: str) -> tuple[float, float, float]:
         values = tuple(float(v) for v in parts)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not x,y,z in mm") from None
-    if len(values) != 3:
-        raise argparse.ArgumentTypeError(f"{text!r} is not x,y,z in mm")
+    if len(values) != 3 or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"{text!r} is not x,y,z in mm (three finite numbers)")
     return values  # type: ignore[return-value]
 
 
@@ -32,6 +33,8 @@ def pair(text: str) -> tuple[float, float]:
         a, b = (float(v) for v in text.split(","))
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not two numbers a,b") from None
+    if not (math.isfinite(a) and math.isfinite(b)):
+        raise argparse.ArgumentTypeError(f"{text!r} is not two finite numbers a,b")
     return a, b
 
 
@@ -58,6 +61,26 @@ def whole(low: int, high: int | None = None):
     return parse
 
 
+def finite(above: float | None = None, at_least: float | None = None):
+    """An argument type: a finite number, above `above` or at least `at_least` when given."""
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+        if above is not None and not value > above:
+            raise argparse.ArgumentTypeError(f"{value:g} is out of range: above {above:g}")
+        if at_least is not None and value < at_least:
+            raise argparse.ArgumentTypeError(f"{value:g} is out of range: {at_least:g} or more")
+        return value
+    return parse
+
+
+PORT = whole(1, 65535)
+
+
 def fault(text: str) -> tuple[str, int]:
     kind, _, n = text.partition("@")
     if kind not in ("alarm", "link") or not n.isdigit():
@@ -67,9 +90,12 @@ def fault(text: str) -> tuple[str, int]:
 
 def floats(text: str) -> tuple[float, ...]:
     try:
-        return tuple(float(v) for v in text.split(","))
+        values = tuple(float(v) for v in text.split(","))
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of numbers") from None
+    if not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"{text!r}: every number must be finite")
+    return values
 
 
 def add_cell(p: argparse.ArgumentParser, sim_help: str = "use the built-in simulator",
@@ -85,9 +111,9 @@ def add_cell(p: argparse.ArgumentParser, sim_help: str = "use the built-in simul
 
 def add_station(p: argparse.ArgumentParser) -> None:
     p.add_argument("--config", type=Path, help="station file (default ./mgtui.toml if present)")
-    p.add_argument("--dashboard-port", type=int, help="override the station's dashboard port (29999)")
-    p.add_argument("--motion-port", type=int, help="override the station's motion port (30003)")
-    p.add_argument("--feedback-port", type=int, help="override the station's feedback port (30004)")
+    p.add_argument("--dashboard-port", type=PORT, help="override the station's dashboard port (29999)")
+    p.add_argument("--motion-port", type=PORT, help="override the station's motion port (30003)")
+    p.add_argument("--feedback-port", type=PORT, help="override the station's feedback port (30004)")
 
 
 def add_frame_dots(p: argparse.ArgumentParser, when: str = "", x_dot: str = "the last dot of row 0") -> None:

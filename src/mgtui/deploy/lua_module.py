@@ -275,7 +275,15 @@ end
 '''
 
 _FRAMES = r'''
+local function finite(v)
+  return type(v) == "number" and v == v and v ~= math.huge and v ~= -math.huge
+end
+
 function mgtui.correct(x, y, z)
+  if not (finite(x) and finite(y) and finite(z)) then
+    error(string.format("mgtui: point (%s, %s, %s) is not three finite numbers", tostring(x), tostring(y),
+                        tostring(z)), 0)
+  end
   local A = mgtui.area
   check(x + A.shift[1], y + A.shift[2], z + A.shift[3])
   return command(x, y, z)

@@ -11,7 +11,6 @@ from textual.widgets import Static
 
 from mgtui.devices.protocols import DotMeasurement
 
-
 UNTICKED = ("jog", "export", "verify")
 """Steps used whenever needed, never "done": the bar does not point at them as next."""
 

@@ -9,8 +9,8 @@ from textual.binding import Binding
 from textual.widgets import DataTable
 
 from mgtui.procedures import verify
-from mgtui.runtime import load_profile
 from mgtui.procedures.job import Job
+from mgtui.runtime import load_profile
 from mgtui.tui.messages import JobDone
 from mgtui.tui.screens.base import StepScreen
 

@@ -59,9 +59,10 @@ def figures(profile, n: int = 500) -> dict:
     table = lua.table(*[lua.table(*(float(v) for v in q)) for q in pts])
     reps = 3
     lua_s = lua.eval("bench")(table, reps)
+    plain = pts.tolist()                                  # floats, as a pallet program has them
     t0 = time.perf_counter()
     for _ in range(reps):
-        for q in pts:
+        for q in plain:
             profile.correct(*q)
     py_s = time.perf_counter() - t0
     return {"module_bytes": len(src.encode()), "lua54_us_per_correct": round(lua_s / (reps * n) * 1e6, 2),

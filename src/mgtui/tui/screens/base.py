@@ -23,7 +23,7 @@ from textual.worker import Worker, WorkerState
 from mgtui.errors import Cancelled, MgtuiError
 from mgtui.procedures.job import Progress
 from mgtui.report import format_eta
-from mgtui.tui.dialogs import ErrorDialog, HelpDialog
+from mgtui.tui.dialogs import ConfirmDialog, ErrorDialog, HelpDialog
 from mgtui.tui.messages import JobDone, LogLine, Question, Refresh, WorkProgress
 from mgtui.tui.widgets import StepBar
 
@@ -147,6 +147,13 @@ class StepScreen(Screen):
                 self.post_message(Refresh())
 
         self.run_worker(job, thread=True, exclusive=True, exit_on_error=False, group="robot")
+
+    def ask_then(self, question: str, work: Callable[[], object]) -> None:
+        """A yes/no dialog; yes runs `work` as the next job (e.g. writing over a file after all)."""
+        def answer(yes: bool) -> None:
+            if yes:
+                self.run_job(work)
+        self.app.push_screen(ConfirmDialog(question), answer)
 
     def progress(self, p: Progress) -> None:
         """The job's progress callback (thread-safe: it posts)."""

@@ -18,7 +18,6 @@ from mgtui.procedures.export import AUTO, compare, export_profile
 from mgtui.report import moved_board_tables, profile_summary
 from mgtui.runtime import load_profile
 from mgtui.storage.records import BoardLanding, moved_board_phase
-from mgtui.tui.dialogs import ConfirmDialog
 from mgtui.tui.messages import JobDone
 from mgtui.tui.screens.base import StepScreen
 
@@ -89,22 +88,12 @@ Keys: c compare; ↑↓ scroll the table; m next model; tab to the name; w write
 
         def work(replace: bool = False):
             if path.exists() and not replace:
-                self.app.call_from_thread(self._ask_replace, path, method)
+                self.app.call_from_thread(self.ask_then, f"{path} exists. Replace it?", lambda: work(replace=True))
                 return
             profile = export_profile(self.bench.session.path, path, method)
             self.bench.profile_path = path
-            self.post_message(JobDone(f"wrote {path}: {profile_summary(profile)}"))
+            self.post_message(JobDone(f"{'replaced' if replace else 'wrote'} {path}: {profile_summary(profile)}"))
         self.run_job(work)
-
-    def _ask_replace(self, path, method) -> None:
-        def answer(yes: bool) -> None:
-            if yes:
-                def work():
-                    profile = export_profile(self.bench.session.path, path, method)
-                    self.bench.profile_path = path
-                    self.post_message(JobDone(f"replaced {path}: {profile_summary(profile)}"))
-                self.run_job(work)
-        self.app.push_screen(ConfirmDialog(f"{path} exists. Replace it?"), answer)
 
     @on(Input.Changed, "#name")
     def name_changed(self) -> None:
@@ -215,7 +204,7 @@ Keys: l Lua project; r report; c copy the profile path; s copy the session path;
 
         def work(replace: bool = False):
             if folder.exists() and any(folder.iterdir()) and not replace:
-                self.app.call_from_thread(self._ask, f"{folder} is not empty. Write the project over it?",
+                self.app.call_from_thread(self.ask_then, f"{folder} is not empty. Write the project over it?",
                                           lambda: work(replace=True))
                 return
             write_project(load_profile(self.bench.profile_path), folder, replace=True)
@@ -227,7 +216,7 @@ Keys: l Lua project; r report; c copy the profile path; s copy the session path;
 
         def work(replace: bool = False):
             if (folder / "index.html").exists() and not replace:
-                self.app.call_from_thread(self._ask, f"{folder} holds a report. Write it again?",
+                self.app.call_from_thread(self.ask_then, f"{folder} holds a report. Write it again?",
                                           lambda: work(replace=True))
                 return
             from mgtui.report_pictures import write_html_report  # matplotlib: loaded when first needed
@@ -235,12 +224,6 @@ Keys: l Lua project; r report; c copy the profile path; s copy the session path;
             page = write_html_report(self.bench.session, folder)
             self.post_message(JobDone(f"wrote {page}"))
         self.run_job(work)
-
-    def _ask(self, question: str, again) -> None:
-        def answer(yes: bool) -> None:
-            if yes:
-                self.run_job(again)
-        self.app.push_screen(ConfirmDialog(question), answer)
 
     def _comparator(self) -> str:
         held = self.bench.comparator_holds()

@@ -11,7 +11,6 @@ from textual.widgets import DataTable, Input
 
 from mgtui.cell import FakeCell, Mg400, Simulator
 from mgtui.station import DEFAULT_PATH, keep_station
-from mgtui.tui.dialogs import ConfirmDialog
 from mgtui.tui.messages import JobDone
 from mgtui.tui.screens.base import StepScreen
 
@@ -100,16 +99,12 @@ Every session is a directory: manifest.toml and journal.jsonl; nothing measured 
         self.run_job(self._with_state())
 
     def action_enable(self) -> None:
-        def enable(yes: bool) -> None:
-            if yes:
-                self.run_job(self._with_state(lambda: (self.bench.open(), self.bench.cell.robot.enable())))
-        self.app.push_screen(ConfirmDialog("Enable the arm? It may move when a step runs."), enable)
+        self.ask_then("Enable the arm? It may move when a step runs.",
+                      self._with_state(lambda: (self.bench.open(), self.bench.cell.robot.enable())))
 
     def action_clear_alarm(self) -> None:
-        def clear(yes: bool) -> None:
-            if yes:
-                self.run_job(self._with_state(lambda: (self.bench.open(), self.bench.cell.clear_alarm())))
-        self.app.push_screen(ConfirmDialog("Clear the alarm? Only once its cause is fixed."), clear)
+        self.ask_then("Clear the alarm? Only once its cause is fixed.",
+                      self._with_state(lambda: (self.bench.open(), self.bench.cell.clear_alarm())))
 
     def action_load_station(self) -> None:
         self.run_job(self._with_state(self.bench.reload_station))
@@ -117,11 +112,8 @@ Every session is a directory: manifest.toml and journal.jsonl; nothing measured 
     def action_write_station(self) -> None:
         path = self.bench.station.path or str(DEFAULT_PATH)
 
-        def write(yes: bool) -> None:
-            if yes:
-                self.run_job(lambda: self.post_message(JobDone(f"wrote {keep_station(self.bench.station, path)}")))
-        self.app.push_screen(ConfirmDialog(f"Write the station values in use to {path}? An existing file is "
-                                           "replaced (its comments too)."), write)
+        self.ask_then(f"Write the station values in use to {path}? An existing file is replaced (its comments too).",
+                      lambda: self.post_message(JobDone(f"wrote {keep_station(self.bench.station, path)}")))
 
     @on(Input.Submitted, "#robot")
     def robot_submitted(self, event: Input.Submitted) -> None:

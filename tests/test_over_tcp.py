@@ -71,6 +71,8 @@ def test_probe_robot_prints_state_and_moves_a_millimetre(fake_cell, capsys):
     assert "mode 4 (disabled)" in out and "alarms: none" in out and "up +1.000 mm, back to +0.000 mm" in out
     assert main(["probe", "camera", "--config", str(station)]) == 0
     assert "dx_mm, dy_mm, height_mm" in capsys.readouterr().out
+    assert main(["probe", "dial", "--config", str(station)]) == 0          # the flange's tool, the gauge as mounted
+    assert " mm" in capsys.readouterr().out
 
 
 @pytest.mark.parametrize("fake_cell", [{"alarm_after_moves": 5}], indirect=True)

@@ -18,7 +18,9 @@ MILLING_MM = 0.02
 
 
 class SimComparator:
-    """`plungers`: for each comparator tool, the plunger's direction in the flange frame."""
+    """`plungers`: for each comparator tool, the plunger's direction in the flange frame. The
+    gauge stays mounted as it was last used while the controller holds another tool (a probe
+    reading with the flange's tool finds it as first mounted)."""
 
     def __init__(self, robot: SimRobot, plate: PlateSpec, plungers: dict[Tool, tuple[float, float, float]],
                  rng: np.random.Generator, range_mm: tuple[float, float] = (0.0, 12.7),
@@ -31,6 +33,7 @@ class SimComparator:
         self.resolution_mm = resolution_mm
         self.zero_mm = zero_mm
         self._rng = rng
+        self._mounted = next(iter(plungers.values()))
         self._faces = []
         for spot in plate.spots():
             for axis in AXES:
@@ -41,7 +44,8 @@ class SimComparator:
     def read_mm(self, what: str = "") -> float:
         tip = self.robot.true_tcp_mm()
         _, r = self.robot.true_flange()
-        px, py, pz = self.plungers[self.robot.tool]
+        self._mounted = self.plungers.get(self.robot.tool, self._mounted)
+        px, py, pz = self._mounted
         c, s = np.cos(np.radians(r)), np.sin(np.radians(r))
         plunger = np.array([c * px - s * py, s * px + c * py, pz])
         pressed = 0.0

@@ -183,7 +183,8 @@ def test_pallet_prints_or_writes_the_slots_and_keeps_the_corners(capsys, tmp_pat
     assert "--rows: 0 is out of range" in capsys.readouterr().err
     far = ["5000,0,0", *given[1:]]
     assert main(["pallet", str(profile_path), "--corners", *far, "--rows", "2", "--cols", "2"]) == 1
-    assert "outside the mapped area" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "outside the mapped area" in err and "--extrapolate" in err
 
 
 def test_apply_filters_a_csv_into_a_file_whole_or_not_at_all(capsys, tmp_path, full_profile):

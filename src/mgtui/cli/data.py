@@ -190,8 +190,11 @@ def cmd_pallet(args) -> int:
     profile = load_profile(args.profile)
     if args.tool is not None:
         profile = profile.with_tool(args.tool)
-    slots = profile.pallet(args.corners, args.rows, args.cols, args.layers, args.layer_step_mm,
-                           extrapolate=args.extrapolate)
+    try:
+        slots = profile.pallet(args.corners, args.rows, args.cols, args.layers, args.layer_step_mm,
+                               extrapolate=args.extrapolate)
+    except OutsideMappedArea as exc:
+        raise OutsideMappedArea(exc.what, "teach the corners on the gathered area, or pass --extrapolate") from None
     stacked = slots if args.layers > 1 else slots[None]
     if args.format == "lua":
         text = f"-- {profile.name} ({profile.method}): {args.rows} x {args.cols} slots" + (

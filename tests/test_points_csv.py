@@ -102,3 +102,31 @@ def test_several_planes_need_a_choice(tmp_path):
         export_profile(p, tmp_path / "x.toml")
     prof = export_profile(p, tmp_path / "x.toml", plane=1)
     assert prof.model.frame.origin_mm[2] == pytest.approx(-10.0)
+
+
+def test_a_large_grid_is_inferred_without_comparing_every_pair():
+    from mgtui.correction.grid import infer_grid
+
+    cols, rows = 200, 100                                       # 20,000 points: n² took 9.4 GB and 32 s
+    c, r = np.meshgrid(np.arange(cols), np.arange(rows))
+    t = np.radians(20.0)
+    x, y = 10.0 * c.ravel(), 10.0 * r.ravel()
+    p = np.stack([100 + np.cos(t) * x - np.sin(t) * y, -50 + np.sin(t) * x + np.cos(t) * y,
+                  np.full(x.size, -20.0)], 1)
+    layout = infer_grid(p, axis_hint_deg=20.0)
+    assert layout.shape == (rows, cols) and np.allclose(layout.pitch_mm, (10.0, 10.0))
+    assert abs(layout.frame.angle_deg - 20.0) < 1e-9 and (layout.index[123] == (123, 0)).all()
+
+
+def test_one_point_or_a_duplicate_is_named_not_a_traceback(tmp_path):
+    from mgtui.procedures.export import export_profile
+
+    one = tmp_path / "one.csv"
+    one.write_text("desired_x,desired_y,desired_z,commanded_x,commanded_y,commanded_z\n1,2,3,1,2,3\n")
+    with pytest.raises(MgtuiError, match="1 point\\(s\\), a grid needs at least 2 × 2"):
+        export_profile(one, tmp_path / "p.toml")
+    dup = tmp_path / "dup.csv"
+    dup.write_text("desired_x,desired_y,desired_z,commanded_x,commanded_y,commanded_z\n"
+                   "0,0,0,0,0,0\n15,0,0,15,0,0\n0,15,0,0,15,0\n15,15,0,15,15,0\n15,0,0,15,0,0\n")
+    with pytest.raises(MgtuiError, match="line 3 and line 6 have the same desired point"):
+        export_profile(dup, tmp_path / "p.toml")

@@ -39,14 +39,9 @@ def infer_grid(desired_mm: np.ndarray, lines: np.ndarray | None = None,
     if len(p) < 4:
         raise MgtuiError(f"{len(p)} points cannot make a grid", "a bilinear map needs at least 2 × 2 points")
     xy = p[:, :2]
-    d2 = ((xy[:, None, :] - xy[None, :, :]) ** 2).sum(-1)
-    np.fill_diagonal(d2, np.inf)
-    nn = d2.argmin(axis=1)
+    _refuse_duplicates(xy, lines)
+    nn = nearest_neighbours(xy)
     vec = xy[nn] - xy
-    if np.min(np.linalg.norm(vec, axis=1)) < 1e-6:
-        k = int(np.argmin(np.linalg.norm(vec, axis=1)))
-        raise MgtuiError(f"{_line(lines, k)} and {_line(lines, int(nn[k]))} have the same desired point",
-                         "remove the duplicate")
     angle4 = np.arctan2(vec[:, 1], vec[:, 0]) * 4.0
     theta = math.atan2(np.sin(angle4).mean(), np.cos(angle4).mean()) / 4.0
     if axis_hint_deg is not None:
@@ -65,10 +60,14 @@ def infer_grid(desired_mm: np.ndarray, lines: np.ndarray | None = None,
     lo = g.min(axis=0)
     idx = np.rint((g - lo) / np.array(pitch))
     lo = np.median(g - idx * np.array(pitch), axis=0)  # one stray point must not shift the grid
-    idx = _check_on_grid(g, lo, pitch, lines)
-    for axis in range(2):  # refine pitch and origin on the whole span, then check again
-        if idx[:, axis].max() > 0:
-            pitch[axis], lo[axis] = (float(v) for v in np.polyfit(idx[:, axis], g[:, axis], 1))
+    for _ in range(2):
+        # the nearest neighbour's distance is the least of four noisy ones, a little short of the
+        # pitch: refit pitch and origin over the whole span (an index error far out would grow
+        # with the number of columns), then index again
+        idx = np.rint((g - lo) / np.array(pitch))
+        for axis in range(2):
+            if idx[:, axis].max() > 0:
+                pitch[axis], lo[axis] = (float(v) for v in np.polyfit(idx[:, axis], g[:, axis], 1))
     idx = _check_on_grid(g, lo, pitch, lines)
     cols, rows = idx.max(axis=0) + 1
     seen: dict[tuple[int, int], int] = {}
@@ -87,6 +86,52 @@ def infer_grid(desired_mm: np.ndarray, lines: np.ndarray | None = None,
     origin_xy = lo[0] * np.array([c, s]) + lo[1] * np.array([-s, c])
     frame = UserFrame((float(origin_xy[0]), float(origin_xy[1]), float(p[:, 2].mean())), math.degrees(theta))
     return GridLayout(frame, (pitch[0], pitch[1]), idx, (int(rows), int(cols)))
+
+
+def _refuse_duplicates(xy: np.ndarray, lines) -> None:
+    """Two points with the same desired x, y (to a micrometre) name both lines; O(n log n)."""
+    key = np.round(xy, 3)
+    order = np.lexsort((key[:, 1], key[:, 0]))
+    same = np.flatnonzero((np.diff(key[order], axis=0) == 0).all(axis=1))
+    if len(same):
+        a, b = sorted((int(order[same[0]]), int(order[same[0] + 1])))
+        raise MgtuiError(f"{_line(lines, a)} and {_line(lines, b)} have the same desired point", "remove the duplicate")
+
+
+MAX_NEAR_POINTS = 20000
+"""More points than this within a few spacings of each other: not a grid (and too many to compare)."""
+
+
+def nearest_neighbours(xy: np.ndarray) -> np.ndarray:
+    """The index of each point's nearest other point (distinct points, two or more). Points are
+    hashed into cells about one grid spacing wide and compared with the cells around them only,
+    ring after ring until the nearest is certain: O(n) for points spread like a grid."""
+    n = len(xy)
+    lo = xy.min(axis=0)
+    span = xy.max(axis=0) - lo
+    h = max(math.sqrt(span[0] * span[1] / n), float(span.max()) / n, 1e-9)
+    buckets: dict[tuple[int, int], list[int]] = {}
+    for k, cell in enumerate(np.floor((xy - lo) / h).astype(np.int64).tolist()):
+        buckets.setdefault((cell[0], cell[1]), []).append(k)
+    cells = {key: np.array(members) for key, members in buckets.items()}
+    nn = np.empty(n, dtype=np.intp)
+    for (i, j), members in cells.items():
+        ring = 1
+        while True:
+            near = [cells[(a, b)] for a in range(i - ring, i + ring + 1) for b in range(j - ring, j + ring + 1)
+                    if (a, b) in cells]
+            cand = np.concatenate(near)
+            if len(cand) * len(members) > MAX_NEAR_POINTS * 64:
+                raise MgtuiError(f"{len(cand)} points lie within {ring * h:.3g} mm of each other: they are not "
+                                 "spread like a grid", "give the points of one regular grid")
+            d2 = ((xy[members][:, None, :] - xy[cand][None, :, :]) ** 2).sum(-1)
+            d2[members[:, None] == cand[None, :]] = np.inf
+            best = d2.min(axis=1)
+            if np.isfinite(best).all() and math.sqrt(float(best.max())) <= ring * h:
+                nn[members] = cand[d2.argmin(axis=1)]
+                break
+            ring += 1
+    return nn
 
 
 def _check_on_grid(g: np.ndarray, lo: np.ndarray, pitch: list[float], lines) -> np.ndarray:

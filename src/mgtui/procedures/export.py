@@ -62,6 +62,9 @@ def load_source(source: str | Path, plane: int | None = None, tool: Tool | None 
                 statistics["repeatability"] = error_table([r.displacement_mm for r in repeats]).as_dict()
     else:
         points = read_points_csv(source)
+        if points.count < 4:
+            raise MgtuiError(f"{source}: {points.count} point(s), a grid needs at least 2 × 2",
+                             "give every point of the grid gathered")
         tool = tool or Tool()
         r_deg = 0.0 if r_deg is None else r_deg
         gathered |= {"robot": "unknown (points CSV)"}

@@ -42,6 +42,19 @@ def test_a_point_that_is_not_finite_is_named_not_corrected(full_profile, bad):
         p.correct_many([inside, [inside[0], inside[1], bad]])
 
 
+def test_extrapolation_widens_the_map_not_the_robot(full_profile):
+    from mgtui.runtime import Unreachable
+
+    _, _, p, _ = full_profile
+    edge = p.model.frame.to_base(np.array([-20.0, 10.0, 0.0]))           # a little off the map: allowed
+    assert np.isfinite(p.correct(*edge, extrapolate=True)).all()
+    for far in ([5000.0, 0.0, 900.0], [120.0, 0.0, -20.0]):               # out of reach, and inside J1's radius
+        with pytest.raises(Unreachable):
+            p.correct(*far, extrapolate=True)
+        with pytest.raises(ValueError):
+            p.correct_many([edge, far], extrapolate=True)
+
+
 def test_points_outside_the_map_raise_a_value_error(full_profile):
     _, _, p, _ = full_profile
     corner = p.model.frame.to_base(np.array([-2.0, 0.0, 0.0]))

@@ -14,7 +14,9 @@ All coordinates are millimetres; `correct` takes desired TCP positions in the ro
 frame (or, on a frame, in that frame) and returns base-frame coordinates to send with
 User 0 and the profile's tool. Every model (bilinear, trilinear, nn-cartesian, nn-joint,
 hybrid) is evaluated here with numpy alone. Points outside the mapped area raise
-`OutsideMappedArea` (a ValueError) unless `extrapolate=True` is passed.
+`OutsideMappedArea` (a ValueError) unless `extrapolate=True` is passed; even then a command
+the arm cannot reach raises `Unreachable` (a ValueError): extrapolation widens the map, not the
+robot. NaN or infinite points raise `NotFinite`.
 """
 
 from __future__ import annotations
@@ -27,12 +29,13 @@ import numpy as np
 from mgtui.core.correction_model import Lookup
 from mgtui.core.frames import UserFrame, two_point_frame
 from mgtui.core.inverse import invert
-from mgtui.core.kinematics import Tool, tool_shift_mm
+from mgtui.core import kinematics as kin
+from mgtui.core.kinematics import Tool, Unreachable, tool_shift_mm
 from mgtui.core.pallet import blend_slots, check_pallet
 from mgtui.errors import NotFinite, OutsideMappedArea
 from mgtui.storage.profile_format import read_profile
 
-__all__ = ["FrameCorrection", "NotFinite", "OutsideMappedArea", "Profile", "Tool", "load_profile"]
+__all__ = ["FrameCorrection", "NotFinite", "OutsideMappedArea", "Profile", "Tool", "Unreachable", "load_profile"]
 
 
 class Profile:
@@ -74,7 +77,10 @@ class Profile:
         if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)):
             raise _not_finite((x, y, z))
         e = self.model.evaluate_one(x, y, z, extrapolate, self._lookup)
-        return (x + e[0], y + e[1], z + e[2])
+        out = (x + e[0], y + e[1], z + e[2])
+        if extrapolate:
+            self._reachable(np.array([out]))
+        return out
 
     def correct_many(self, points, *, extrapolate: bool = False) -> np.ndarray:
         """(N, 3) desired positions → (N, 3) commands."""
@@ -82,12 +88,20 @@ class Profile:
         bad = ~np.isfinite(p).all(axis=1)
         if bad.any():
             raise _not_finite(p[int(np.argmax(bad))], int(np.argmax(bad)))
-        return p + self.model.evaluate(p, extrapolate, self._lookup)
+        out = p + self.model.evaluate(p, extrapolate, self._lookup)
+        if extrapolate:
+            self._reachable(out)
+        return out
+
+    def _reachable(self, commands: np.ndarray) -> None:
+        """Extrapolation widens the map, not the robot: a command the arm cannot reach with this
+        tool (joint limits, J3 − J2 included) is refused, naming it."""
+        kin.inverse(np.column_stack([commands, np.full(len(commands), self.r_deg)]), tool=self.tool)
 
     def landing(self, commands, *, extrapolate: bool = False, scheme: str = "fixed-point") -> np.ndarray:
         """Inverse of `correct_many`: where in the map's terms each command really lands (the
         steps towards it may pass off the map; where it lands must be on it unless `extrapolate`)."""
-        points = invert(lambda p: self.correct_many(p, extrapolate=True), commands, scheme).points_mm
+        points = invert(lambda p: p + self.model.evaluate(p, True, self._lookup), commands, scheme).points_mm
         if not extrapolate:
             self.model.area.check(points + np.asarray(self._lookup.shift_mm))
         return points

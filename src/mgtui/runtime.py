@@ -29,7 +29,8 @@ import numpy as np
 from mgtui.core.correction_model import Lookup
 from mgtui.core.frames import UserFrame, two_point_frame
 from mgtui.core.inverse import invert
-from mgtui.core.kinematics import Tool, Unreachable, inverse, tool_shift_mm
+from mgtui.core.kinematics import Tool, Unreachable, tool_shift_mm
+from mgtui.core.kinematics import inverse as inverse_kinematics
 from mgtui.core.pallet import blend_slots, check_pallet
 from mgtui.errors import NotFinite, OutsideMappedArea
 from mgtui.storage.profile_format import read_profile
@@ -95,7 +96,7 @@ class Profile:
     def _reachable(self, commands: np.ndarray) -> None:
         """Extrapolation widens the map, not the robot: a command the arm cannot reach with this
         tool (joint limits, J3 − J2 included) is refused, naming it."""
-        inverse(np.column_stack([commands, np.full(len(commands), self.r_deg)]), tool=self.tool)
+        inverse_kinematics(np.column_stack([commands, np.full(len(commands), self.r_deg)]), tool=self.tool)
 
     def landing(self, commands, *, extrapolate: bool = False, scheme: str = "fixed-point") -> np.ndarray:
         """Inverse of `correct_many`: where in the map's terms each command really lands (the

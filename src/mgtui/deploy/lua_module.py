@@ -35,13 +35,14 @@ def lua_number(v: float) -> str:
 
 
 def lua_value(v) -> str:
-    """Nested lists and numbers as Lua table constructors."""
+    """Nested lists, numbers and strings (escaped to ASCII) as Lua constructors."""
     if isinstance(v, np.ndarray):
         v = v.tolist()
     if isinstance(v, (list, tuple)):
         return "{" + ", ".join(lua_value(x) for x in v) + "}"
     if isinstance(v, str):
-        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        return '"' + "".join(c if " " <= c <= "~" and c not in '"\\' else "".join(f"\\{b:03d}" for b in c.encode())
+                             for c in v) + '"'
     if isinstance(v, bool):
         return "true" if v else "false"
     return lua_number(v)
@@ -68,7 +69,7 @@ def global_lua(profile: Profile) -> str:
     model_fields, correct_body = _model(m)
     header = "\n".join([
         "-- mgtui correction for DobotStudio Pro (Lua 5.3 / 5.4), written by mgtui export-lua.",
-        f"-- profile {profile.name!r}, method {profile.method}, checksum {info['checksum']}",
+        f"-- profile {ascii(profile.name)}, method {profile.method}, checksum {info['checksum']}",
         f"-- gathered with the tool at {_xyz(gathered)} mm from the flange; set for the tool at "
         f"{_xyz((t.x_mm, t.y_mm, t.z_mm))} mm, "
         f"r = {profile.r_deg:g} deg",

@@ -21,7 +21,7 @@ FILES = ("global.lua", "point.json", "prj.json", "src0.lua")
 
 def example_program(profile: Profile, tool_index: int, rows: int = 3, cols: int = 4) -> str:
     return f"""-- Version: Lua 5.3.5
--- Example pallet program with the mgtui correction of profile {profile.name!r} ({profile.method}).
+-- Example pallet program with the mgtui correction of profile {ascii(profile.name)} ({profile.method}).
 -- global.lua defines mgtui. Teach P1..P4 on the pallet's corner slots, in PalletCreate's order:
 -- P1 = slot (1, 1), P2 = (1, COLS), P3 = (ROWS, COLS), P4 = (ROWS, 1), with user 0 and tool TOOL
 -- (the tool whose offsets the correction is set for, see global.lua's header). The corners are

@@ -142,3 +142,13 @@ def test_the_project_folder_is_what_dobotstudio_pro_reads(every_kind, tmp_path, 
     assert main(["export-lua", str(profile_path), "-o", str(tmp_path / "cli")]) == 1
     assert "--replace" in capsys.readouterr().err
     assert load_profile(profile_path).name in (tmp_path / "cli" / "src0.lua").read_text()
+
+
+def test_a_profile_name_with_quotes_newlines_or_umlauts_reads_back(every_kind):
+    from mgtui.runtime import Profile
+
+    p = every_kind["bilinear"]
+    name = 'zelle "a"\nlinie-ä\\2'
+    odd = Profile({**p.meta, "profile": {**p.meta["profile"], "name": name}}, p.model)
+    src = global_lua(odd)
+    assert src.isascii() and lua_with(src, "5.3").eval("mgtui.info.name") == name

@@ -276,3 +276,14 @@ def test_over_tcp_a_move_returns_only_once_the_arm_has_arrived():
             r.move_to(Pose(x, 0.0, -20.0, 0.0))
             assert fake.robot.pose().x_mm == pytest.approx(x)           # Sync() waited for the queue
     assert math.isfinite(fake.robot.pose().x_mm) and np.isfinite(fake.robot.joints()).all()
+
+
+@pytest.mark.parametrize("fake, said", [({"fake": {"garbled": (("RobotMode", "5.9"),)}}, "RobotMode\\(\\) answered 5.9"),
+                                        ({"fake": {"garbled": (("RobotMode", "1e400"),)}}, "not 1 plausible"),
+                                        ({"fake": {"garbled": (("GetPose", "1e400,0,0,0"),)}}, "GetPose")],
+                         indirect=["fake"])
+def test_a_garbled_reply_is_a_device_error_naming_it(fake, said):
+    with pytest.raises(DeviceError, match=said):
+        r = client(fake)
+        r.state()
+        r.pose()

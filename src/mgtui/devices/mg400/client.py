@@ -255,7 +255,11 @@ class MG400:
         return RobotState(True, enabled, codes.ROBOT_MODES.get(mode, "unknown"), alarms, mode)
 
     def mode(self) -> int:
-        return int(self._values("RobotMode", 1)[0])
+        value = self._values("RobotMode", 1)[0]
+        if value != int(value):
+            raise DeviceError(f"{self.name}: RobotMode() answered {value:g}, which is no robot mode",
+                              "check the cable and the controller's firmware, then connect again")
+        return int(value)
 
     def alarms(self) -> list[tuple[int, str]]:
         """Every active alarm id with its meaning (empty: none)."""
@@ -353,6 +357,9 @@ class MG400:
         if len(values) < n:
             raise DeviceError(f"{self.name}: {name}() answered {r.values!r}, expected {n} value(s)",
                               "update the controller to firmware 1.5.6 or later (earlier ones only echo)")
+        if not all(math.isfinite(v) and abs(v) < 1e6 for v in values[:n]):
+            raise DeviceError(f"{self.name}: {name}() answered {r.values!r}, not {n} plausible number(s)",
+                              "check the cable and the controller's firmware, then connect again")
         return values[:n]
 
     def _ok(self, r: Reply, what: str, todo: str = "") -> None:

@@ -55,6 +55,9 @@ class FakeFaults:
     """Stop pushing feedback and close the port this long after a client connects."""
     echo_only: bool = False
     """Answer queries with an empty value block, as firmware before 1.5.6 does (it only echoes)."""
+    garbled: tuple[tuple[str, str], ...] = ()
+    """(command name, value block) pairs answered with that block instead: a reply damaged on the
+    line or by a firmware bug, e.g. ("RobotMode", "5.9") or ("GetPose", "1e400,0,0,0")."""
 
 
 @dataclass
@@ -177,6 +180,7 @@ class FakeMG400:
             return f"-30001,{{}},{text};"
         if self.faults.echo_only:
             values = ""
+        values = dict(self.faults.garbled).get(name, values)
         return f"{err},{{{values}}},{text};"
 
     def _cmd_sync(self):

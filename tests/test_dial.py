@@ -16,27 +16,54 @@ def test_the_three_reply_formats_parse():
         parse_line("sylvac", "ERR")
 
 
-def test_a_pushing_gauge_on_loop_garbage_and_range_errors_lose_nothing_after():
-    dial = SerialDial("loop://", "mitutoyo", range_mm=(0.0, 12.7), timeout_s=0.2)
-    port = dial._port
-    port.write(b"01A+0002.350\r")
+class FakePushingGauge:
+    """A gauge that sends a line when its DATA button is pressed (Mitutoyo): each read finds
+    whatever was pressed while it waited (`presses`, one entry per read); `stale` sits in the
+    buffer before the first."""
+
+    def __init__(self, presses, stale=b""):
+        self.presses, self.buffer = list(presses), stale
+
+    def reset_input_buffer(self):
+        self.buffer = b""
+
+    def write(self, data):
+        pass
+
+    def read_until(self, terminator):
+        data, self.buffer = self.buffer + (self.presses.pop(0) if self.presses else b""), b""
+        end = data.find(terminator)
+        if end < 0:
+            return data
+        self.buffer = data[end + 1:]
+        return data[:end + 1]
+
+    def close(self):
+        pass
+
+
+def test_a_pushing_gauge_garbage_and_range_errors_lose_nothing_after():
+    port = FakePushingGauge([b"01A+0002.350\r", b"\x00\xffgarbage\r01A+0009.000\r", b"01A+0003.000\r",
+                             b"01A+0013.000\r", b"", b"01A+0001", b"01A+0001.500\r"])
+    dial = SerialDial(port, "mitutoyo", range_mm=(0.0, 12.7), timeout_s=0.2)
     assert dial.read_mm() == pytest.approx(2.35)
-    port.write(b"\x00\xffgarbage\r01A+0003.000\r")
     with pytest.raises(DeviceError, match="unreadable reply"):
         dial.read_mm()
-    assert dial.read_mm() == pytest.approx(3.0)                   # the next reading is intact
-    port.write(b"01A+0013.000\r")
+    assert dial.read_mm() == pytest.approx(3.0)                   # the burst's tail is not the next reading
     with pytest.raises(DeviceError, match="outside the gauge's range 0…12.7"):
         dial.read_mm()
     with pytest.raises(DeviceError, match="no reading within 0.2 s") as err:
         dial.read_mm()
     assert "DATA button" in err.value.todo
-    port.write(b"01A+0001")
     with pytest.raises(DeviceError, match="partial reply '01A\\+0001'"):
         dial.read_mm()
-    port.write(b"01A+0001.500\r")
     assert dial.read_mm() == pytest.approx(1.5)
     dial.close()
+
+
+def test_a_bounced_press_before_the_reading_is_not_taken_for_it():
+    port = FakePushingGauge([b"01A+0004.200\r"], stale=b"01A+0002.350\r01A+0002.351\r")
+    assert SerialDial(port, "mitutoyo").read_mm() == pytest.approx(4.2)
 
 
 class FakeSylvac:

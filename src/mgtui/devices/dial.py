@@ -84,8 +84,10 @@ class SerialDial:
             self._port = port
 
     def read_mm(self, what: str = "") -> float:
+        """The next reading sent after this call: anything already waiting is stale (a bounced
+        DATA press, a line the last reading did not take) and is dropped."""
+        self._port.reset_input_buffer()
         if self.request:
-            self._port.reset_input_buffer()
             self._port.write(self.request)
         raw = self._port.read_until(b"\r")
         text = raw.decode("ascii", errors="replace").strip()

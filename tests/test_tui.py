@@ -153,7 +153,7 @@ async def test_pause_and_escape_stop_a_gathering_and_g_goes_on(tmp_path):
 
 
 async def test_the_event_loop_never_waits_long_while_a_gathering_runs(tmp_path):
-    app = app_on(tmp_path, Simulator(seed=0, seconds_per_move=0.002), GatherSettings(cols=12, rows=6),
+    app = app_on(tmp_path, Simulator(seed=0, seconds_per_move=0.005), GatherSettings(cols=12, rows=6),
                  step="gather")
     gaps = []
     async with app.run_test(size=(80, 24)) as pilot:

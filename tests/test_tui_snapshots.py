@@ -69,7 +69,9 @@ def test_help(snap_compare, app_here):
 
 
 def test_a_fault_dialog(snap_compare, app_here):
-    app = app_here("gather", Simulator(seed=0, faults=SimFaults(link_drop_after_moves=60)))
+    """The link drops while the frame is taught (before any point: the heat map, redrawn a few
+    times a second, stays out of the picture)."""
+    app = app_here("gather", Simulator(seed=0, faults=SimFaults(link_drop_after_moves=3)))
     assert snap_compare(app, run_before=lambda pilot: press_and_finish(pilot, "g"))
 
 

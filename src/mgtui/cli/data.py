@@ -184,6 +184,7 @@ def cmd_apply(args) -> int:
 def cmd_pallet(args) -> int:
     import numpy as np
 
+    from mgtui.deploy.lua_module import lua_value
     from mgtui.runtime import load_profile
     from mgtui.storage.atomic import write_text_atomic
 
@@ -198,7 +199,7 @@ def cmd_pallet(args) -> int:
     stacked = slots if args.layers > 1 else slots[None]
     if args.format == "lua":
         text = f"-- {profile.name} ({profile.method}): {args.rows} x {args.cols} slots" + (
-            f" x {args.layers} layers" if args.layers > 1 else "") + "\nslots = " + _lua_table(slots) + "\n"
+            f" x {args.layers} layers" if args.layers > 1 else "") + "\nslots = " + lua_value(slots) + "\n"
     else:
         rows = ["layer,row,col,x,y,z"] + [f"{k},{i},{j}," + ",".join(f"{v:.4f}" for v in stacked[k, i, j])
                                           for k, i, j in np.ndindex(stacked.shape[:3])]
@@ -209,13 +210,6 @@ def cmd_pallet(args) -> int:
         write_text_atomic(args.output, text)
         print(f"wrote {stacked[0].size // 3 * args.layers} slots to {args.output}")
     return 0
-
-
-def _lua_table(a) -> str:
-    """Nested Lua table constructors; numbers as Python's shortest repr, which reads back exactly."""
-    if a.ndim == 1:
-        return "{" + ", ".join(repr(float(v)) for v in a) + "}"
-    return "{" + ", ".join(_lua_table(sub) for sub in a) + "}"
 
 
 def _read_xyz_csv(path: Path) -> list[tuple[int, tuple[float, float, float]]]:

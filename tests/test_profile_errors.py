@@ -60,7 +60,18 @@ def test_tampered_value_is_caught_by_the_checksum(tmp_path, doc):
     (lambda d: d["profile"].__setitem__("method", "magic"), "profile.method", "unknown method"),
     (lambda d: d["profile"].__setitem__("schema", 99), "profile.schema", "schema 1"),
     (lambda d: d["profile"].__setitem__("format", "other"), "profile.format", "expected"),
-    (lambda d: d["frames"].pop("train"), "frames.train.origin_mm", "missing"),
+    (lambda d: d["frames"].pop("train"), "frames.train", "missing"),
+    (lambda d: d["profile"].__setitem__("schema", 2), "profile.schema", "newer mgtui (schema 2)"),
+    (lambda d: d["profile"].__setitem__("colour", "red"), "profile.colour", "unknown key"),
+    (lambda d: d.__setitem__("extras", {"a": 1}), "extras", "unknown key"),
+    (lambda d: d["model"].__setitem__("spline_order", 3), "model.spline_order", "unknown key"),
+    (lambda d: d["gathered"].__setitem__("points", 0), "gathered.points", "≥ 1"),
+    (lambda d: d["gathered"]["mapped_area"].pop("extent_mm"), "gathered.mapped_area.extent_mm", "missing"),
+    (lambda d: d["statistics"]["position_error"]["total"].__setitem__("mean", "big"),
+     "statistics.position_error.total.mean", "expected number"),
+    (lambda d: d["statistics"]["fit"].__setitem__("seconds", [1]), "statistics.fit.seconds", "expected number"),
+    (lambda d: d["profile"].__setitem__("max_correction_mm", -2.0), "profile.max_correction_mm", "positive"),
+    (lambda d: d["profile"].__setitem__("name", 7), "profile.name", "expected str"),
 ])
 def test_malformed_fields_are_named(tmp_path, doc, mutate, field, match):
     mutate(doc)
@@ -74,3 +85,39 @@ def test_not_toml_and_missing_file(tmp_path):
     expect(tmp_path / "absent.toml", "(file)", "cannot be read")
     bad.write_bytes(b"\xff\xfe\x00")
     expect(bad, "(file)", "not valid TOML")
+
+
+@pytest.mark.parametrize("mutate, field, match", [
+    (lambda d: d["model"]["net"]["x_std"].__setitem__(0, 0.0), "model.net.x_std", "positive"),
+    (lambda d: d["model"]["net"]["y_std"].__setitem__(1, -1.0), "model.net.y_std", "positive"),
+    (lambda d: d["model"]["net"]["layers"][-1]["bias"].append(0.0), "model.net.layers[LAST].bias", "3 outputs"),
+    (lambda d: d["model"]["net"]["x_mean"].append(0.0), "model.net.x_mean", "expected 3 finite numbers"),
+    (lambda d: d["model"].__setitem__("use_z", False), "model.net.x_mean", "expected 2 finite numbers"),
+    (lambda d: d["model"]["net"]["layers"][0].__setitem__("dropout", 0.1), "model.net.layers[0].dropout", "unknown"),
+])
+def test_forged_networks_are_refused(tmp_path, profiles, mutate, field, match):
+    doc = tomllib.loads(profiles["nn-cartesian"].path.read_text())
+    mutate(doc)
+    expect(write(tmp_path, doc), field.replace("LAST", str(len(doc["model"]["net"]["layers"]) - 1)), match)
+
+
+@pytest.mark.parametrize("key", ["l1x_mm", "l2_mm", "l3_mm"])
+def test_hybrid_link_lengths_must_be_positive(tmp_path, profiles, key):
+    doc = tomllib.loads(profiles["hybrid"].path.read_text())
+    doc["model"]["kinematics"][key] = -174.0
+    expect(write(tmp_path, doc), f"model.kinematics.{key}", "positive")
+
+
+def test_a_date_or_deep_nesting_is_a_named_error(tmp_path, full_profile):
+    _, path, _, _ = full_profile
+    text = path.read_text()
+    dated = tmp_path / "dated.toml"
+    created = next(line for line in text.splitlines() if line.startswith("created = "))
+    dated.write_text(text.replace(created, "created = 2026-12-15T10:00:00Z"))
+    expect(dated, "profile.created", "TOML datetime")
+    deep = tmp_path / "deep.toml"
+    deep.write_text(text + "\n[extra]\nx = " + "[" * 2000 + "]" * 2000 + "\n")
+    expect(deep, "(file)", "nested")
+    deeper = tmp_path / "deeper.toml"
+    deeper.write_text(text + "\n[extra]\nx = " + "[" * 100 + "]" * 100 + "\n")
+    expect(deeper, "extra.x" + "[0]" * 11, "nested deeper")

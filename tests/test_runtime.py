@@ -133,3 +133,35 @@ def test_pallet_layers_and_frames_and_bad_arguments(full_profile):
                         ((corners, 2, 3, 2), "layer_step_mm"), ((corners * np.nan, 2, 3), "finite")]:
         with pytest.raises(MgtuiError, match=named):
             p.pallet(*args)
+
+
+def test_no_correction_over_the_profiles_bound_is_given(full_profile, tmp_path):
+    import tomllib
+
+    import lupa.lua54
+    import tomli_w
+
+    from mgtui.deploy.lua_module import global_lua
+    from mgtui.runtime import CorrectionTooLarge, correction_bound_mm
+    from mgtui.storage.profile_format import checksum
+
+    _, path, p, _ = full_profile
+    largest = p.meta["statistics"]["largest_correction_mm"]
+    assert p.max_correction_mm == correction_bound_mm(largest) > largest
+    doc = tomllib.loads(path.read_text())
+    doc["profile"]["max_correction_mm"] = 0.1                # tighter than this robot's corrections
+    doc["profile"]["checksum"] = checksum(doc)
+    tight_path = tmp_path / "tight.toml"
+    tight_path.write_text(tomli_w.dumps(doc))
+    tight = load_profile(tight_path)
+    inside = p.model.frame.to_base(np.array([30.0, 20.0, 0.0]))
+    with pytest.raises(CorrectionTooLarge, match="over this profile's bound of 0.1 mm"):
+        tight.correct(*inside)
+    with pytest.raises(CorrectionTooLarge, match=r"\(point 0\)"):
+        tight.correct_many([inside, inside])
+    lua = lupa.lua54.LuaRuntime(unpack_returned_tuples=True)
+    lua.execute(global_lua(tight))
+    with pytest.raises(lupa.lua54.LuaError, match="bound of 0.1 mm"):
+        lua.eval("mgtui.correct")(*inside)
+    lua.execute(global_lua(p))
+    assert np.allclose(lua.eval("mgtui.correct")(*inside), p.correct(*inside))

@@ -5,7 +5,7 @@ is a bug, shown as an internal error. This module imports nothing heavy: the run
 
 Who raises what, by DESIGN's layers:
 - core, runtime: `OutsideMappedArea` (a point off the measured map), `NotFinite` (a NaN or an
-  infinity given as a point), `Unreachable` (core.kinematics:
+  infinity given as a point), `CorrectionTooLarge` (over the profile's bound), `Unreachable` (core.kinematics:
   out of the arm's reach), `FrameTooShort` (core.frames: frame points too close);
 - storage, station: `FileFormatError` (a session, profile, points CSV or station file, naming the
   file and the field);
@@ -48,6 +48,11 @@ class OutsideMappedArea(MgtuiError, ValueError):
 
 class NotFinite(MgtuiError, ValueError):
     """A point with a NaN or an infinity in it."""
+
+
+class CorrectionTooLarge(MgtuiError, ValueError):
+    """A correction over the bound its profile records (`max_correction_mm`): the point is far off
+    the map or the profile is wrong; nothing that large is sent."""
 
 
 class DeviceError(MgtuiError):

@@ -16,7 +16,8 @@ User 0 and the profile's tool. Every model (bilinear, trilinear, nn-cartesian, n
 hybrid) is evaluated here with numpy alone. Points outside the mapped area raise
 `OutsideMappedArea` (a ValueError) unless `extrapolate=True` is passed; even then a command
 the arm cannot reach raises `Unreachable` (a ValueError): extrapolation widens the map, not the
-robot. NaN or infinite points raise `NotFinite`.
+robot. A correction larger than the profile's bound (`max_correction_mm`, set from its gathering)
+raises `CorrectionTooLarge`, and NaN or infinite points raise `NotFinite` (both ValueErrors).
 """
 
 from __future__ import annotations
@@ -32,10 +33,20 @@ from mgtui.core.inverse import invert
 from mgtui.core.kinematics import Tool, Unreachable, tool_shift_mm
 from mgtui.core.kinematics import inverse as inverse_kinematics
 from mgtui.core.pallet import blend_slots, check_pallet
-from mgtui.errors import NotFinite, OutsideMappedArea
+from mgtui.errors import CorrectionTooLarge, NotFinite, OutsideMappedArea
 from mgtui.storage.profile_format import read_profile
 
-__all__ = ["FrameCorrection", "NotFinite", "OutsideMappedArea", "Profile", "Tool", "Unreachable", "load_profile"]
+__all__ = ["CorrectionTooLarge", "FrameCorrection", "NotFinite", "OutsideMappedArea", "Profile", "Tool", "Unreachable",
+           "load_profile"]
+
+DEFAULT_MAX_CORRECTION_MM = 8.0
+"""The bound for a profile that records none: an MG400 misses by a few mm (the thesis: 3.2 mm mean)."""
+
+
+def correction_bound_mm(largest_gathered_mm: float) -> float:
+    """The bound a profile records: half again its gathering's largest correction, plus 1 mm
+    (room for the edges of the map and a tool's lever arm, none for a runaway)."""
+    return round(1.5 * largest_gathered_mm + 1.0, 3)
 
 
 class Profile:
@@ -54,6 +65,8 @@ class Profile:
         gathered_tool = Tool(*meta["gathered"]["tool_mm"])
         self.tool = tool or gathered_tool
         self.r_deg = float(meta["gathered"]["r_deg"] if r_deg is None else r_deg)
+        self.max_correction_mm = float(meta["profile"].get("max_correction_mm", DEFAULT_MAX_CORRECTION_MM))
+        """No correction larger than this is given (`CorrectionTooLarge`)."""
         shift = tool_shift_mm(gathered_tool, self.tool, self.r_deg)
         self._lookup = Lookup(self.tool, self.r_deg, tuple(float(v) for v in shift))
         """Maps describe the gathering tool's TCP; another tool's point is looked up (and its
@@ -80,6 +93,9 @@ class Profile:
         out = (x + e[0], y + e[1], z + e[2])
         if extrapolate:
             self._reachable(np.array([out]))
+        size = math.sqrt(e[0] * e[0] + e[1] * e[1] + e[2] * e[2])
+        if not size <= self.max_correction_mm:
+            raise self._too_large((x, y, z), size)
         return out
 
     def correct_many(self, points, *, extrapolate: bool = False) -> np.ndarray:
@@ -88,10 +104,24 @@ class Profile:
         bad = ~np.isfinite(p).all(axis=1)
         if bad.any():
             raise _not_finite(p[int(np.argmax(bad))], int(np.argmax(bad)))
-        out = p + self.model.evaluate(p, extrapolate, self._lookup)
+        e = self.model.evaluate(p, extrapolate, self._lookup)
+        out = p + e
         if extrapolate:
             self._reachable(out)
+        size = np.linalg.norm(e, axis=1)
+        over = ~(size <= self.max_correction_mm)
+        if over.any():
+            k = int(np.argmax(over))
+            raise self._too_large(p[k], float(size[k]), k)
         return out
+
+    def _too_large(self, p, size_mm: float, index: int | None = None) -> CorrectionTooLarge:
+        which = "" if index is None else f" (point {index})"
+        return CorrectionTooLarge(
+            f"the correction at ({', '.join(f'{float(v):.2f}' for v in p)}) mm{which} would be {size_mm:.2f} mm, "
+            f"over this profile's bound of {self.max_correction_mm:g} mm",
+            "the point is far outside the mapped area, or the profile does not fit this robot: keep to the "
+            "gathered area, or gather and fit again")
 
     def _reachable(self, commands: np.ndarray) -> None:
         """Extrapolation widens the map, not the robot: a command the arm cannot reach with this

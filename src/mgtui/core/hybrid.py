@@ -76,8 +76,8 @@ class KinematicParams(NamedTuple):
     @classmethod
     def from_table(cls, f, key: str) -> "KinematicParams":
         return cls(f.number(f"{key}.j2_offset_deg"), f.number(f"{key}.j3_offset_deg"),
-                   kin.Geometry(f.number(f"{key}.l1x_mm"), f.number(f"{key}.l1z_mm"), f.number(f"{key}.l2_mm"),
-                                f.number(f"{key}.l3_mm")),
+                   kin.Geometry(f.positive(f"{key}.l1x_mm"), f.number(f"{key}.l1z_mm"), f.positive(f"{key}.l2_mm"),
+                                f.positive(f"{key}.l3_mm")),
                    f.number(f"{key}.sag_mm"), f.number(f"{key}.map_rotation_deg"),
                    tuple(f.floats(f"{key}.map_translation_mm", 3)))
 

@@ -38,7 +38,8 @@ class NNCartesian(CorrectionModel):
 
     @classmethod
     def from_table(cls, f, key: str) -> "NNCartesian":
-        return cls(MappedArea.from_table(f, key), MLP.from_table(f, f"{key}.net"), f.get(f"{key}.use_z", bool))
+        use_z = f.get(f"{key}.use_z", bool)
+        return cls(MappedArea.from_table(f, key), MLP.from_table(f, f"{key}.net", 3 if use_z else 2, 3), use_z)
 
 
 @dataclass(frozen=True)
@@ -59,7 +60,7 @@ class NNJoint(CorrectionModel):
 
     @classmethod
     def from_table(cls, f, key: str) -> "NNJoint":
-        return cls(MappedArea.from_table(f, key), MLP.from_table(f, f"{key}.net"))
+        return cls(MappedArea.from_table(f, key), MLP.from_table(f, f"{key}.net", 3, 3))
 
 
 def joint_corrected(q_deg: np.ndarray, dq_deg: np.ndarray, tool: kin.Tool) -> np.ndarray:

@@ -38,17 +38,26 @@ class MLP(NamedTuple):
                 "y_mean": self.y_mean.tolist(), "y_std": self.y_std.tolist()}
 
     @classmethod
-    def from_table(cls, f, key: str) -> "MLP":
+    def from_table(cls, f, key: str, in_width: int, out_width: int) -> "MLP":
+        """The network at `key`, which must take `in_width` inputs and give `out_width` outputs."""
         n_layers = len(f.get(f"{key}.layers", list))
         if n_layers == 0:
             raise FileFormatError(f.path, f"{key}.layers", "no layers")
-        x_mean = f.floats(f"{key}.x_mean", len(f.get(f"{key}.x_mean", list)))
-        width = len(x_mean)
+        x_mean = np.array(f.floats(f"{key}.x_mean", in_width))
+        x_std = np.array(f.floats(f"{key}.x_std", in_width))
+        width = in_width
         weights, biases = [], []
         for n in range(n_layers):
             out = len(f.get(f"{key}.layers[{n}].bias", list))
+            if n == n_layers - 1 and out != out_width:
+                raise FileFormatError(f.path, f"{key}.layers[{n}].bias",
+                                      f"the last layer must give {out_width} outputs, found {out}")
             biases.append(np.array(f.floats(f"{key}.layers[{n}].bias", out)))
             weights.append(f.matrix(f"{key}.layers[{n}].weight", out, width))
             width = out
-        return cls(tuple(weights), tuple(biases), np.array(x_mean), np.array(f.floats(f"{key}.x_std", len(x_mean))),
-                   np.array(f.floats(f"{key}.y_mean", width)), np.array(f.floats(f"{key}.y_std", width)))
+        y_mean = np.array(f.floats(f"{key}.y_mean", out_width))
+        y_std = np.array(f.floats(f"{key}.y_std", out_width))
+        for name, std in (("x_std", x_std), ("y_std", y_std)):
+            if (std <= 0).any():
+                raise FileFormatError(f.path, f"{key}.{name}", f"scales must be positive, found {std.tolist()}")
+        return cls(tuple(weights), tuple(biases), x_mean, x_std, y_mean, y_std)

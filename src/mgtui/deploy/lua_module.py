@@ -8,7 +8,7 @@ The module defines one global table `mgtui`:
 
 with the same arithmetic as `mgtui.runtime` (the same model, the same counter-correction and
 the same stopping rule for the inverse), so both agree to rounding. Points off the mapped area
-raise `error()` as the runtime raises OutsideMappedArea. Only the 5.3/5.4 common subset is
+raise `error()` as the runtime raises OutsideMappedArea (and CorrectionTooLarge). Only the 5.3/5.4 common subset is
 used: no io, os, require, math.pow or bit32; the data are table constructors (Lua allows at
 most 200 locals per function), every number printed so it reads back exactly (%.17g).
 """
@@ -62,7 +62,8 @@ def global_lua(profile: Profile) -> str:
     a = area.frame.T_frame_base
     shift = tool_shift_mm(Tool(*gathered), t, profile.r_deg)
     info = {"name": profile.name, "method": profile.method, "checksum": profile.meta["profile"]["checksum"],
-            "tool_mm": [t.x_mm, t.y_mm, t.z_mm], "gathered_tool_mm": list(gathered), "r_deg": profile.r_deg}
+            "tool_mm": [t.x_mm, t.y_mm, t.z_mm], "gathered_tool_mm": list(gathered), "r_deg": profile.r_deg,
+            "max_correction_mm": profile.max_correction_mm}
     area_fields = {"a": a[0, 0], "b": a[0, 1], "tx": a[0, 3], "c": a[1, 0], "d": a[1, 1], "ty": a[1, 3],
                    "tz": a[2, 3], "wx": area.extent_mm[0], "wy": area.extent_mm[1], "lo": area.z_range_mm[0],
                    "hi": area.z_range_mm[1], "shift": list(shift)}
@@ -76,7 +77,7 @@ def global_lua(profile: Profile) -> str:
         "-- mgtui.correct(x, y, z) -> x, y, z       desired TCP (base frame, mm, user 0) -> command to send",
         "-- mgtui.frame(origin, x_point) -> f       a frame taught by two points; f:correct(x, y, z) -> x, y, z",
         "-- mgtui.pallet(corners, rows, cols) -> t  t[i][j] = {x, y, z}; corners = PalletCreate's {P1, P2, P3, P4}",
-        "-- A point outside the mapped area raises error(); send the points of a pallet program through these.",
+        "-- A point outside the mapped area, or a correction over info.max_correction_mm, raises error().",
     ])
     return "\n".join([
         header, "",
@@ -287,7 +288,13 @@ function mgtui.correct(x, y, z)
   end
   local A = mgtui.area
   check(x + A.shift[1], y + A.shift[2], z + A.shift[3])
-  return command(x, y, z)
+  local cx, cy, cz = command(x, y, z)
+  local size = math.sqrt((cx - x) ^ 2 + (cy - y) ^ 2 + (cz - z) ^ 2)
+  if not (size <= mgtui.info.max_correction_mm) then
+    error(string.format("mgtui: the correction at (%.2f, %.2f, %.2f) mm would be %.2f mm, over this profile's " ..
+                        "bound of %g mm", x, y, z, size, mgtui.info.max_correction_mm), 0)
+  end
+  return cx, cy, cz
 end
 
 local function xyz(p, what)

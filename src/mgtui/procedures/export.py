@@ -15,7 +15,7 @@ from mgtui.core.stats import error_table
 from mgtui.correction.compare import best, cross_validate, format_scores
 from mgtui.correction.methods import FitContext, fit
 from mgtui.errors import MgtuiError
-from mgtui.runtime import Profile, load_profile
+from mgtui.runtime import Profile, correction_bound_mm, load_profile
 from mgtui.storage.points_csv import read_points_csv
 from mgtui.storage.profile_writer import write_profile
 from mgtui.storage.records import TRAIN, Frame, Repeat
@@ -102,7 +102,8 @@ def export_profile(source: str | Path, out: str | Path, method: str = "bilinear"
     gathered = {**src.gathered, "mapped_area": {"origin_mm": list(area.frame.origin_mm), "angle_deg": area.frame.angle_deg,
                                                  "extent_mm": list(area.extent_mm), "z_range_mm": list(area.z_range_mm)}}
     statistics = {**src.statistics, "fit": {"seconds": fitted.seconds, **fitted.notes}}
-    write_profile(out, name or Path(out).stem, method, fitted.model, gathered, src.frames, statistics, selection)
+    bound = correction_bound_mm(src.statistics["largest_correction_mm"])
+    write_profile(out, name or Path(out).stem, method, fitted.model, gathered, src.frames, statistics, bound, selection)
     return load_profile(out)
 
 

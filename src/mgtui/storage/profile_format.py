@@ -26,6 +26,10 @@ def checksum(doc: dict) -> str:
     return "sha256:" + hashlib.sha256(blob.encode()).hexdigest()
 
 
+MAX_DEPTH = 12
+"""Deepest nesting of tables and lists a profile has (the network's weight rows are 6 deep)."""
+
+
 def read_profile(path: str | Path) -> tuple[dict, object]:
     """Parse, verify and decode a profile; every problem names the file and the field."""
     path = Path(path)
@@ -37,10 +41,18 @@ def read_profile(path: str | Path) -> tuple[dict, object]:
         doc = tomllib.loads(raw.decode("utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise FileFormatError(path, "(file)", f"not valid TOML: {exc}") from None
+    except RecursionError:
+        raise FileFormatError(path, "(file)", "nested far deeper than any profile") from None
+    _check_plain(path, doc)
     f = Fields(path, doc)
-    if f.get("profile.format", str) != FORMAT:
-        raise FileFormatError(path, "profile.format", f"expected {FORMAT!r}, found {doc['profile']['format']!r}")
+    fmt = f.get("profile.format", str)
+    if fmt != FORMAT:
+        raise FileFormatError(path, "profile.format", f"expected {FORMAT!r}, found {fmt!r}")
     schema = f.get("profile.schema", int)
+    if schema > SCHEMA:
+        raise FileFormatError(path, "profile.schema", f"written by a newer mgtui (schema {schema}); this mgtui "
+                              f"reads schema {SCHEMA}", "update mgtui on this machine, or re-export the profile "
+                              "with the version here")
     if schema != SCHEMA:
         raise FileFormatError(path, "profile.schema", f"this mgtui reads schema {SCHEMA}, found {schema}",
                               "use the mgtui version that wrote the profile, or re-export it")
@@ -51,17 +63,99 @@ def read_profile(path: str | Path) -> tuple[dict, object]:
     method = f.get("profile.method", str)
     if method not in KINDS:
         raise FileFormatError(path, "profile.method", f"unknown method {method!r} (this mgtui knows {', '.join(KINDS)})")
-    f.floats("frames.train.origin_mm", 3)
-    f.number("frames.train.angle_deg")
-    f.floats("gathered.tool_mm", 3)
-    f.number("gathered.r_deg")
+    f.get("profile.name", str)
+    f.get("profile.created", str)
+    if f.has("profile.max_correction_mm"):
+        f.positive("profile.max_correction_mm")
+    _check_meta(f)
     kind = f.get("model.kind", str)
     if kind not in KINDS:
         raise FileFormatError(path, "model.kind", f"unknown model kind {kind!r} (this mgtui knows {', '.join(KINDS)})")
     model = KINDS[kind].model.from_table(f, "model")
     if model.kind != method:
         raise FileFormatError(path, "model.kind", f"{model.kind!r} does not match profile.method {method!r}")
+    f.refuse_unread("model")
     return doc, model
+
+
+def _check_plain(path: Path, doc: dict) -> None:
+    """Only what profiles hold (text, numbers, booleans, lists, tables), nested no deeper than MAX_DEPTH."""
+    stack: list[tuple[str, object, int]] = [("", doc, 0)]
+    while stack:
+        key, node, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            raise FileFormatError(path, key, f"nested deeper than {MAX_DEPTH} levels: no profile field is")
+        if isinstance(node, dict):
+            stack.extend((f"{key}.{k}" if key else k, v, depth + 1) for k, v in node.items())
+        elif isinstance(node, list):
+            stack.extend((f"{key}[{n}]", v, depth + 1) for n, v in enumerate(node))
+        elif not isinstance(node, (str, int, float, bool)):
+            raise FileFormatError(path, key, f"a TOML {type(node).__name__} ({node}); every profile field is text, "
+                                  "a number or a list", "dates are written in quotes")
+
+
+def _check_meta(f: "Fields") -> None:
+    """Every table but the model: required fields typed, informative ones typed if present, no others."""
+    f.keys("", {"profile", "gathered", "frames", "statistics", "selection", "model"})
+    f.keys("profile", {"format", "schema", "name", "created", "method", "checksum", "max_correction_mm"})
+    f.floats("gathered.tool_mm", 3)
+    f.number("gathered.r_deg")
+    f.whole("gathered.points", 1)
+    f.keys("gathered.mapped_area", {"origin_mm", "angle_deg", "extent_mm", "z_range_mm"})
+    f.floats("gathered.mapped_area.origin_mm", 3)
+    f.number("gathered.mapped_area.angle_deg")
+    f.floats("gathered.mapped_area.extent_mm", 2)
+    f.floats("gathered.mapped_area.z_range_mm", 2)
+    f.keys("gathered", {"tool_mm", "r_deg", "points", "mapped_area", "source", "robot", "date", "grid", "threshold_mm"})
+    for key in ("source", "robot", "date"):
+        if f.has(f"gathered.{key}"):
+            f.get(f"gathered.{key}", str)
+    if f.has("gathered.threshold_mm"):
+        f.positive("gathered.threshold_mm")
+    if f.has("gathered.grid"):
+        f.keys("gathered.grid", {"cols", "rows", "pitch_mm", "planes_dz_mm"})
+        f.whole("gathered.grid.cols", 2)
+        f.whole("gathered.grid.rows", 2)
+        f.positive("gathered.grid.pitch_mm")
+        f.floats("gathered.grid.planes_dz_mm", len(f.get("gathered.grid.planes_dz_mm", list)))
+    f.keys("frames", {"train"})
+    f.keys("frames.train", {"origin_mm", "x_point_mm", "angle_deg"})
+    f.floats("frames.train.origin_mm", 3)
+    f.floats("frames.train.x_point_mm", 3)
+    f.number("frames.train.angle_deg")
+    f.keys("statistics", {"position_error", "repeatability", "largest_correction_mm", "fit"})
+    for table in ("position_error", "repeatability"):
+        if f.has(f"statistics.{table}") or table == "position_error":
+            _error_table(f, f"statistics.{table}")
+    f.positive("statistics.largest_correction_mm", zero_ok=True)
+    if f.has("statistics.fit"):
+        _numbers_only(f, "statistics.fit")
+    if f.has("selection"):
+        f.keys("selection", {"chosen", "by", "held_out_mean_mm", "report"})
+        for key in ("chosen", "by", "report"):
+            f.get(f"selection.{key}", str)
+        for name in f.get("selection.held_out_mean_mm", dict):
+            f.number(f"selection.held_out_mean_mm.{name}")
+
+
+def _error_table(f: "Fields", key: str) -> None:
+    """A thesis table: n, and mean/std/max of total, x, y, z."""
+    axes = ("total", "x", "y", "z")
+    f.keys(key, {"n", *axes})
+    f.whole(f"{key}.n", 1)
+    for axis in axes:
+        f.keys(f"{key}.{axis}", {"mean", "std", "max"})
+        for stat in ("mean", "std", "max"):
+            f.number(f"{key}.{axis}.{stat}")
+
+
+def _numbers_only(f: "Fields", key: str) -> None:
+    """A table of figures (a fit's notes): numbers, or tables of numbers, whatever their names."""
+    for name, value in f.get(key, dict).items():
+        if isinstance(value, dict):
+            _numbers_only(f, f"{key}.{name}")
+        else:
+            f.number(f"{key}.{name}")
 
 
 class Fields:
@@ -71,8 +165,18 @@ class Fields:
     def __init__(self, path: Path, doc: dict) -> None:
         self.path = path
         self.doc = doc
+        self.read: set[str] = set()
+        """Every key asked for, so what no reader asked for can be refused (`refuse_unread`)."""
+
+    def has(self, key: str) -> bool:
+        try:
+            self.get(key, object)
+        except FileFormatError:
+            return False
+        return True
 
     def get(self, key: str, kind: type):
+        self.read.add(key)
         node = self.doc
         for part in key.split("."):
             name, _, index = part.partition("[")
@@ -88,6 +192,40 @@ class Fields:
             wanted = "number" if isinstance(kind, tuple) else kind.__name__
             raise FileFormatError(self.path, key, f"expected {wanted}, found {type(node).__name__} {node!r}")
         return node
+
+    def keys(self, key: str, known: set[str]) -> None:
+        """The table at `key` ("" for the document) holds no key outside `known`."""
+        table = self.get(key, dict) if key else self.doc
+        unknown = sorted(set(table) - known)
+        if unknown:
+            where = f"{key}.{unknown[0]}" if key else unknown[0]
+            raise FileFormatError(self.path, where, f"unknown key (this mgtui knows {', '.join(sorted(known))})",
+                                  "a profile from another program or a newer mgtui? re-export it with this one")
+
+    def refuse_unread(self, key: str) -> None:
+        """Every field under `key` was read by the model's reader: anything else is unknown."""
+        stack: list[tuple[str, object]] = [(key, self.get(key, dict))]
+        while stack:
+            name, node = stack.pop()
+            if isinstance(node, dict):
+                stack.extend((f"{name}.{k}", v) for k, v in node.items())
+            elif isinstance(node, list) and node and all(isinstance(v, dict) for v in node):
+                stack.extend((f"{name}[{n}]", v) for n, v in enumerate(node))
+            elif name not in self.read:
+                raise FileFormatError(self.path, name, "unknown key: this model has no such field",
+                                      "a profile from another program or a newer mgtui? re-export it with this one")
+
+    def whole(self, key: str, least: int) -> int:
+        node = self.get(key, int)
+        if node < least:
+            raise FileFormatError(self.path, key, f"expected a whole number ≥ {least}, found {node}")
+        return node
+
+    def positive(self, key: str, zero_ok: bool = False) -> float:
+        v = self.number(key)
+        if v < 0 or (v == 0 and not zero_ok):
+            raise FileFormatError(self.path, key, f"must be {'≥ 0' if zero_ok else 'positive'}, found {v!r}")
+        return v
 
     def number(self, key: str) -> float:
         node = self.get(key, (int, float))  # type: ignore[arg-type]

@@ -11,11 +11,12 @@ from mgtui.storage.profile_format import FORMAT, SCHEMA, checksum, read_profile
 from mgtui.storage.session import now_iso
 
 
-def write_profile(path: str | Path, name: str, method: str, model, gathered: dict,
-                  frames: dict, statistics: dict, selection: dict | None = None) -> dict:
+def write_profile(path: str | Path, name: str, method: str, model, gathered: dict, frames: dict, statistics: dict,
+                  max_correction_mm: float, selection: dict | None = None) -> dict:
     """Assemble, checksum and write a profile (whole, and only once it reads back); the document written."""
     doc = {
-        "profile": {"format": FORMAT, "schema": SCHEMA, "name": name, "created": now_iso(), "method": method},
+        "profile": {"format": FORMAT, "schema": SCHEMA, "name": name, "created": now_iso(), "method": method,
+                    "max_correction_mm": max_correction_mm},
         "gathered": gathered,
         "frames": frames,
         "statistics": statistics,

@@ -4,10 +4,12 @@ import numpy as np
 import pytest
 
 from mgtui.core.dataset import GatheredPoints
+from mgtui.correction.grid_fit import PlanarLayout
+from mgtui.correction.outliers import refuse_outliers
 from mgtui.errors import FileFormatError, MgtuiError
 from mgtui.procedures.export import export_profile
 from mgtui.storage.points_csv import read_points_csv, write_points_csv
-from mgtui.storage.session import gathered_points
+from mgtui.storage.session import Session, gathered_points
 
 HEADER = "desired_x,desired_y,desired_z,commanded_x,commanded_y,commanded_z"
 
@@ -130,3 +132,33 @@ def test_one_point_or_a_duplicate_is_named_not_a_traceback(tmp_path):
                    "0,0,0,0,0,0\n15,0,0,15,0,0\n0,15,0,0,15,0\n15,15,0,15,15,0\n15,0,0,15,0,0\n")
     with pytest.raises(MgtuiError, match="line 3 and line 6 have the same desired point"):
         export_profile(dup, tmp_path / "p.toml")
+
+
+@pytest.mark.parametrize("dz, match", [
+    (500.0, r"line 59: commanded z is \+49\d\.\d+ mm from desired z; no arm misses by over 50 mm"),
+    (1e308, r"line 59: commanded z is \+1e\+308 mm from desired z"),
+    (1.0, r"1 point\(s\) do not fit the smooth error around them .*line 59: correction \(.*\) mm, 0\.9\d\d mm from what its neighbours give"),
+])
+def test_a_point_far_from_its_neighbours_is_refused_naming_its_line(tmp_path, full_profile, dz, match):
+    session_dir, profile_path, _, _ = full_profile
+    with Session.read(session_dir) as session:
+        pts = gathered_points(session)
+    commanded = pts.commanded_mm.copy()
+    commanded[57, 2] += dz                                          # CSV line 59: the 58th point
+    write_points_csv(tmp_path / "p.csv", pts._replace(commanded_mm=commanded))
+    good = profile_path.read_bytes()
+    with pytest.raises(MgtuiError, match=match):
+        export_profile(tmp_path / "p.csv", profile_path)
+    assert profile_path.read_bytes() == good                       # the profile there is untouched
+
+
+def test_a_gathering_with_a_misread_dot_names_the_dot(small_session):
+    session, _ = small_session
+    pts = gathered_points(session)
+    refuse_outliers(pts, PlanarLayout(pts))                         # the smooth field as gathered passes
+    commanded = pts.commanded_mm.copy()
+    commanded[7] += (0.8, -0.6, 0.0)                                # a neighbouring dot's edge taken for it
+    bad = pts._replace(commanded_mm=commanded)
+    _, row, col = PlanarLayout(bad).index[7]
+    with pytest.raises(MgtuiError, match=rf"^1 point\(s\) .*: dot \({col}, {row}\): correction"):
+        refuse_outliers(bad, PlanarLayout(bad))

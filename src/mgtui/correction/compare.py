@@ -46,8 +46,8 @@ def subset(points: GatheredPoints, mask: np.ndarray) -> GatheredPoints:
 
 
 def cross_validate(points: GatheredPoints, ctx: FitContext, methods: list[str] | None = None,
-                   stride: int = 2) -> list[Score]:
-    layout = PlanarLayout(points, ctx.axis_hint_deg)
+                   stride: int = 2, layout: PlanarLayout | None = None) -> list[Score]:
+    layout = layout or PlanarLayout(points, ctx.axis_hint_deg)
     methods = methods or applicable(layout)
     train, test = split(layout, stride)
     train_pts, test_pts = subset(points, train), subset(points, test)

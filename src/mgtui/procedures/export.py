@@ -13,7 +13,9 @@ from mgtui.core.kinematics import Tool
 from mgtui.core.model_kinds import KINDS
 from mgtui.core.stats import error_table
 from mgtui.correction.compare import best, cross_validate, format_scores
+from mgtui.correction.grid_fit import PlanarLayout
 from mgtui.correction.methods import FitContext, fit
+from mgtui.correction.outliers import refuse_outliers
 from mgtui.errors import MgtuiError
 from mgtui.runtime import Profile, correction_bound_mm, load_profile
 from mgtui.storage.points_csv import read_points_csv
@@ -33,6 +35,7 @@ class Source(NamedTuple):
     gathered: dict
     frames: dict
     statistics: dict
+    layout: PlanarLayout
 
 
 def load_source(source: str | Path, plane: int | None = None, tool: Tool | None = None,
@@ -76,11 +79,13 @@ def load_source(source: str | Path, plane: int | None = None, tool: Tool | None 
             raise MgtuiError(f"{source} has no plane {plane}", "choose one of the planes it has")
         keep = points.plane == plane
         points = GatheredPoints(*(a[keep] if a is not None else None for a in points))
+    ctx = FitContext(tool, float(r_deg), frames["train"]["angle_deg"], band_mm)
+    layout = PlanarLayout(points, ctx.axis_hint_deg)
+    refuse_outliers(points, layout)
     gathered |= {"points": points.count, "tool_mm": [tool.x_mm, tool.y_mm, tool.z_mm], "r_deg": float(r_deg)}
     statistics["position_error"] = error_table(points.corrections_mm).as_dict()
     statistics["largest_correction_mm"] = float(np.max(np.linalg.norm(points.corrections_mm, axis=1)))
-    ctx = FitContext(tool, float(r_deg), frames["train"]["angle_deg"], band_mm)
-    return Source(points, ctx, gathered, frames, statistics)
+    return Source(points, ctx, gathered, frames, statistics, layout)
 
 
 def export_profile(source: str | Path, out: str | Path, method: str = "bilinear", name: str | None = None,
@@ -91,13 +96,13 @@ def export_profile(source: str | Path, out: str | Path, method: str = "bilinear"
         raise MgtuiError(f"unknown method {method!r}", f"choose one of {', '.join([*KINDS, AUTO])}")
     selection = None
     if method == AUTO:
-        scores = cross_validate(src.points, src.ctx, stride=AUTO_STRIDE)
+        scores = cross_validate(src.points, src.ctx, stride=AUTO_STRIDE, layout=src.layout)
         method = best(scores).method
         selection = {"chosen": method, "by": f"lowest mean held-out error, training on every {AUTO_STRIDE}th "
                      "row and column and testing on the points in between",
                      "held_out_mean_mm": {s.method: s.table.total.mean for s in scores if s.table is not None},
                      "report": format_scores(scores, AUTO_STRIDE)}
-    fitted = fit(method, src.points, src.ctx)
+    fitted = fit(method, src.points, src.ctx, src.layout)
     area = fitted.model.area
     gathered = {**src.gathered, "mapped_area": {"origin_mm": list(area.frame.origin_mm), "angle_deg": area.frame.angle_deg,
                                                  "extent_mm": list(area.extent_mm), "z_range_mm": list(area.z_range_mm)}}
@@ -110,4 +115,4 @@ def export_profile(source: str | Path, out: str | Path, method: str = "bilinear"
 def compare(source: str | Path, plane: int | None = None, tool: Tool | None = None, r_deg: float | None = None,
             stride: int = 2) -> str:
     src = load_source(source, plane, tool, r_deg)
-    return format_scores(cross_validate(src.points, src.ctx, stride=stride), stride)
+    return format_scores(cross_validate(src.points, src.ctx, stride=stride, layout=src.layout), stride)

@@ -34,6 +34,16 @@ def test_a_full_file_reads_back(tmp_path):
     ("[robots]\n", "robots", "unknown section"),
     ("robot = 3\n", "robot", "must be a table"),
     ("[robot\n", "(syntax)", ""),
+    ("[robot]\ntimeout_s = 1e300\n", "robot.timeout_s", "beyond ±3600 s"),
+    ("[dial]\ntimeout_s = nan\n", "dial.timeout_s", "finite number"),
+    ("[safety]\nx_mm = [-inf, inf]\n", "safety.x_mm", "2 finite numbers"),
+    ("[safety]\nreach_mm = [0, 1e9]\n", "safety.reach_mm", "beyond ±2000 mm"),
+    ("[board]\nsurface_z_mm = -1e9\n", "board.surface_z_mm", "beyond ±2000 mm"),
+    ("[board]\ncols = 0\n", "board.cols", "a count 1–1000"),
+    ("[board]\nrows = 100000000\n", "board.rows", "a count 1–1000"),
+    ("[plate]\nangle_deg = 7200\n", "plate.angle_deg", "beyond ±360 deg"),
+    ("[camera]\ntcp_mm = [0, 0, nan]\n", "camera.tcp_mm", "3 finite numbers"),
+    ("[dial]\nbaud = 10\n", "dial.baud", "50–4000000"),
 ])
 def test_bad_values_name_the_file_and_the_key(tmp_path, text, key, why):
     f = tmp_path / "mgtui.toml"
@@ -46,3 +56,15 @@ def test_bad_values_name_the_file_and_the_key(tmp_path, text, key, why):
 def test_a_missing_file_given_explicitly_is_an_error(tmp_path):
     with pytest.raises(FileFormatError, match="not found"):
         load_station(tmp_path / "nope.toml")
+
+
+def test_an_unreadable_or_binary_file_is_named(tmp_path):
+    f = tmp_path / "mgtui.toml"
+    f.write_bytes(b"[robot]\nhost = '\xff\xfe'\n")
+    with pytest.raises(FileFormatError, match="not UTF-8"):
+        load_station(f)
+    with pytest.raises(FileFormatError, match="cannot be read"):
+        load_station(tmp_path)
+    f.write_text("x = " + "[" * 3000 + "]" * 3000)
+    with pytest.raises(FileFormatError, match="nested"):
+        load_station(f)

@@ -62,7 +62,7 @@ class CameraConfig:
     """genicam: the GenTL producer."""
     serial: str = ""
     """genicam: the camera's serial number (empty: the first one found)."""
-    binning: int = field(default=1, metadata=_check("positive"))
+    binning: int = field(default=1, metadata=_check("binning"))
     tcp_mm: tuple = (NOMINAL_CAMERA_TOOL.x_mm, NOMINAL_CAMERA_TOOL.y_mm, NOMINAL_CAMERA_TOOL.z_mm)
     """The camera's TCP in the flange frame: new gatherings use it; `mgtui camera tcp` writes it."""
 
@@ -75,7 +75,7 @@ class CameraConfig:
 class DialConfig:
     port: str = "/dev/ttyUSB0"
     format: str = field(default="mitutoyo", metadata=_check("one of mitutoyo, id-h, sylvac"))
-    baud: int = field(default=0, metadata=_check("not negative"))
+    baud: int = field(default=0, metadata=_check("baud"))
     """0: the format's usual rate."""
     timeout_s: float = field(default=2.0, metadata=_check("positive"))
     range_mm: tuple = field(default=(0.0, 12.7), metadata=_check("low, high"))
@@ -84,8 +84,8 @@ class DialConfig:
 
 @dataclass(frozen=True)
 class BoardConfig:
-    cols: int = field(default=26, metadata=_check("positive"))
-    rows: int = field(default=11, metadata=_check("positive"))
+    cols: int = field(default=26, metadata=_check("count"))
+    rows: int = field(default=11, metadata=_check("count"))
     pitch_mm: float = field(default=15.0, metadata=_check("positive"))
     dot_diameter_mm: float = field(default=6.0, metadata=_check("positive"))
     surface_z_mm: float = -120.0
@@ -94,8 +94,8 @@ class BoardConfig:
 
 @dataclass(frozen=True)
 class PlateConfig:
-    cols: int = field(default=4, metadata=_check("positive"))
-    rows: int = field(default=2, metadata=_check("positive"))
+    cols: int = field(default=4, metadata=_check("count"))
+    rows: int = field(default=2, metadata=_check("count"))
     pitch_mm: float = field(default=40.0, metadata=_check("positive"))
     side_mm: float = field(default=20.0, metadata=_check("positive"))
     boss_height_mm: float = field(default=20.0, metadata=_check("positive"))
@@ -187,8 +187,14 @@ def load_station(path: str | Path | None = None) -> Station:
         doc = tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise FileFormatError(path, "(file)", "not found", "give the station file's path, or drop --config") from None
+    except OSError as exc:
+        raise FileFormatError(path, "(file)", f"cannot be read: {exc.strerror}", "check the path") from None
+    except UnicodeDecodeError as exc:
+        raise FileFormatError(path, "(file)", f"not UTF-8 text: {exc.reason} at byte {exc.start}") from None
     except tomllib.TOMLDecodeError as exc:
         raise FileFormatError(path, "(syntax)", str(exc)) from None
+    except RecursionError:
+        raise FileFormatError(path, "(syntax)", "nested far deeper than any station file") from None
     unknown = set(doc) - set(SECTIONS)
     if unknown:
         raise FileFormatError(path, sorted(unknown)[0], f"unknown section; known: {', '.join(SECTIONS)}")
@@ -215,6 +221,11 @@ def _section(path: Path, name: str, cls, table: dict):
     return cls(**values)
 
 
+UNIT_BOUNDS = {"_mm": 2000.0, "_deg": 360.0, "_s": 3600.0}
+"""The largest magnitude a value may have, by the unit its name ends in: no station has a length
+beyond 2 m (the MG400 reaches 0.44 m), an angle beyond a turn, or a wait beyond an hour."""
+
+
 def _value(path: Path, key: str, default, value, rule: str | None):
     bad = lambda why: FileFormatError(path, key, why)  # noqa: E731
     if isinstance(default, bool):
@@ -224,7 +235,7 @@ def _value(path: Path, key: str, default, value, rule: str | None):
             raise bad(f"must be a whole number, not {value!r}")
     elif isinstance(default, float):
         if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise bad(f"must be a number, not {value!r}")
+            raise bad(f"must be a finite number, not {value!r}")
         value = float(value)
     elif isinstance(default, str):
         if not isinstance(value, (str, int)) or isinstance(value, bool):
@@ -236,18 +247,23 @@ def _value(path: Path, key: str, default, value, rule: str | None):
         if all(isinstance(d, str) for d in default):
             if not all(isinstance(v, str) for v in value):
                 raise bad(f"must be {len(default)} names, not {value!r}")
-        elif not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
-            raise bad(f"must be {len(default)} numbers, not {value!r}")
+        elif not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value):
+            raise bad(f"must be {len(default)} finite numbers, not {value!r}")
         else:
             value = [float(v) for v in value]
         value = tuple(value)
+    bound = next((b for suffix, b in UNIT_BOUNDS.items() if key.endswith(suffix)), None)
+    if bound is not None and any(abs(v) > bound for v in (value if isinstance(value, tuple) else (value,))):
+        unit = key.rsplit("_", 1)[1]
+        raise bad(f"{value!r} is out of range: no {unit} value here is beyond ±{bound:g} {unit}")
     if rule and not _rule_ok(rule, value):
         raise bad(f"{value!r} is not allowed: must be {RULE_TEXT.get(rule, rule)}")
     return value
 
 
 RULE_TEXT = {"port": "a port number 1–65535", "positive": "above 0", "not negative": "0 or more",
-             "percent": "1–100", "tool index": "a tool index 1–9", "low, high": "[low, high] with low < high"}
+             "percent": "1–100", "tool index": "a tool index 1–9", "low, high": "[low, high] with low < high",
+             "count": "a count 1–1000", "binning": "1–16", "baud": "0 (the format's usual rate) or 50–4000000"}
 
 
 def _rule_ok(rule: str, value) -> bool:
@@ -263,6 +279,12 @@ def _rule_ok(rule: str, value) -> bool:
         return 1 <= value <= 100
     if rule == "tool index":
         return 1 <= value <= 9
+    if rule == "count":
+        return 1 <= value <= 1000
+    if rule == "binning":
+        return 1 <= value <= 16
+    if rule == "baud":
+        return value == 0 or 50 <= value <= 4_000_000
     if rule.startswith("one of "):
         return value in rule.removeprefix("one of ").split(", ")
     raise AssertionError(rule)

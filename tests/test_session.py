@@ -181,3 +181,22 @@ def test_a_file_that_does_not_read_back_never_replaces_the_good_one(tmp_path):
     assert good.read_text() == "good" and [p.name for p in tmp_path.iterdir()] == ["p.toml"]
     write_atomic(good, b"new", lambda tmp: None)
     assert good.read_text() == "new"
+
+
+def test_interleaved_or_repeated_records_are_named_not_fitted_twice(tmp_path):
+    from mgtui.storage.session import gathered_points
+
+    s = new(tmp_path / "s")
+    point = Point(phase=TRAIN, plane=0, dot=(3, 1), desired_mm=(300.0, 0.0, -20.0), commanded_mm=(301.0, 0.5, -22.0),
+                  last_sent_mm=(301.0, 0.5, -22.0), residual_mm=(0.0, 0.0, 0.0), joints_deg=(0.0, 10.0, 20.0, 0.0),
+                  moves=2, converged=True, height_method="direct")
+    s.append(point)
+    s.append(point)                                              # a hand-edited journal: the dot twice
+    with pytest.raises(FileFormatError, match=r"seq 1: dot \(3, 1\) on plane 0 was already gathered \(seq 0\)"):
+        gathered_points(s)
+    s.close()
+    journal = tmp_path / "s" / JOURNAL
+    lines = journal.read_text().splitlines()
+    journal.write_text("\n".join([lines[0], lines[0], lines[1]]) + "\n")    # two writers: seq 0, 0, 1
+    with pytest.raises(FileFormatError, match=r"line 2: seq 0 where 1 was due: .*interleaved"):
+        Session.read(tmp_path / "s")

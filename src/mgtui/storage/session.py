@@ -215,7 +215,12 @@ def _read_journal(path: Path, repair: bool) -> list[Record]:
                 break
             raise FileFormatError(path, f"line {number}", f"unreadable record ({exc})",
                                   "the journal was edited or damaged; restore it from a backup") from None
-        records.append(from_json(doc, f"{path}: line {number}"))
+        rec = from_json(doc, f"{path}: line {number}")
+        if rec.seq != len(records):
+            raise FileFormatError(path, f"line {number}", f"seq {rec.seq} where {len(records)} was due: records are "
+                                  "missing, repeated or interleaved (two processes wrote at once, or it was edited)",
+                                  "restore the journal from a backup, or gather again into a new session")
+        records.append(rec)
         good_bytes += len(line) + 1
     return records
 
@@ -225,6 +230,14 @@ def gathered_points(session: Journal, phase: str = TRAIN) -> GatheredPoints:
     pts = session.records(Point, phase=phase)
     if not pts:
         raise MgtuiError(f"{session.path}: no gathered points yet", "run or resume the gathering first")
+    first: dict[tuple, Point] = {}
+    for p in pts:
+        other = first.setdefault((p.plane, p.dot), p)
+        if other is not p:
+            raise FileFormatError(session.path / JOURNAL, f"seq {p.seq}",
+                                  f"dot {p.dot} on plane {p.plane} was already gathered (seq {other.seq})",
+                                  "the journal was edited; restore it from a backup, or gather again into a new "
+                                  "session")
     return GatheredPoints(
         desired_mm=np.array([p.desired_mm for p in pts], dtype=float),
         commanded_mm=np.array([p.commanded_mm for p in pts], dtype=float),

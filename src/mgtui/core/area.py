@@ -54,7 +54,7 @@ class MappedArea(NamedTuple):
         return OutsideMappedArea(
             f"point ({p_base[0]:.3f}, {p_base[1]:.3f}, {p_base[2]:.3f}) mm is {where} the mapped area "
             f"({wx:g} × {wy:g} mm, {lo:+g}…{hi:+g} mm in height)",
-            "keep points on the gathered board area, or ask for extrapolate=True explicitly",
+            "keep points on the gathered board area (extrapolating beyond it must be asked for)",
         )
 
     def to_table(self) -> dict:

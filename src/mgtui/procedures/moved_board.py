@@ -26,8 +26,7 @@ from mgtui.storage.session import Journal
 METHODS = ("uncorrected", "corrected")
 
 
-def run(job: Job, name: str, profile: Profile, x_dot: tuple[int, int] | None = None,
-        extrapolate: bool = False) -> int:
+def run(job: Job, name: str, profile: Profile, x_dot: tuple[int, int] | None = None) -> int:
     """The test `name` (resumed if the session holds part of it): with `x_dot` the frame's x axis
     is taught on that dot and the frame counter-corrected iteratively (§4.6.2); without it only
     the origin is taught and the fixed offset is used (§4.6.1). How many landings are measured."""
@@ -41,8 +40,16 @@ def run(job: Job, name: str, profile: Profile, x_dot: tuple[int, int] | None = N
     robot.set_tool(s.tool)
     poses = job.technician.frame_poses(dots, s.plane_z_mm, s.r_deg) if first_time else None
     probe = ready_probe(job, poses[0] if poses else robot.pose())
-    return landings(robot, probe, job.session, phase, profile, poses, dots, extrapolate, job.cancel,
-                         job.progress)
+    return landings(robot, probe, job.session, phase, profile, poses, dots, job.cancel, job.progress)
+
+
+def _same(frame_dots) -> tuple:
+    return tuple(None if d is None else tuple(d) for d in frame_dots)
+
+
+def _dots(frame_dots) -> str:
+    origin, x_dot = frame_dots
+    return f"origin {tuple(origin)}" + (f", x axis {tuple(x_dot)}" if x_dot is not None else " (origin only)")
 
 
 def dot_in_frame_mm(dot, frame_dots, pitch_mm: float) -> np.ndarray:
@@ -56,22 +63,31 @@ def dot_in_frame_mm(dot, frame_dots, pitch_mm: float) -> np.ndarray:
 
 
 def landings(robot: Robot, probe: DotProbe, session: Journal, phase: str, profile: Profile,
-                  frame_guess: tuple[Pose, Pose | None] | None, frame_dots, extrapolate: bool = False,
-                  cancel: threading.Event | None = None, progress: ProgressFn = no_progress) -> int:
+             frame_guess: tuple[Pose, Pose | None] | None, frame_dots,
+             cancel: threading.Event | None = None, progress: ProgressFn = no_progress) -> int:
     """Teach the test frame from `frame_guess` (unless the session has it), then land on every dot
     of the board uncorrected and corrected; the number of landings measured."""
     s = session.manifest.needs_gather()
     robot.set_tool(s.tool)
     rec = frame_record(session, phase)
+    if rec is not None and _same(rec.dots) != _same(frame_dots):
+        name = phase.removeprefix("test:")
+        raise ProcedureError(f"test {name!r} was taught on dots {_dots(rec.dots)}; this run asks for "
+                             f"{_dots(frame_dots)}", f"give the same dots to resume it, or a new test name")
     if rec is None:
         if frame_guess is None:
             raise ProcedureError("the test frame has not been taught", "give the two rough frame poses")
         rec = teach_frame(robot, probe, session, phase, frame_guess[0], frame_guess[1], frame_dots,
                           s.centring, s.frame_approaches, cancel, progress)
-    if rec.x_point_mm is None:
-        corrected = profile.translated_frame(rec.origin_mm, extrapolate=extrapolate)
-    else:
-        corrected = profile.frame(rec.origin_mm, rec.x_point_mm, extrapolate=extrapolate)
+    try:
+        if rec.x_point_mm is None:
+            corrected = profile.translated_frame(rec.origin_mm)
+        else:
+            corrected = profile.frame(rec.origin_mm, rec.x_point_mm)
+    except OutsideMappedArea as exc:
+        raise ProcedureError(f"the test frame as taught: {exc.what}",
+                             "move the board so its frame dots lie on the area the profile was gathered on, then "
+                             "run the test under a new name") from None
     done = {(r.dot, r.method) for r in session.records(BoardLanding, phase=phase)}
     plan = [(dot, m) for dot in serpentine(s.cols, s.rows) for m in METHODS]
     eta = Eta(len(plan), len(done))

@@ -108,7 +108,8 @@ def test_dvs_pixel_replies_become_millimetres_and_ng_is_no_dot():
     model = CameraModel()
     cx, cy = model.centre_px
     r_px = model.f_px * 3.0 / model.focus_distance_mm
-    dvs = ScriptedDvs([f"{cx + 2 * r_px / 3:.4f};{cy:.4f};{r_px:.4f}", "NG", f"{cx};{cy};{r_px * 5}", None])
+    dvs = ScriptedDvs([f"{cx + 2 * r_px / 3:.4f};{cy:.4f};{r_px:.4f}", "NG", f"{cx};{cy};{r_px * 5}", f"nan;{cy};{r_px}",
+                       None])
     probe = dvs_probe(DvsLink("127.0.0.1", dvs.port, timeout_s=0.5), ("x", "y", "radius"), model, 15.0, 3.0)
     assert isinstance(probe, DvsPixelProbe)
     probe.mapping = AxisMapping(((1.0, 0.0), (0.0, 1.0)))
@@ -118,6 +119,8 @@ def test_dvs_pixel_replies_become_millimetres_and_ng_is_no_dot():
     with pytest.raises(NoDotInView, match="no circle found"):
         probe.measure()
     with pytest.raises(NoDotInView, match="radius .* outside"):
+        probe.measure()
+    with pytest.raises(NoDotInView, match="no circle found .*'nan;"):     # a NaN never becomes a measurement
         probe.measure()
     with pytest.raises(LinkLost, match="no reply within 0.5 s"):
         probe.measure()

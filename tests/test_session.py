@@ -72,6 +72,8 @@ def test_a_record_with_a_bad_field_names_the_line_and_the_field(tmp_path):
         Session.open(tmp_path / "s")
     with pytest.raises(FileFormatError, match="unknown record type 'shiny'"):
         from_json({"type": "shiny"}, "here")
+    with pytest.raises(FileFormatError, match=r"unknown record type \[\]"):        # was a TypeError (hypothesis)
+        from_json({"type": []}, "here")
 
 
 def test_manifest_problems_are_named(tmp_path):
@@ -200,3 +202,19 @@ def test_interleaved_or_repeated_records_are_named_not_fitted_twice(tmp_path):
     journal.write_text("\n".join([lines[0], lines[0], lines[1]]) + "\n")    # two writers: seq 0, 0, 1
     with pytest.raises(FileFormatError, match=r"line 2: seq 0 where 1 was due: .*interleaved"):
         Session.read(tmp_path / "s")
+
+
+def test_a_record_that_would_not_read_back_is_never_written(tmp_path):
+    s = new(tmp_path / "s")
+    s.append(Start(command="gather"))
+    before = (tmp_path / "s" / JOURNAL).read_bytes()
+    nan = float("nan")
+    with pytest.raises(MgtuiError, match="a point record was not written: .*not a finite number; the session is "
+                                         "unchanged"):
+        s.append(Point(phase=TRAIN, plane=0, dot=(0, 0), desired_mm=(300.0, 0.0, -20.0),
+                       commanded_mm=(nan, 0.0, -22.0), last_sent_mm=(301.0, 0.0, -22.0), residual_mm=(0.0, 0.0, 0.0),
+                       joints_deg=(0.0, 10.0, 20.0, 0.0), moves=2, converged=True, height_method="direct"))
+    assert (tmp_path / "s" / JOURNAL).read_bytes() == before
+    assert s.append(Start(command="test")).seq == 1               # the journal goes on, seq unbroken
+    s.close()
+    assert len(Session.read(tmp_path / "s").records()) == 2

@@ -13,6 +13,8 @@ A reply of `NG`, or one without numbers, means no circle was found.
 
 from __future__ import annotations
 
+import math
+
 from mgtui.devices.protocols import DotMeasurement
 from mgtui.devices.transport import Connect, Connection, tcp_connect
 from mgtui.errors import LinkLost, NoDotInView
@@ -75,7 +77,7 @@ def reply_numbers(link: DvsLink, parts: list[str], n: int) -> list[float]:
         values = [float(p) for p in parts]
     except ValueError:
         values = []
-    if len(values) != n:
+    if len(values) != n or not all(math.isfinite(v) for v in values):
         raise NoDotInView(f"{link.name}: no circle found (reply {link.delimiter.join(parts)!r})",
                           "jog the camera over a dot; check the flow's circle search and the light")
     return values

@@ -148,7 +148,7 @@ TYPES: dict[str, type[Record]] = {}
 def from_json(doc: dict, where: str) -> Record:
     """One journal line's object → its record; `where` names it in errors ("journal.jsonl: line 7")."""
     kind = doc.get("type")
-    cls = TYPES.get(kind)
+    cls = TYPES.get(kind) if isinstance(kind, str) else None
     if cls is None:
         raise FileFormatError(where, "type", f"unknown record type {kind!r} (this mgtui knows {', '.join(TYPES)})",
                               "the journal was written by another mgtui; open it with that one")

@@ -115,7 +115,14 @@ class Session:
         if self._fh is None:
             raise MgtuiError(f"{self.path}: opened to read only", "open it with Session.open to write")
         rec = replace(record, seq=len(self._records), at=now_iso())
-        self._fh.write(json.dumps(rec.to_json(), separators=(",", ":")) + "\n")
+        try:                     # only what reads back is written: a NaN from a device never enters the journal
+            line = json.dumps(rec.to_json(), separators=(",", ":"), allow_nan=False)
+            from_json(json.loads(line), f"{self.path / JOURNAL}: new record")
+        except ValueError as exc:
+            raise MgtuiError(f"{self.path}: a {rec.TYPE} record was not written: {exc}",
+                             "a device gave a value that is not a finite number; the session is unchanged: check "
+                             "the device and resume") from None
+        self._fh.write(line + "\n")
         self._fh.flush()
         os.fsync(self._fh.fileno())
         self._records.append(rec)

@@ -265,7 +265,12 @@ class MG400:
         """Every active alarm id with its meaning (empty: none)."""
         r = self.dashboard.call(command("GetErrorID"))
         self._ok(r, "GetErrorID()")
-        return [(a, codes.alarm_meaning(a)) for a in codes.parse_error_ids(r.values)]
+        try:
+            ids = codes.parse_error_ids(r.values)
+        except ValueError as exc:
+            raise DeviceError(f"{self.name}: GetErrorID() answered {exc}",
+                              "check the cable and the controller's firmware, then connect again") from None
+        return [(a, codes.alarm_meaning(a)) for a in ids]
 
     def pose(self) -> Pose:
         return Pose(*self._values("GetPose", 4))

@@ -49,4 +49,7 @@ def alarm_meaning(alarm_id: int) -> str:
 
 def parse_error_ids(values: str) -> list[int]:
     """`GetErrorID()`'s value block `[[ctrl...],[servo1],...]` → every id, controller ids first."""
-    return [int(v) for v in re.findall(r"-?\d+", values)]
+    ids = re.findall(r"-?\d+", values)
+    if any(len(v.lstrip("-")) > 9 for v in ids):
+        raise ValueError(f"not alarm ids: {values[:80]!r}")
+    return [int(v) for v in ids]

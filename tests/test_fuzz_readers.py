@@ -48,7 +48,7 @@ def _paths(node, prefix=()):
             yield from _paths(v, (*prefix, n))
 
 
-def _mutate(doc, path, how, value):
+def _mutate(doc, path, how, value, name):
     if not path:
         return
     parent = doc
@@ -58,7 +58,7 @@ def _mutate(doc, path, how, value):
     if how == "delete":
         del parent[last]
     elif how == "add" and isinstance(parent, dict):
-        parent[f"extra_{len(parent)}"] = value
+        parent[name] = value
     else:
         parent[last] = value
 
@@ -74,7 +74,8 @@ def test_a_forged_profile_loads_whole_or_is_a_named_error(profile_docs, data):
     doc = json.loads(json.dumps(profile_docs[data.draw(st.integers(0, len(profile_docs) - 1))]))
     for _ in range(data.draw(st.integers(1, 3))):
         path = data.draw(st.sampled_from(list(_paths(doc))))
-        _mutate(doc, path, data.draw(st.sampled_from(["set", "delete", "add"])), data.draw(values))
+        _mutate(doc, path, data.draw(st.sampled_from(["set", "delete", "add"])), data.draw(values),
+                data.draw(st.sampled_from(["extra", "a.b", "c[0]", "d[x]", ""]) | st.text(max_size=6)))
     try:
         doc["profile"]["checksum"] = checksum(doc)           # forged: the checksum recomputed
     except Exception:                                        # noqa: BLE001 — no [profile] table left to sign

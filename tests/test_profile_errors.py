@@ -69,7 +69,8 @@ def test_tampered_value_is_caught_by_the_checksum(tmp_path, doc):
     (lambda d: d["gathered"]["mapped_area"].pop("extent_mm"), "gathered.mapped_area.extent_mm", "missing"),
     (lambda d: d["statistics"]["position_error"]["total"].__setitem__("mean", "big"),
      "statistics.position_error.total.mean", "expected number"),
-    (lambda d: d["statistics"]["fit"].__setitem__("seconds", [1]), "statistics.fit.seconds", "expected number"),
+    (lambda d: d["statistics"]["fit"].__setitem__("seconds", [1]), "statistics.fit.seconds", "finite number"),
+    (lambda d: d["statistics"]["fit"].__setitem__("a[b", {"c.d": "x"}), "statistics.fit.a[b.c.d", "finite number"),
     (lambda d: d["profile"].__setitem__("max_correction_mm", -2.0), "profile.max_correction_mm", "positive"),
     (lambda d: d["profile"].__setitem__("name", 7), "profile.name", "expected str"),
 ])

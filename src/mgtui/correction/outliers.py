@@ -36,9 +36,10 @@ def refuse_outliers(points: GatheredPoints, layout: PlanarLayout) -> None:
     wild = np.flatnonzero(along.max(axis=1) > PLAUSIBLE_CORRECTION_MM)
     if len(wild):
         k = int(wild[np.argmax(along[wild].max(axis=1))])
-        axis = "xyz"[int(np.argmax(along[k]))]
-        raise MgtuiError(f"{_where(points, layout, k)}: commanded {axis} is {corrections[k]['xyz'.index(axis)]:+.6g} mm "
-                         f"from desired {axis}; no arm misses by over {PLAUSIBLE_CORRECTION_MM:g} mm "
+        axis = int(np.argmax(along[k]))
+        name = "xyz"[axis]
+        raise MgtuiError(f"{_where(points, layout, k)}: commanded {name} is {corrections[k, axis]:+.6g} mm from "
+                         f"desired {name}; no arm misses by over {PLAUSIBLE_CORRECTION_MM:g} mm "
                          f"({len(wild)} such point(s))",
                          "check that row: desired and commanded in the same frame and in mm")
     field = layout.grid_of(corrections)
@@ -56,9 +57,8 @@ def refuse_outliers(points: GatheredPoints, layout: PlanarLayout) -> None:
         valid[worst] = False
         predicted, miss, judged = _misses(field, valid)
     if found:
-        text = "; ".join(f"{_where(points, layout, k)}: correction "
-                         f"({', '.join(f'{v:+.3f}' for v in corrections[k])}) mm, {m:.3f} mm from what its neighbours give "
-                         f"({', '.join(f'{v:+.3f}' for v in guess)})" for k, m, guess in found[:5])
+        text = "; ".join(f"{_where(points, layout, k)}: correction ({_xyz(corrections[k])}) mm, {m:.3f} mm from "
+                         f"what its neighbours give ({_xyz(guess)})" for k, m, guess in found[:5])
         more = f" (and {len(found) - 5} more)" if len(found) > 5 else ""
         raise MgtuiError(f"{len(found)}{'+' if len(found) == MAX_NAMED else ''} point(s) do not fit the smooth "
                          f"error around them (limit {threshold:.3f} mm): {text}{more}",
@@ -107,7 +107,11 @@ def _overlap(n: int, d: int) -> tuple[slice, slice]:
     """Slices so that dst[i] takes src[i + d] where both are inside 0..n−1."""
     if d >= 0:
         return slice(0, max(n - d, 0)), slice(d, n)
-    return slice(-d, n), slice(0, n + d)
+    return slice(-d, n), slice(0, max(n + d, 0))
+
+
+def _xyz(v) -> str:
+    return ", ".join(f"{float(c):+.3f}" for c in v)
 
 
 def _where(points: GatheredPoints, layout: PlanarLayout, k: int) -> str:

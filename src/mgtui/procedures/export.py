@@ -17,7 +17,7 @@ from mgtui.correction.grid_fit import PlanarLayout
 from mgtui.correction.methods import FitContext, fit
 from mgtui.correction.outliers import refuse_outliers
 from mgtui.errors import MgtuiError
-from mgtui.runtime import Profile, correction_bound_mm, load_profile
+from mgtui.runtime import Profile, correction_bound_mm
 from mgtui.storage.points_csv import read_points_csv
 from mgtui.storage.profile_writer import write_profile
 from mgtui.storage.records import TRAIN, Frame, Repeat
@@ -108,8 +108,9 @@ def export_profile(source: str | Path, out: str | Path, method: str = "bilinear"
                                                  "extent_mm": list(area.extent_mm), "z_range_mm": list(area.z_range_mm)}}
     statistics = {**src.statistics, "fit": {"seconds": fitted.seconds, **fitted.notes}}
     bound = correction_bound_mm(src.statistics["largest_correction_mm"])
-    write_profile(out, name or Path(out).stem, method, fitted.model, gathered, src.frames, statistics, bound, selection)
-    return load_profile(out)
+    meta, model = write_profile(out, name or Path(out).stem, method, fitted.model, gathered, src.frames, statistics,
+                                bound, selection)
+    return Profile(meta, model, Path(out))
 
 
 def compare(source: str | Path, plane: int | None = None, tool: Tool | None = None, r_deg: float | None = None,

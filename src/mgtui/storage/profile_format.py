@@ -88,7 +88,8 @@ def _check_plain(path: Path, doc: dict) -> None:
         if isinstance(node, dict):
             stack.extend((f"{key}.{k}" if key else k, v, depth + 1) for k, v in node.items())
         elif isinstance(node, list):
-            stack.extend((f"{key}[{n}]", v, depth + 1) for n, v in enumerate(node))
+            if not all(type(v) in (float, int, str) for v in node):       # a row of numbers needs no visit each
+                stack.extend((f"{key}[{n}]", v, depth + 1) for n, v in enumerate(node))
         elif not isinstance(node, (str, int, float, bool)):
             raise FileFormatError(path, key, f"a TOML {type(node).__name__} ({node}); every profile field is text, "
                                   "a number or a list", "dates are written in quotes")
@@ -124,18 +125,17 @@ def _check_meta(f: "Fields") -> None:
     f.floats("frames.train.x_point_mm", 3)
     f.number("frames.train.angle_deg")
     f.keys("statistics", {"position_error", "repeatability", "largest_correction_mm", "fit"})
-    for table in ("position_error", "repeatability"):
-        if f.has(f"statistics.{table}") or table == "position_error":
-            _error_table(f, f"statistics.{table}")
+    _error_table(f, "statistics.position_error")
+    if f.has("statistics.repeatability"):
+        _error_table(f, "statistics.repeatability")
     f.positive("statistics.largest_correction_mm", zero_ok=True)
     if f.has("statistics.fit"):
-        _numbers_only(f, "statistics.fit")
+        _numbers_only(f, "statistics.fit", f.get("statistics.fit", dict))
     if f.has("selection"):
         f.keys("selection", {"chosen", "by", "held_out_mean_mm", "report"})
         for key in ("chosen", "by", "report"):
             f.get(f"selection.{key}", str)
-        for name in f.get("selection.held_out_mean_mm", dict):
-            f.number(f"selection.held_out_mean_mm.{name}")
+        _numbers_only(f, "selection.held_out_mean_mm", f.get("selection.held_out_mean_mm", dict))
 
 
 def _error_table(f: "Fields", key: str) -> None:
@@ -149,13 +149,14 @@ def _error_table(f: "Fields", key: str) -> None:
             f.number(f"{key}.{axis}.{stat}")
 
 
-def _numbers_only(f: "Fields", key: str) -> None:
-    """A table of figures (a fit's notes): numbers, or tables of numbers, whatever their names."""
-    for name, value in f.get(key, dict).items():
+def _numbers_only(f: "Fields", key: str, table: dict) -> None:
+    """A table of figures (a fit's notes, scores by method): finite numbers, or tables of them,
+    whatever their names."""
+    for name, value in table.items():
         if isinstance(value, dict):
-            _numbers_only(f, f"{key}.{name}")
-        else:
-            f.number(f"{key}.{name}")
+            _numbers_only(f, f"{key}.{name}", value)
+        elif not _finite(value):
+            raise FileFormatError(f.path, f"{key}.{name}", f"expected a finite number, found {value!r}")
 
 
 class Fields:

@@ -12,8 +12,9 @@ from mgtui.storage.session import now_iso
 
 
 def write_profile(path: str | Path, name: str, method: str, model, gathered: dict, frames: dict, statistics: dict,
-                  max_correction_mm: float, selection: dict | None = None) -> dict:
-    """Assemble, checksum and write a profile (whole, and only once it reads back); the document written."""
+                  max_correction_mm: float, selection: dict | None = None) -> tuple[dict, object]:
+    """Assemble, checksum and write a profile (whole, and only once it reads back); the document
+    and model as read back."""
     doc = {
         "profile": {"format": FORMAT, "schema": SCHEMA, "name": name, "created": now_iso(), "method": method,
                     "max_correction_mm": max_correction_mm},
@@ -25,5 +26,7 @@ def write_profile(path: str | Path, name: str, method: str, model, gathered: dic
     if selection:
         doc["selection"] = selection
     doc["profile"]["checksum"] = checksum(doc)
-    write_atomic(path, tomli_w.dumps(doc).encode("utf-8"), read_profile)   # the old profile stays unless this one reads
-    return doc
+    read_back: list[tuple[dict, object]] = []
+    write_atomic(path, tomli_w.dumps(doc).encode("utf-8"),          # the old profile stays unless this one reads
+                 lambda tmp: read_back.append(read_profile(tmp)))
+    return read_back[0]

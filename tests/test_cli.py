@@ -57,6 +57,9 @@ def test_apply_with_a_csv_and_frames(gathered, tmp_path, capsys):
     (["report", "{tmp}/nowhere"], "no session here"),
     (["apply", "{tmp}/missing.toml", "1,2,3"], "cannot be read"),
     (["test", "--sim", "--session", "{tmp}/nowhere", "--profile", "{prof}"], "no session here"),
+    (["apply", "{prof}", "-20,5,3"], "point (-20.000, 5.000, 3.000) mm is "),            # a negative x is a point
+    (["apply", "{prof}", "300,0,-20", "--tool", "-35,0,-95"],                             # and a negative tool offset
+     "point (300.000, 0.000, -20.000) mm (for the tool the profile was gathered with: ("),
 ])
 def test_failures_exit_non_zero_with_one_line(gathered, tmp_path, capsys, argv, reason):
     prof = tmp_path / "p.toml"

@@ -133,7 +133,7 @@ class Profile:
         steps towards it may pass off the map; where it lands must be on it unless `extrapolate`)."""
         points = invert(lambda p: p + self.model.evaluate(p, True, self._lookup), commands, scheme).points_mm
         if not extrapolate:
-            self.model.area.check(points + np.asarray(self._lookup.shift_mm))
+            self.model.area.check(points + np.asarray(self._lookup.shift_mm), shift_mm=self._lookup.shift_mm)
         return points
 
     def pallet(self, corners, rows: int, cols: int, layers: int = 1, layer_step_mm: float | None = None, *,

@@ -8,6 +8,7 @@ stderr; any failure exits non-zero with one line.
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from pathlib import Path
 
@@ -21,8 +22,17 @@ EXIT_FAILURE = 1
 EXIT_CANCELLED = 130
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse that takes `-35,0,-95` (a point, a tool) as a value, not an unknown option: plain
+    argparse only lets a lone negative number through. No mgtui option starts with a digit."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(r"^-\.?\d")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="mgtui", description="Measure and compensate the absolute positioning "
+    ap = Parser(prog="mgtui", description="Measure and compensate the absolute positioning "
                                  "error of a Dobot MG400 with a flange camera and a circle-grid board.")
     face = ap.add_mutually_exclusive_group()
     face.add_argument("--sim", action="store_true", help="open the terminal app on the built-in simulator")

@@ -33,17 +33,19 @@ class MappedArea(NamedTuple):
         return ((g[:, 0] < -t) | (g[:, 0] > wx + t) | (g[:, 1] < -t) | (g[:, 1] > wy + t)
                 | (g[:, 2] < lo - t) | (g[:, 2] > hi + t))
 
-    def check(self, p_base_mm: np.ndarray, g: np.ndarray | None = None) -> np.ndarray:
-        """Grid-frame coordinates of the points; raise OutsideMappedArea for the first outside."""
+    def check(self, p_base_mm: np.ndarray, g: np.ndarray | None = None, shift_mm=(0.0, 0.0, 0.0)) -> np.ndarray:
+        """Grid-frame coordinates of the points; raise OutsideMappedArea for the first outside.
+        `shift_mm`: how far the points were moved to be looked up (another tool's), taken off
+        again to name the point as given."""
         p = np.asarray(p_base_mm, dtype=float).reshape(-1, 3)
         g = self.to_grid(p) if g is None else g
         bad = self.outside(g)
         if bad.any():
             k = int(np.argmax(bad))
-            raise self.error(p[k], g[k])
+            raise self.error(p[k], g[k], shift_mm)
         return g
 
-    def error(self, p_base: np.ndarray, g: np.ndarray) -> OutsideMappedArea:
+    def error(self, p_base: np.ndarray, g: np.ndarray, shift_mm=(0.0, 0.0, 0.0)) -> OutsideMappedArea:
         wx, wy = self.extent_mm
         lo, hi = self.z_range_mm
         over = max(-g[0], g[0] - wx, -g[1], g[1] - wy, 0.0)
@@ -51,8 +53,11 @@ class MappedArea(NamedTuple):
             where = f"{over:.2f} mm beyond the edge of"
         else:
             where = f"{max(lo - g[2], g[2] - hi):.2f} mm above or below the heights of"
+        given = np.asarray(p_base, dtype=float) - np.asarray(shift_mm, dtype=float)
+        looked_up = (f" (for the tool the profile was gathered with: ({p_base[0]:.3f}, {p_base[1]:.3f}, "
+                     f"{p_base[2]:.3f}) mm)" if np.any(np.asarray(shift_mm) != 0) else "")
         return OutsideMappedArea(
-            f"point ({p_base[0]:.3f}, {p_base[1]:.3f}, {p_base[2]:.3f}) mm is {where} the mapped area "
+            f"point ({given[0]:.3f}, {given[1]:.3f}, {given[2]:.3f}) mm{looked_up} is {where} the mapped area "
             f"({wx:g} × {wy:g} mm, {lo:+g}…{hi:+g} mm in height)",
             "keep points on the gathered board area (extrapolating beyond it must be asked for)",
         )

@@ -62,7 +62,7 @@ class GridMap(CorrectionModel):
         p = np.asarray(p_base_mm, dtype=float).reshape(-1, 3) + np.asarray(lookup.shift_mm)
         g = self.area.to_grid(p)
         if not extrapolate:
-            self.area.check(p, g)
+            self.area.check(p, g, lookup.shift_mm)
         rows, cols = self.shape
         u = g[:, 0] / self.pitch_mm[0]
         v = g[:, 1] / self.pitch_mm[1]
@@ -91,7 +91,7 @@ class GridMap(CorrectionModel):
             (wx, wy), (lo, hi) = self.area.extent_mm, self.area.z_range_mm
             t = EDGE_TOL_MM
             if not (-t <= gx <= wx + t and -t <= gy <= wy + t and lo - t <= gz <= hi + t):
-                raise self.area.error(np.array([x, y, z]), np.array([gx, gy, gz]))
+                raise self.area.error(np.array([x, y, z]), np.array([gx, gy, gz]), s)
         rows, cols = self.shape
         u, v = gx / self.pitch_mm[0], gy / self.pitch_mm[1]
         i = min(max(math.floor(u), 0), cols - 2)

@@ -101,7 +101,7 @@ class Hybrid(CorrectionModel):
         p = np.asarray(p_base_mm, dtype=float).reshape(-1, 3)
         shift = np.asarray(lookup.shift_mm, dtype=float)
         if not extrapolate:
-            self.residual.area.check(p + shift)
+            self.residual.area.check(p + shift, shift_mm=shift)
         rest = self.residual.evaluate(p + (0.0, 0.0, shift[2]), True)
         return self.params.command_for(p, lookup.tool, lookup.r_deg) - p + rest
 

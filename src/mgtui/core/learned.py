@@ -30,7 +30,7 @@ class NNCartesian(CorrectionModel):
         p = np.asarray(p_base_mm, dtype=float).reshape(-1, 3) + np.asarray(lookup.shift_mm)
         g = self.area.to_grid(p)
         if not extrapolate:
-            self.area.check(p, g)
+            self.area.check(p, g, lookup.shift_mm)
         return self.net(g if self.use_z else g[:, :2])
 
     def to_table(self) -> dict:
@@ -51,7 +51,7 @@ class NNJoint(CorrectionModel):
     def evaluate(self, p_base_mm, extrapolate: bool = False, lookup: Lookup = Lookup()) -> np.ndarray:
         p = np.asarray(p_base_mm, dtype=float).reshape(-1, 3)
         if not extrapolate:
-            self.area.check(p + np.asarray(lookup.shift_mm))
+            self.area.check(p + np.asarray(lookup.shift_mm), shift_mm=lookup.shift_mm)
         q = kin.inverse(np.column_stack([p, np.full(len(p), lookup.r_deg)]), tool=lookup.tool, limits=None)
         return joint_corrected(q, self.net(q[:, :3]), lookup.tool)[:, :3] - p
 

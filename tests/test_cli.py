@@ -232,3 +232,24 @@ def test_apply_filters_a_dobotstudio_point_json(capsys, tmp_path, full_profile):
     src.write_text(json.dumps(points))
     assert main(["apply", str(profile_path), "--points-json", str(src), "-o", str(tmp_path / "no.json")]) == 1
     assert "[1] (P2).user" in capsys.readouterr().err
+
+
+def test_fit_names_an_outlier_dot_and_gather_redo_takes_it_again(gathered, tmp_path, capsys):
+    import json
+
+    journal = gathered / "journal.jsonl"
+    lines = journal.read_text().splitlines()
+    k = next(i for i, line in enumerate(lines) if '"type":"point"' in line and '"dot":[3,2]' in line)
+    rec = json.loads(lines[k])
+    rec["commanded_mm"][2] += 1.5                                  # the dot misread by 1.5 mm in height
+    lines[k] = json.dumps(rec, separators=(",", ":"))
+    journal.write_text("\n".join(lines) + "\n")
+    capsys.readouterr()
+    assert main(["fit", str(gathered), "-o", str(tmp_path / "p.toml")]) == 1
+    err = capsys.readouterr().err
+    assert "dot (3, 2): correction" in err and f"mgtui gather --session {gathered} --redo 3,2" in err
+    assert main(["gather", "--sim", "--session", str(gathered), "--redo", "3,2"]) == 0
+    assert "gathered 24 points into" in (out := capsys.readouterr().out) and "(1 this run" in out
+    assert main(["fit", str(gathered), "-o", str(tmp_path / "p.toml")]) == 0
+    assert main(["gather", "--sim", "--session", str(gathered), "--redo", "9,0"]) == 1
+    assert "dot (9, 0) is not on the 6 × 4 grid" in capsys.readouterr().err

@@ -218,3 +218,22 @@ def test_a_record_that_would_not_read_back_is_never_written(tmp_path):
     assert s.append(Start(command="test")).seq == 1               # the journal goes on, seq unbroken
     s.close()
     assert len(Session.read(tmp_path / "s").records()) == 2
+
+
+def test_a_discarded_point_no_longer_counts_and_its_dot_is_gathered_anew(tmp_path):
+    from dataclasses import replace
+
+    from mgtui.storage.records import Discard
+    from mgtui.storage.session import current_points
+
+    s = new(tmp_path / "s")
+    first = Point(phase=TRAIN, plane=0, dot=(3, 1), desired_mm=(300.0, 0.0, -20.0), commanded_mm=(301.0, 0.5, -22.0),
+                  last_sent_mm=(301.0, 0.5, -22.0), residual_mm=(0.0, 0.0, 0.0), joints_deg=(0.0, 10.0, 20.0, 0.0),
+                  moves=2, converged=True, height_method="direct")
+    s.append(first)
+    s.append(Discard(phase=TRAIN, plane=0, dot=(3, 1), reason="misread"))
+    assert current_points(s, TRAIN) == []
+    again = s.append(replace(first, commanded_mm=(301.0, 0.5, -20.5)))
+    assert current_points(s, TRAIN) == [again] and len(s.records(Point)) == 2    # the first stays as history
+    s.close()
+    assert [p.commanded_mm for p in current_points(Session.read(tmp_path / "s"), TRAIN)] == [(301.0, 0.5, -20.5)]

@@ -318,3 +318,35 @@ def test_a_typed_skip_is_a_device_error_that_says_why(text):
     with pytest.raises(DeviceError, match="skipped|no reading entered") as err:
         ManualDial(lambda p: text).read_mm("spot (0, 0) x-")
     assert ("no contact" in str(err.value)) == (text == "s no contact")
+
+
+async def test_o_gathers_the_outliers_again_and_the_fit_takes_the_new_points(tmp_path):
+    from dataclasses import replace
+
+    from mgtui.procedures.gather import outlier_dots
+    from mgtui.storage.records import TRAIN, Discard
+    from mgtui.storage.session import current_points
+
+    app = app_on(tmp_path, step="gather")
+    async with app.run_test(size=(80, 24)) as pilot:
+        await settle(app, pilot)
+        await pilot.press("o")                                           # nothing gathered yet: a dialog says so
+        await settle(app, pilot)
+        assert isinstance(app.screen, ErrorDialog)
+        await pilot.press("escape")
+        await pilot.press("g")
+        await settle(app, pilot)
+        session = app.bench.session
+        good = next(p for p in current_points(session, TRAIN) if p.dot == (2, 1))
+        session.append(Discard(phase=TRAIN, plane=0, dot=(2, 1), reason="test: a misread dot follows"))
+        session.append(replace(good, commanded_mm=(good.commanded_mm[0], good.commanded_mm[1] + 1.2,
+                                                   good.commanded_mm[2])))
+        assert outlier_dots(session) == [(2, 1)]
+        await pilot.press("o")
+        await settle(app, pilot)
+        assert "gathered (2, 1) again (1 point)" in log_text(app)
+        assert outlier_dots(session) == [] and len(current_points(session, TRAIN)) == 24
+        await pilot.press("o")
+        await settle(app, pilot)
+        assert "no outliers" in log_text(app)
+    app.bench.close()

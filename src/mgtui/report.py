@@ -6,14 +6,14 @@ import numpy as np
 
 from mgtui.core.stats import ErrorTable, error_table, rp_mm
 from mgtui.procedures.moved_board import METHODS as TEST_METHODS
-from mgtui.storage.records import TRAIN, BoardLanding, PlateFrame, Point, Repeat
-from mgtui.storage.session import Journal
+from mgtui.storage.records import TRAIN, BoardLanding, PlateFrame, Repeat
+from mgtui.storage.session import Journal, current_points
 
 
 def gathering_summary(session: Journal) -> str:
     m = session.manifest
     g = m.needs_gather()
-    pts = session.records(Point, phase=TRAIN)
+    pts = current_points(session, TRAIN)
     planes = g.planes_dz_mm
     on = f" on {len(planes)} planes ({', '.join(f'{d:+g}' for d in planes)} mm)" if len(planes) > 1 else ""
     lines = [f"session {session.name}: {m.robot.name}, created {m.created}",
@@ -28,7 +28,7 @@ def gathering_summary(session: Journal) -> str:
 
 def position_errors(session: Journal) -> ErrorTable | None:
     """Command needed − desired over the gathered points (thesis Table 5.3)."""
-    pts = session.records(Point, phase=TRAIN)
+    pts = current_points(session, TRAIN)
     if not pts:
         return None
     return error_table(np.array([p.commanded_mm for p in pts]) - np.array([p.desired_mm for p in pts]))

@@ -26,8 +26,8 @@ from mgtui.errors import MgtuiError  # noqa: E402
 from mgtui.procedures.moved_board import METHODS as TEST_METHODS  # noqa: E402
 from mgtui.report import session_report  # noqa: E402
 from mgtui.storage.atomic import write_atomic, write_text_atomic  # noqa: E402
-from mgtui.storage.records import TRAIN, BoardLanding, Point, Repeat  # noqa: E402
-from mgtui.storage.session import Journal  # noqa: E402
+from mgtui.storage.records import TRAIN, BoardLanding, Repeat  # noqa: E402
+from mgtui.storage.session import Journal, current_points  # noqa: E402
 
 AXES = ("x", "y", "z", "total")
 
@@ -98,7 +98,7 @@ def pictures(session: Journal) -> tuple[list[tuple[str, str, bytes]], list[str]]
     if g is None:
         raise MgtuiError(f"{session.path}: a comparator test has no heat maps",
                          "give the gathering's session; `mgtui report` prints the comparator's tables")
-    pts = [p for p in session.records(Point, phase=TRAIN) if p.plane == 0]
+    pts = [p for p in current_points(session, TRAIN) if p.plane == 0]
     if not pts:
         raise MgtuiError(f"{session.path}: no gathered points yet", "gather the grid first")
     out: list[tuple[str, str, bytes]] = []

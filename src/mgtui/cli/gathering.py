@@ -26,6 +26,8 @@ def register(sub) -> None:
     g.add_argument("--max-moves", type=options.whole(1), default=6, help="landings per dot at most")
     g.add_argument("--planes", type=options.floats, default=(0.0,), metavar="DZ,DZ,...",
                    help="heights above the taught plane to gather at, mm (e.g. 0,10,20; default 0)")
+    g.add_argument("--redo", type=options.dot, action="append", metavar="COL,ROW",
+                   help="gather this dot again (every plane), e.g. one `fit` refused as an outlier; repeat for more")
     g.add_argument("--repeatability", action="store_true", help="then return to every point (thesis §4.4.2)")
     g.add_argument("--camera", type=options.whole(0, 8), default=0, metavar="BINNING",
                    help="simulator: measure from rendered camera images at this binning (1: the full "
@@ -78,6 +80,8 @@ def cmd_gather(args) -> int:
                                        planes_dz_mm=args.planes, camera_binning=args.camera, tool=args.tool)
     with options.open_cell_for(args, station) as cell, cell.session(args.session, args.command, gather=settings) as session:
         job = Job(cell, session, threading.Event(), StderrProgress("gathering"))
+        if args.redo:
+            gather.redo(session, args.redo, "asked for with --redo")
         frame.run(job)
         summary = gather.run(job)
         print(f"gathered {summary.points} points into {session.path} ({summary.gathered_now} this run, "

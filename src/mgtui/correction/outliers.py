@@ -10,6 +10,9 @@ the rest judged again, so one wild point does not condemn its neighbours.
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import NamedTuple
+
 import numpy as np
 
 from mgtui.core.dataset import GatheredPoints
@@ -28,9 +31,18 @@ MAX_NAMED = 20
 """Outliers looked for at most: more than this and the data are wrong as a whole."""
 
 
-def refuse_outliers(points: GatheredPoints, layout: PlanarLayout) -> None:
-    """MgtuiError naming every outlier (its CSV line or its dot), its correction and what its
-    neighbours predict; nothing when the field is smooth."""
+class Outlier(NamedTuple):
+    index: int
+    """Into the gathered points."""
+    miss_mm: float
+    """How far its correction is from what its neighbours give."""
+    predicted_mm: np.ndarray
+    """What its neighbours give."""
+
+
+def find_outliers(points: GatheredPoints, layout: PlanarLayout) -> tuple[list[Outlier], float]:
+    """The outliers, worst first, and the limit they were judged by; MgtuiError for a correction
+    no arm could have (a wrong row or wrong units, not a point to gather again)."""
     corrections = points.corrections_mm
     along = np.abs(corrections)                       # per axis: a norm of 1e308 would overflow
     wild = np.flatnonzero(along.max(axis=1) > PLAUSIBLE_CORRECTION_MM)
@@ -38,7 +50,7 @@ def refuse_outliers(points: GatheredPoints, layout: PlanarLayout) -> None:
         k = int(wild[np.argmax(along[wild].max(axis=1))])
         axis = int(np.argmax(along[k]))
         name = "xyz"[axis]
-        raise MgtuiError(f"{_where(points, layout, k)}: commanded {name} is {corrections[k, axis]:+.6g} mm from "
+        raise MgtuiError(f"{where(points, layout, k)}: commanded {name} is {corrections[k, axis]:+.6g} mm from "
                          f"desired {name}; no arm misses by over {PLAUSIBLE_CORRECTION_MM:g} mm "
                          f"({len(wild)} such point(s))",
                          "check that row: desired and commanded in the same frame and in mm")
@@ -48,21 +60,36 @@ def refuse_outliers(points: GatheredPoints, layout: PlanarLayout) -> None:
     node_of = {tuple(int(v) for v in node): k for k, node in enumerate(layout.index)}
     predicted, miss, judged = _misses(field, valid)
     threshold = max(OUTLIER_FLOOR_MM, OUTLIER_FACTOR * float(np.median(miss[judged]))) if judged.any() else np.inf
-    found: list[tuple[int, float, np.ndarray]] = []
+    found: list[Outlier] = []
     while judged.any() and len(found) < MAX_NAMED:
         worst = np.unravel_index(np.argmax(np.where(judged, miss, -1.0)), miss.shape)
         if miss[worst] <= threshold:
             break
-        found.append((node_of[tuple(int(v) for v in worst)], float(miss[worst]), predicted[worst].copy()))
+        found.append(Outlier(node_of[tuple(int(v) for v in worst)], float(miss[worst]), predicted[worst].copy()))
         valid[worst] = False
         predicted, miss, judged = _misses(field, valid)
+    return found, threshold
+
+
+def refuse_outliers(points: GatheredPoints, layout: PlanarLayout, session: Path | None = None) -> None:
+    """MgtuiError naming the outliers (their CSV lines or dots), their corrections and what their
+    neighbours give, and how to gather them again if they came from `session`; nothing when the
+    field is smooth."""
+    found, threshold = find_outliers(points, layout)
     if found:
-        text = "; ".join(f"{_where(points, layout, k)}: correction ({_xyz(corrections[k])}) mm, {m:.3f} mm from "
-                         f"what its neighbours give ({_xyz(guess)})" for k, m, guess in found[:5])
+        if session is None:
+            todo = "correct or remove those rows"
+        else:
+            dots = dict.fromkeys(f"{int(layout.index[o.index, 2])},{int(layout.index[o.index, 1])}" for o in found)
+            todo = (f"gather them again: mgtui gather --session {session} {' '.join(f'--redo {d}' for d in dots)} "
+                    "(in the app: o on the gather step)")
+        corrections = points.corrections_mm
+        text = "; ".join(f"{where(points, layout, o.index)}: correction ({_xyz(corrections[o.index])}) mm, "
+                         f"{o.miss_mm:.3f} mm from what its neighbours give ({_xyz(o.predicted_mm)})"
+                         for o in found[:5])
         more = f" (and {len(found) - 5} more)" if len(found) > 5 else ""
         raise MgtuiError(f"{len(found)}{'+' if len(found) == MAX_NAMED else ''} point(s) do not fit the smooth "
-                         f"error around them (limit {threshold:.3f} mm): {text}{more}",
-                         "gather those dots again, or correct or remove those rows")
+                         f"error around them (limit {threshold:.3f} mm): {text}{more}", todo)
 
 
 def _misses(field: np.ndarray, valid: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -114,7 +141,8 @@ def _xyz(v) -> str:
     return ", ".join(f"{float(c):+.3f}" for c in v)
 
 
-def _where(points: GatheredPoints, layout: PlanarLayout, k: int) -> str:
+def where(points: GatheredPoints, layout: PlanarLayout, k: int) -> str:
+    """Point `k` as a person finds it: its CSV line, or its dot (and plane)."""
     plane, row, col = (int(v) for v in layout.index[k])
     if points.source_lines is not None:
         return f"line {int(points.source_lines[k])}"

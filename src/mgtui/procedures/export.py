@@ -81,7 +81,7 @@ def load_source(source: str | Path, plane: int | None = None, tool: Tool | None 
         points = GatheredPoints(*(a[keep] if a is not None else None for a in points))
     ctx = FitContext(tool, float(r_deg), frames["train"]["angle_deg"], band_mm)
     layout = PlanarLayout(points, ctx.axis_hint_deg)
-    refuse_outliers(points, layout)
+    refuse_outliers(points, layout, source if source.is_dir() else None)
     gathered |= {"points": points.count, "tool_mm": [tool.x_mm, tool.y_mm, tool.z_mm], "r_deg": float(r_deg)}
     statistics["position_error"] = error_table(points.corrections_mm).as_dict()
     statistics["largest_correction_mm"] = float(np.max(np.linalg.norm(points.corrections_mm, axis=1)))

@@ -9,13 +9,15 @@ import numpy as np
 
 from mgtui.core import kinematics as kin
 from mgtui.core.kinematics import Pose
+from mgtui.correction.grid_fit import PlanarLayout
+from mgtui.correction.outliers import find_outliers
 from mgtui.devices.protocols import DotProbe, Robot
 from mgtui.errors import ProcedureError
 from mgtui.procedures.centring import centre_on_dot, iteration_journal
 from mgtui.procedures.frame import frame_of, frame_record
 from mgtui.procedures.job import Eta, Job, ProgressFn, check_cancel, no_progress, ready_probe
-from mgtui.storage.records import TRAIN, Point
-from mgtui.storage.session import Journal
+from mgtui.storage.records import TRAIN, Discard, Point
+from mgtui.storage.session import Journal, current_points, gathered_points
 
 
 class GatherSummary(NamedTuple):
@@ -56,7 +58,7 @@ def gather_grid(robot: Robot, probe: DotProbe, session: Journal, cancel: threadi
     frame = frame_of(rec)
     tool = s.tool
     robot.set_tool(tool)
-    done = {p.key: np.array(p.commanded_mm) - np.array(p.desired_mm) for p in session.records(Point, phase=TRAIN)}
+    done = {p.key: np.array(p.commanded_mm) - np.array(p.desired_mm) for p in current_points(session, TRAIN)}
     order = [(k, *dot) for k in range(len(s.planes_dz_mm)) for dot in serpentine(s.cols, s.rows)]
     eta = Eta(len(order), len(done))
     centring = s.centring
@@ -84,6 +86,38 @@ def gather_grid(robot: Robot, probe: DotProbe, session: Journal, cancel: threadi
         progress(eta.report(len(done), f"{where}: {len(c.iterations)} landings, residual "
                             f"{np.linalg.norm(c.residual_mm):.3f} mm{'' if c.converged else ' (not converged)'}"))
     return GatherSummary(len(done), len(moves), float(np.mean(moves)) if moves else 0.0, failed)
+
+
+def redo(session: Journal, dots, reason: str) -> int:
+    """Set the gathered points of these dots (every plane) aside, so the gathering takes them
+    again; how many were set aside. The old points stay in the journal as history."""
+    s = session.manifest.needs_gather()
+    held = {p.key for p in current_points(session, TRAIN)}
+    dots = [tuple(int(v) for v in d) for d in dots]
+    for dot in dots:
+        if not (0 <= dot[0] < s.cols and 0 <= dot[1] < s.rows):
+            raise ProcedureError(f"dot {dot} is not on the {s.cols} × {s.rows} grid",
+                                 f"give COL,ROW with COL 0–{s.cols - 1} and ROW 0–{s.rows - 1}")
+        if not any((plane, *dot) in held for plane in range(len(s.planes_dz_mm))):
+            raise ProcedureError(f"dot {dot} has not been gathered: there is nothing to gather again",
+                                 "gather the grid (it takes every dot not gathered yet)")
+    count = 0
+    for dot in dots:
+        for plane in range(len(s.planes_dz_mm)):
+            if (plane, *dot) in held:
+                session.append(Discard(phase=TRAIN, plane=plane, dot=dot, reason=reason))
+                count += 1
+    return count
+
+
+def outlier_dots(session: Journal) -> list[tuple[int, int]]:
+    """The dots whose correction does not fit the smooth error around them (correction/outliers.py),
+    worst first: what `fit` refuses."""
+    points = gathered_points(session)
+    rec = frame_record(session, TRAIN)
+    layout = PlanarLayout(points, rec.angle_deg if rec is not None else None)
+    found, _ = find_outliers(points, layout)
+    return list(dict.fromkeys((int(layout.index[o.index, 2]), int(layout.index[o.index, 1])) for o in found))
 
 
 def _predicted_correction(done: dict, key: tuple[int, int, int]) -> np.ndarray:

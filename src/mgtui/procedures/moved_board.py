@@ -73,7 +73,7 @@ def landings(robot: Robot, probe: DotProbe, session: Journal, phase: str, profil
     if rec is not None and _same(rec.dots) != _same(frame_dots):
         name = phase.removeprefix("test:")
         raise ProcedureError(f"test {name!r} was taught on dots {_dots(rec.dots)}; this run asks for "
-                             f"{_dots(frame_dots)}", f"give the same dots to resume it, or a new test name")
+                             f"{_dots(frame_dots)}", "give the same dots to resume it, or a new test name")
     if rec is None:
         if frame_guess is None:
             raise ProcedureError("the test frame has not been taught", "give the two rough frame poses")

@@ -10,8 +10,8 @@ from mgtui.errors import ProcedureError
 from mgtui.procedures.centring import land
 from mgtui.procedures.frame import frame_record
 from mgtui.procedures.job import Eta, Job, ProgressFn, check_cancel, no_progress, ready_probe
-from mgtui.storage.records import TRAIN, Point, Repeat
-from mgtui.storage.session import Journal
+from mgtui.storage.records import TRAIN, Repeat
+from mgtui.storage.session import Journal, current_points
 
 
 def run(job: Job, pass_no: int = 1) -> int:
@@ -25,7 +25,7 @@ def repeatability_pass(robot: Robot, probe: DotProbe, session: Journal, pass_no:
                        cancel: threading.Event | None = None, progress: ProgressFn = no_progress) -> int:
     """Visit the gathered points in gathering order; returns how many were measured in all."""
     rec = frame_record(session, TRAIN)
-    points = session.records(Point, phase=TRAIN)
+    points = current_points(session, TRAIN)
     if rec is None or not points:
         raise ProcedureError("nothing gathered yet to return to", "gather the grid first")
     settings = session.manifest.needs_gather()

@@ -29,6 +29,7 @@ from mgtui.procedures.job import Eta, Job, check_cancel, ready_probe
 from mgtui.runtime import Profile
 from mgtui.storage.manifest import GatherSettings
 from mgtui.storage.records import Point, Repeat
+from mgtui.storage.session import current_points
 
 VERIFY = "verify"
 """The journal phase of a verification."""
@@ -95,7 +96,7 @@ def run(job: Job, profile: Profile, n_dots: int = 9) -> Verdict:
     else:
         probe = ready_probe(job, Pose(*rec.origin_mm, s.r_deg))
     dots = spread_dots(s.cols, s.rows, n_dots)
-    points = {p.dot: p for p in job.session.records(Point, phase=VERIFY)}
+    points = {p.dot: p for p in current_points(job.session, VERIFY)}
     repeats = {r.dot: r for r in job.session.records(Repeat, phase=VERIFY)}
     eta = Eta(len(dots), len(repeats))
     for dot in dots:

@@ -246,6 +246,22 @@ class Point(Record):
 
 
 @record
+class Discard(Record):
+    """A gathered point set aside, to be gathered again (`mgtui gather --redo`, an outlier): the
+    point before it no longer counts; the next `point` for the key takes its place."""
+
+    TYPE: ClassVar[str] = "discard"
+    phase: str = _value(_text)
+    plane: int = _value(_integer)
+    dot: tuple[int, int] = _value(_dot)
+    reason: str = _value(_text)
+
+    @property
+    def key(self) -> tuple[int, int, int]:
+        return (self.plane, *self.dot)
+
+
+@record
 class Repeat(Record):
     """A return to a gathered point and the miss measured there."""
 

@@ -28,7 +28,7 @@ from mgtui.core.dataset import GatheredPoints
 from mgtui.errors import FileFormatError, MgtuiError
 from mgtui.storage.atomic import write_atomic
 from mgtui.storage.manifest import Manifest
-from mgtui.storage.records import TRAIN, Point, Record, from_json
+from mgtui.storage.records import TRAIN, Discard, Point, Record, from_json
 
 MANIFEST = "manifest.toml"
 JOURNAL = "journal.jsonl"
@@ -232,19 +232,30 @@ def _read_journal(path: Path, repair: bool) -> list[Record]:
     return records
 
 
+def current_points(session: Journal, phase: str = TRAIN) -> list[Point]:
+    """The points of `phase` that count, in the order they were gathered: a `discard` sets a
+    point aside until its dot is gathered again. A second point for a dot still held is refused."""
+    held: dict[tuple[int, int, int], Point] = {}
+    for rec in session.records():
+        if getattr(rec, "phase", None) != phase:
+            continue
+        if isinstance(rec, Discard):
+            held.pop(rec.key, None)
+        elif isinstance(rec, Point):
+            other = held.setdefault(rec.key, rec)
+            if other is not rec:
+                raise FileFormatError(session.path / JOURNAL, f"seq {rec.seq}",
+                                      f"dot {rec.dot} on plane {rec.plane} was already gathered (seq {other.seq})",
+                                      "the journal was edited; restore it from a backup, or gather again into a new "
+                                      "session")
+    return sorted(held.values(), key=lambda p: p.seq)
+
+
 def gathered_points(session: Journal, phase: str = TRAIN) -> GatheredPoints:
     """The session's gathered points as arrays, in gathering order."""
-    pts = session.records(Point, phase=phase)
+    pts = current_points(session, phase)
     if not pts:
         raise MgtuiError(f"{session.path}: no gathered points yet", "run or resume the gathering first")
-    first: dict[tuple, Point] = {}
-    for p in pts:
-        other = first.setdefault((p.plane, p.dot), p)
-        if other is not p:
-            raise FileFormatError(session.path / JOURNAL, f"seq {p.seq}",
-                                  f"dot {p.dot} on plane {p.plane} was already gathered (seq {other.seq})",
-                                  "the journal was edited; restore it from a backup, or gather again into a new "
-                                  "session")
     return GatheredPoints(
         desired_mm=np.array([p.desired_mm for p in pts], dtype=float),
         commanded_mm=np.array([p.commanded_mm for p in pts], dtype=float),

@@ -18,8 +18,8 @@ from mgtui.procedures.comparator import comparator_complete
 from mgtui.procedures.job import Job, ProgressFn, no_progress
 from mgtui.station import Station, load_station
 from mgtui.storage.manifest import GatherSettings
-from mgtui.storage.records import TRAIN, BoardLanding, Frame, Orientation, Point, Reading, Repeat, TcpMeasured
-from mgtui.storage.session import MANIFEST, Session
+from mgtui.storage.records import TRAIN, BoardLanding, Frame, Orientation, Reading, Repeat, TcpMeasured
+from mgtui.storage.session import MANIFEST, Session, current_points
 from mgtui.tui.person import TuiPerson
 
 
@@ -159,7 +159,7 @@ class Workbench:
         out["orient"] = StepState(bool(orient) and orient[-1].ok, "adjust" if orient and not orient[-1].ok else "")
         out["tcp"] = StepState(bool(s.records(TcpMeasured)))
         out["frame"] = StepState(bool(s.records(Frame, phase=TRAIN)))
-        points = len(s.records(Point, phase=TRAIN))
+        points = len(current_points(s, TRAIN))
         out["gather"] = StepState(points == g.total_points, f"{points}/{g.total_points}" if points else "")
         repeats = len(s.records(Repeat, phase=TRAIN, pass_no=1))
         out["repeatability"] = StepState(points > 0 and repeats == points, f"{repeats}/{points}" if repeats else "")
@@ -180,7 +180,7 @@ def holds(session: Session) -> str:
     m = session.manifest
     if m.gather is None:
         return f"comparator test, {len(session.records(Reading))} readings"
-    parts = [f"{len(session.records(Point, phase=TRAIN))}/{m.gather.total_points} points"]
+    parts = [f"{len(current_points(session, TRAIN))}/{m.gather.total_points} points"]
     if session.records(TcpMeasured):
         parts.append("TCP measured")
     if session.records(Repeat):

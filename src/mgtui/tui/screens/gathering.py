@@ -13,7 +13,8 @@ from textual.widgets import DataTable
 from mgtui.core.stats import error_table, rp_mm
 from mgtui.procedures import frame, gather, repeatability
 from mgtui.report import position_errors
-from mgtui.storage.records import TRAIN, Frame, Point, Repeat
+from mgtui.storage.records import TRAIN, Frame, Repeat
+from mgtui.storage.session import current_points
 from mgtui.tui.messages import JobDone, WorkProgress
 from mgtui.tui.screens.base import StepScreen
 from mgtui.tui.widgets import Heatmap
@@ -66,7 +67,7 @@ Keys: f teach; Esc cancels; F1 this help."""
 
 class GatherScreen(StepScreen):
     STEP, TITLE = "gather", "gather the grid"
-    KEYS = "g gather or go on · p pause · a heat map axis — nothing measured is lost"
+    KEYS = "g gather or go on · o outliers again · p pause · a heat map axis"
     HELP = """\
 The camera is re-centred over every dot of the grid (thesis §4.3.4): move, measure, correct by
 what was seen, until the residual is under the threshold; the command that centred it is stored.
@@ -76,9 +77,13 @@ nothing: g goes on where it stopped.
 The heat map shows the correction each dot needed (command − desired) for one axis at a time, on
 one scale shared by x, y and z (a cycles total, x, y, z); the log keeps the last points.
 
-Keys: g gather or go on; p pause (after the landing under way); Esc cancel; a heat map axis;
-F1 this help."""
-    BINDINGS = [Binding("g", "gather", "Gather"), Binding("p", "pause", "Pause"), Binding("a", "axis", "Axis")]
+o gathers again the dots whose correction does not fit the smooth error around them (a misread
+dot, dust): what the fit step refuses. Their first points stay in the journal as history.
+
+Keys: g gather or go on; o outliers again; p pause (after the landing under way); Esc cancel;
+a heat map axis; F1 this help."""
+    BINDINGS = [Binding("g", "gather", "Gather"), Binding("o", "outliers", "Outliers"), Binding("p", "pause", "Pause"),
+                Binding("a", "axis", "Axis")]
 
     def __init__(self) -> None:
         super().__init__()
@@ -89,14 +94,14 @@ F1 this help."""
         yield Heatmap(id="heatmap")
 
     def job_actions(self) -> set[str]:
-        return {"gather"}
+        return {"gather", "outliers"}
 
     def facts(self) -> str:
         s = self.bench.session
         if s is None:
             return "no session open — see the station step"
         g = s.manifest.gather
-        pts = s.records(Point, phase=TRAIN)
+        pts = current_points(s, TRAIN)
         planes = f", planes {', '.join(f'{d:+g}' for d in g.planes_dz_mm)} mm" if len(g.planes_dz_mm) > 1 else ""
         speed = self.bench.cell.envelope.default_speed_percent if self.bench.cell is not None else "?"
         line = (f"grid   {g.cols} × {g.rows} at {g.pitch_mm:g} mm{planes}; threshold {g.threshold_mm:g} mm; "
@@ -113,7 +118,7 @@ F1 this help."""
         if s is None or s.manifest.gather is None:
             return
         g = s.manifest.gather
-        pts = s.records(Point, phase=TRAIN)
+        pts = current_points(s, TRAIN)
         plane = pts[-1].plane if pts else 0
         cells = [(p.plane, p.dot, np.subtract(p.commanded_mm, p.desired_mm)) for p in pts if p.plane == plane]
         self.query_one(Heatmap).show(g.cols, g.rows, cells, Heatmap.AXES[self.axis])
@@ -148,6 +153,20 @@ F1 this help."""
                                       f"{summary.moves_mean:.2f} landings per point)"))
         self.run_job(work)
 
+    def action_outliers(self) -> None:
+        def work():
+            job = self.bench.job(self._cancel, self.progress)
+            dots = gather.outlier_dots(job.session)
+            if not dots:
+                self.post_message(JobDone("no outliers: every point fits the smooth error around it"))
+                return
+            gather.redo(job.session, dots, "an outlier: its correction did not fit its neighbours'")
+            frame.run(job)
+            summary = gather.run(job)
+            n = summary.gathered_now
+            self.post_message(JobDone(f"gathered {', '.join(map(str, dots))} again ({n} point{'s' * (n != 1)})"))
+        self.run_job(work)
+
 
 class RepeatabilityScreen(StepScreen):
     STEP, TITLE = "repeatability", "return to every point"
@@ -179,7 +198,7 @@ Keys: r run (or go on); Esc cancels; F1 this help."""
 
     def facts(self) -> str:
         reps = self._repeats()
-        points = len(self.bench.session.records(Point, phase=TRAIN)) if self.bench.session else 0
+        points = len(current_points(self.bench.session, TRAIN)) if self.bench.session else 0
         if not reps:
             return f"not run yet — r returns to the {points} gathered points" if points else \
                 "nothing gathered yet — gather first, then r returns to every point"

@@ -58,6 +58,7 @@ def test_apply_with_a_csv_and_frames(gathered, tmp_path, capsys):
     (["apply", "{tmp}/missing.toml", "1,2,3"], "cannot be read"),
     (["test", "--sim", "--session", "{tmp}/nowhere", "--profile", "{prof}"], "no session here"),
     (["apply", "{prof}", "-20,5,3"], "point (-20.000, 5.000, 3.000) mm is "),            # a negative x is a point
+    (["apply", "{prof}", "--extrapolate", "5000,0,900"], "out of the arm's reach"),       # points after an option
     (["apply", "{prof}", "300,0,-20", "--tool", "-35,0,-95"],                             # and a negative tool offset
      "point (300.000, 0.000, -20.000) mm (for the tool the profile was gathered with: ("),
 ])

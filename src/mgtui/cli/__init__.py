@@ -31,6 +31,22 @@ class Parser(argparse.ArgumentParser):
         self._negative_number_matcher = re.compile(r"^-\.?\d")
 
 
+class CommandParser(Parser):
+    """A command's parser: options and positionals in any order (`apply P --extrapolate 300,0,-20`;
+    plain argparse stops taking points once an option has come between)."""
+
+    _intermixing = False
+
+    def parse_known_args(self, args=None, namespace=None):
+        if self._intermixing:                     # parse_known_intermixed_args calls back in here
+            return super().parse_known_args(args, namespace)
+        self._intermixing = True
+        try:
+            return self.parse_known_intermixed_args(args, namespace)
+        finally:
+            self._intermixing = False
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = Parser(prog="mgtui", description="Measure and compensate the absolute positioning "
                                  "error of a Dobot MG400 with a flange camera and a circle-grid board.")
@@ -48,7 +64,7 @@ def build_parser() -> argparse.ArgumentParser:
     options.add_station(ap)
     options.add_frame_dots(ap, "with --host, a new session: ")
     ap.set_defaults(run=app.run_app)
-    sub = ap.add_subparsers(dest="command", metavar="COMMAND")
+    sub = ap.add_subparsers(dest="command", metavar="COMMAND", parser_class=CommandParser)
     for family in (gathering, data, deploy, camera, comparator, devices):
         family.register(sub)
     return ap

@@ -12,6 +12,9 @@ and on the grid (5 flange places × 3 orientations, the dots tied by the board's
 angle of the board frame taught with the camera on two dots 375 mm apart). Tilt: the orientation check from the
 pattern of four dots, against random mount tilts (procedures/orientation.py), and its scatter
 run to run on an untouched camera at 1, 2 and 4 × binning against what each run reports.
+Conditions: shop-floor frames (glare, dust, bites, gradients, vignetting, clutter, a dot by the
+border, JPEG, paper texture, marks that are no dot, blank and broken frames), each measured /
+refused / wrong with the centre and radius errors (`conditions`).
 """
 
 from __future__ import annotations
@@ -38,7 +41,7 @@ from mgtui.procedures.tcp import board_tcp, multi_pose_tcp
 from mgtui.storage.manifest import CentringSettings, GatherSettings, Manifest, RobotIdentity
 from mgtui.storage.session import Session
 from mgtui.vision.detect import detect_all, detect_nearest
-from mgtui.vision.render import Dot, Look, render
+from mgtui.vision.render import Dot, Look, Mark, render
 
 PITCH_MM = 15.0
 DOT_RADIUS_MM = 3.0
@@ -113,6 +116,7 @@ def main() -> int:
         "ms_per_frame": round(float(np.median(ms_nearest)), 1),
         "ms_per_frame_all_dots": round(float(np.median(ms_all)), 1),
         "quality": quality,
+        "conditions": conditions(cam, rng),
         "printed_board_z_err_mm_mean": printed,
         **tcp_over_robots(),
         **tilt_figures(rng),
@@ -219,6 +223,89 @@ def tilt_scatter(binnings=(1, 2, 4), runs: int = 5, tilt_deg: float = 0.2) -> di
                        "tilt_x_err_deg_mean": round(float(np.mean(np.abs(tilts[:, 0] - tilt_deg))), 4),
                        "verdicts_square": sum(o.ok for o in checks), "runs": runs}
     return out
+
+
+WRONG_PX = 0.05
+"""A dot measured further than this from the truth counts as measured wrong."""
+
+
+def conditions(cam: CameraModel, rng, frames: int = 6) -> dict:
+    """Shop-floor conditions, each on `frames` frames: how often the dot nearest the centre is
+    measured, refused (with which verdicts) or measured wrong (off by more than WRONG_PX, or any
+    position at all where there is no dot), and the centre and radius errors where measured."""
+    r_px = DOT_RADIUS_MM * cam.f_px / Z_REF_MM
+    cx, cy = cam.centre_px
+    background = Look().background
+
+    def rim(k: float = 0.0, angle: float | None = None):
+        a = rng.uniform(0, 2 * np.pi) if angle is None else angle
+        return (cx + (r_px + k) * np.cos(a), cy + (r_px + k) * np.sin(a))
+
+    dot = ("dot", lambda: board(rng.uniform(-0.3, 0.3, 2), Z_REF_MM))
+    alone_at_border = ("dot", lambda: [Dot(0, 0, np.array([(r_px + 20 - cx) * Z_REF_MM / cam.f_px,
+                                                          rng.uniform(-2, 2), Z_REF_MM]), DOT_RADIUS_MM)])
+    none = ("no dot", lambda: [])
+    cases = {
+        "clean": (dot, {}, lambda: ()),
+        "glare +60 grey on the rim": (dot, {}, lambda: (Mark("glare", rim(), 14.0, 60 / 255),)),
+        "glare +120 grey on the rim": (dot, {}, lambda: (Mark("glare", rim(), 14.0, 120 / 255),)),
+        "dust speck 13 px outside the rim": (dot, {}, lambda: (Mark("disc", rim(13.0 + 4.0), 4.0, 0.8),)),
+        "bite r=10 px out of the rim": (dot, {}, lambda: (Mark("bite", rim(), 10.0),)),
+        "bite r=20 px out of the rim": (dot, {}, lambda: (Mark("bite", rim(), 20.0),)),
+        "light gradient 30 %": (dot, {"gradient": 0.30}, lambda: ()),
+        "gradient 12 % + vignetting 40 %": (dot, {"gradient": 0.12, "falloff": 0.40}, lambda: ()),
+        "dark object in a corner, dot contrast 0.45": (
+            dot, {"dot": background * 0.55}, lambda: (Mark("disc", (150.0, 1800.0), 260.0, 2.0),)),
+        "whole dot, rim 20 px from the border": (alone_at_border, {}, lambda: ()),
+        "JPEG quality 70": (dot, {"jpeg_quality": 70}, lambda: ()),
+        "printed texture 1 %": (dot, {"texture": 0.01}, lambda: ()),
+        "printed texture 3 %": (dot, {"texture": 0.03}, lambda: ()),
+        "no dot: square 220 px": (none, {}, lambda: (Mark("polygon", (cx, cy), 110 * np.sqrt(2), sides=4),)),
+        "no dot: square turned 30°, off-centre": (
+            none, {}, lambda: (Mark("polygon", (cx + 90, cy - 60), 110 * np.sqrt(2), sides=4, angle_deg=30),)),
+        "no dot: plus sign": (none, {}, lambda: (Mark("plus", (cx, cy), 130.0),)),
+        "no dot: hexagon": (none, {}, lambda: (Mark("polygon", (cx, cy), 125.0, sides=6),)),
+        "no dot: hollow ring": (none, {}, lambda: (Mark("disc", (cx, cy), 125.0), Mark("bite", (cx, cy), 85.0))),
+    }
+    out = {}
+    for name, ((expect, make_dots), changes, make_marks) in cases.items():
+        errs, radii, verdicts, wrong = [], [], [], 0
+        for _ in range(frames):
+            img, truth = render(cam, make_dots(), NORMAL, look(rng)._replace(**changes), rng, make_marks())
+            det = detect_nearest(img, RADIUS_RANGE_PX)
+            verdicts.append(det.verdict)
+            if not det.ok:
+                continue
+            if expect == "no dot":
+                wrong += 1
+                continue
+            t = min(truth, key=lambda d: np.hypot(d.centre_px[0] - det.dot.u_px, d.centre_px[1] - det.dot.v_px))
+            e = float(np.hypot(det.dot.u_px - t.centre_px[0], det.dot.v_px - t.centre_px[1]))
+            errs.append(e)
+            radii.append(abs(det.dot.radius_px - t.radius_px))
+            wrong += e > WRONG_PX
+        out[name] = _tally(frames, verdicts, wrong, errs, radii)
+    clean, _ = render(cam, board((0.0, 0.0), Z_REF_MM), NORMAL, Look(), rng)
+    special = {
+        "no dot: blank frame, all 0": np.zeros_like(clean),
+        "no dot: blank frame, all 255": np.full_like(clean, 255),
+        "no dot: NaN frame": np.full(clean.shape, np.nan, dtype=np.float32),
+        "colour frame (H, W, 3)": np.repeat(clean[..., None], 3, axis=2),
+    }
+    for name, img in special.items():
+        det = detect_nearest(img, RADIUS_RANGE_PX)
+        wrong = int(det.ok) if name.startswith("no dot") else int(not det.ok)
+        out[name] = {"frames": 1, "verdict": det.verdict, "detail": det.detail, "wrong": wrong}
+    return out
+
+
+def _tally(frames: int, verdicts: list[str], wrong: int, errs: list[float], radii: list[float]) -> dict:
+    row = {"frames": frames, "measured": verdicts.count("ok"), "refused": frames - verdicts.count("ok"),
+           "wrong": wrong, "refusals": sorted({v for v in verdicts if v != "ok"})}
+    if errs:
+        row |= {"centre_err_px_mean": round(float(np.mean(errs)), 4), "centre_err_px_max": round(float(max(errs)), 4),
+                "radius_err_px_mean": round(float(np.mean(radii)), 4)}
+    return row
 
 
 def quality_frames(cam: CameraModel, rng) -> dict:

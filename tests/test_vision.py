@@ -7,7 +7,7 @@ import pytest
 from mgtui.core.camera import CameraModel
 from mgtui.core.optics import distance_from_radius, distance_thin_lens, px_per_mm_from_grid
 from mgtui.vision import detect as D
-from mgtui.vision.render import Dot, Look, render
+from mgtui.vision.render import Dot, Look, Mark, render
 
 CAM = CameraModel()
 NORMAL = np.array([0.0, 0.0, 1.0])
@@ -85,3 +85,86 @@ def test_16_bit_and_binned_frames(tmp_path):
     det = D.detect_nearest(img, (50, 150))
     assert det.ok and abs(det.dot.radius_px - truth[0].radius_px) < 0.03
     assert cv2.imwrite(str(tmp_path / "f.png"), img)
+
+
+R_PX = 3.0 * CAM.f_px / 100.0
+CX, CY = CAM.centre_px
+CENTRED = [Dot(0, 0, np.array([0.2, -0.1, 100.0]), 3.0)]
+
+
+def nearest_error(det, truth) -> float:
+    t = min(truth, key=lambda d: np.hypot(d.centre_px[0] - det.dot.u_px, d.centre_px[1] - det.dot.v_px))
+    return float(np.hypot(det.dot.u_px - t.centre_px[0], det.dot.v_px - t.centre_px[1]))
+
+
+def on_rim(angle_deg: float, beyond_px: float = 0.0):
+    a = np.radians(angle_deg)
+    return (CX + 0.2 * CAM.f_px / 100 + (R_PX + beyond_px) * np.cos(a), CY - 0.1 * CAM.f_px / 100
+            + (R_PX + beyond_px) * np.sin(a))
+
+
+@pytest.mark.parametrize("marks", [
+    (Mark("polygon", (CX, CY), 110 * np.sqrt(2), sides=4),),                              # a 220 px square
+    (Mark("polygon", (CX + 90, CY - 60), 110 * np.sqrt(2), sides=4, angle_deg=30),),       # turned, off-centre
+    (Mark("plus", (CX, CY), 130.0),),
+    (Mark("polygon", (CX, CY), 125.0, sides=6),),
+    (Mark("disc", (CX, CY), 125.0), Mark("bite", (CX, CY), 85.0)),                         # a hollow ring
+])
+def test_marks_that_are_no_dot_are_refused(marks):
+    img, _ = render(CAM, [], NORMAL, Look(), np.random.default_rng(4), marks)
+    det = D.detect_nearest(img, RANGE)
+    assert not det.ok and det.verdict in (D.NOT_ROUND, D.LOW_CONTRAST), det
+    assert "-" not in det.detail.split("contrast")[-1][:3]                                  # no "contrast −7998…"
+
+
+@pytest.mark.parametrize("marks, left_out", [
+    ((Mark("glare", on_rim(30), 14.0, 120 / 255),), True),
+    ((Mark("disc", on_rim(200, 17.0), 4.0, 0.8),), False),                                  # dust 13 px outside
+    ((Mark("bite", on_rim(100), 10.0),), True),
+    ((Mark("bite", on_rim(300), 20.0),), True),
+])
+def test_a_local_rim_defect_is_left_out_and_the_dot_measured_within_5_hundredths(marks, left_out):
+    img, truth = render(CAM, CENTRED, NORMAL, Look(blur_px=1.5, noise=0.02), np.random.default_rng(5), marks)
+    det = D.detect_nearest(img, RANGE)
+    assert det.ok, det
+    assert nearest_error(det, truth) < 0.05
+    assert ("rim sectors left out" in det.detail) == left_out or not left_out
+
+
+def test_a_rim_damaged_over_a_wide_arc_is_a_rim_defect_that_says_where():
+    marks = tuple(Mark("bite", on_rim(a), 22.0) for a in (60, 75, 90, 105, 120))
+    img, _ = render(CAM, CENTRED, NORMAL, Look(), np.random.default_rng(6), marks)
+    det = D.detect_nearest(img, RANGE)
+    assert det.verdict == D.RIM_DEFECT and "°" in det.detail and "sectors" in det.detail, det
+
+
+@pytest.mark.parametrize("look, marks", [
+    (Look(gradient=0.30), ()),
+    (Look(gradient=0.12, falloff=0.40), ()),
+    (Look(dot=205 / 255 * 0.55), (Mark("disc", (150.0, 1800.0), 260.0, 2.0),)),      # contrast 0.45, clutter
+])
+def test_uneven_light_and_clutter_do_not_hide_the_centred_dot(look, marks):
+    img, truth = render(CAM, CENTRED, NORMAL, look, np.random.default_rng(7), marks)
+    det = D.detect_nearest(img, RANGE)
+    assert det.ok, det
+    assert nearest_error(det, truth) < 0.03
+
+
+def test_a_whole_dot_near_the_border_is_measured():
+    dot = [Dot(0, 0, np.array([(R_PX + 20 - CX) * 100.0 / CAM.f_px, 0.0, 100.0]), 3.0)]   # rim 20 px from the edge
+    img, truth = frame(dot, seed=8)
+    det = D.detect_nearest(img, RANGE)
+    assert det.ok and nearest_error(det, truth) < 0.03, det
+
+
+def test_blank_broken_and_colour_frames():
+    img, _ = frame(CENTRED, seed=9)
+    for blank in (np.zeros_like(img), np.full_like(img, 255)):
+        det = D.detect_nearest(blank, RANGE)
+        assert det.verdict == D.NO_DOT and "blank" in det.detail
+    det = D.detect_nearest(np.full(img.shape, np.nan, dtype=np.float32), RANGE)
+    assert det.verdict == D.NO_DOT and "NaN" in det.detail
+    grey, colour = D.detect_nearest(img, RANGE), D.detect_nearest(np.repeat(img[..., None], 3, axis=2), RANGE)
+    assert colour.ok and colour.dot.u_px == pytest.approx(grey.dot.u_px, abs=1e-3)
+    with pytest.raises(ValueError, match=r"\(H, W\) or \(H, W, 3\)"):
+        D.detect_nearest(img[0], RANGE)

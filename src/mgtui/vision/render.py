@@ -3,7 +3,8 @@
 Each dot's pixel coverage is exact up to 1/64 px² (edge pixels supersampled, rays traced to
 the board plane, so perspective, tilt and distortion are honoured); then defocus blur that
 grows away from the focus distance, uneven light (a gradient and the ring-light falloff),
-noise, the camera response and the bit depth.
+printed-paper texture, noise, the camera response, the bit depth and JPEG compression. Marks
+(`Mark`) add what a shop floor adds: dust, bites out of a rim, glare, clutter that is no dot.
 """
 
 from __future__ import annotations
@@ -36,6 +37,26 @@ class Look(NamedTuple):
     gamma: float = 1.0
     """Camera response: output = input^(1/gamma); 1 is linear."""
     bits: int = 8
+    texture: float = 0.0
+    """Printed-paper texture: the board's reflectance varies by this fraction (σ), in specks of a few px."""
+    jpeg_quality: int = 0
+    """JPEG-compress the 8-bit frame at this quality (0: not compressed)."""
+
+
+class Mark(NamedTuple):
+    """Something in view besides the board's dots, in image coordinates (pixels).
+
+    `disc`, `polygon` (`sides`, turned `angle_deg`) and `plus` (arms `size_px` long, a fifth of
+    that thick) are dark marks of darkness `level` (1: as dark as a dot); `bite` takes a disc out
+    of whatever is dark there (a chipped print); `glare` adds `level` of full scale as a soft
+    spot of radius `size_px` (a reflection of the light)."""
+
+    kind: str
+    centre_px: tuple[float, float]
+    size_px: float
+    level: float = 1.0
+    sides: int = 0
+    angle_deg: float = 0.0
 
 
 class DotTruth(NamedTuple):
@@ -64,7 +85,7 @@ SUPERSAMPLE = 8
 
 
 def render(camera: CameraModel, dots: list[Dot], plane_normal_cam: np.ndarray, look: Look,
-           rng: np.random.Generator) -> tuple[np.ndarray, list[DotTruth]]:
+           rng: np.random.Generator, marks: tuple[Mark, ...] = ()) -> tuple[np.ndarray, list[DotTruth]]:
     """An image (uint8 for 8 bits, uint16 above) and the truth of every dot drawn into it."""
     H, W = camera.height_px, camera.width_px
     dark = np.zeros((H, W), dtype=np.float32)
@@ -74,15 +95,67 @@ def render(camera: CameraModel, dots: list[Dot], plane_normal_cam: np.ndarray, l
         truth = _draw_dot(camera, dot, n, look, dark)
         if truth is not None:
             truths.append(truth)
+    glare = np.zeros((H, W), dtype=np.float32)
+    for mark in marks:
+        _draw_mark(mark, dark, glare, look.blur_px)
+    np.maximum(dark, 0.0, out=dark)                              # a mark may be darker than a dot
     light = _light_field(camera, look)
-    img = light * (look.background - (look.background - look.dot) * dark)
+    paper = np.float32(look.background)
+    if look.texture > 0:
+        specks = cv2.GaussianBlur(rng.standard_normal((H, W), dtype=np.float32), (0, 0), 1.5)
+        paper = paper * (1.0 + specks * np.float32(look.texture / max(float(specks.std()), 1e-6)))
+    img = light * (paper - (paper - np.float32(look.dot)) * dark) + glare
     img += rng.standard_normal((H, W), dtype=np.float32) * np.float32(look.noise)
     np.clip(img, 0.0, 1.0, out=img)
     if look.gamma != 1.0:
         img = img ** np.float32(1.0 / look.gamma)
     full = (1 << look.bits) - 1
-    out = np.rint(img * full)
-    return out.astype(np.uint8 if look.bits <= 8 else np.uint16), truths
+    out = np.rint(img * full).astype(np.uint8 if look.bits <= 8 else np.uint16)
+    if look.jpeg_quality and look.bits <= 8:
+        ok, buf = cv2.imencode(".jpg", out, [cv2.IMWRITE_JPEG_QUALITY, int(look.jpeg_quality)])
+        out = cv2.imdecode(buf, cv2.IMREAD_GRAYSCALE)
+    return out, truths
+
+
+def _draw_mark(mark: Mark, dark: np.ndarray, glare: np.ndarray, blur_px: float) -> None:
+    H, W = dark.shape
+    cu, cv = mark.centre_px
+    reach = mark.size_px * (1.5 if mark.kind == "polygon" else 1.0) + 4 * blur_px + 4
+    u0, u1 = int(max(0, np.floor(cu - reach))), int(min(W, np.ceil(cu + reach) + 1))
+    v0, v1 = int(max(0, np.floor(cv - reach))), int(min(H, np.ceil(cv + reach) + 1))
+    if u0 >= u1 or v0 >= v1:
+        return
+    k = 4
+    offs = (np.arange(k) + 0.5) / k - 0.5
+    vv, uu = np.mgrid[v0:v1, u0:u1].astype(np.float32)
+    du, dv = np.meshgrid(offs, offs)
+    x = uu[..., None] + du.ravel() - cu                              # supersampled, relative to the mark
+    y = vv[..., None] + dv.ravel() - cv
+    if mark.kind == "glare":
+        spot = np.exp(-0.5 * (x[..., 0] ** 2 + y[..., 0] ** 2) / (mark.size_px / 2) ** 2)
+        glare[v0:v1, u0:u1] += np.float32(mark.level) * spot.astype(np.float32)
+        return
+    a = np.radians(mark.angle_deg)
+    xr, yr = np.cos(a) * x + np.sin(a) * y, -np.sin(a) * x + np.cos(a) * y
+    if mark.kind in ("disc", "bite"):
+        inside = xr ** 2 + yr ** 2 < mark.size_px ** 2
+    elif mark.kind == "polygon":                                    # circumradius size_px
+        theta = np.arctan2(yr, xr)
+        sector = 2 * np.pi / mark.sides
+        apothem = mark.size_px * np.cos(sector / 2)
+        inside = np.hypot(xr, yr) * np.cos((theta % sector) - sector / 2) < apothem
+    elif mark.kind == "plus":
+        t = mark.size_px / 5
+        inside = ((np.abs(xr) < mark.size_px) & (np.abs(yr) < t)) | ((np.abs(yr) < mark.size_px) & (np.abs(xr) < t))
+    else:
+        raise ValueError(f"no mark of kind {mark.kind!r}")
+    cover = inside.mean(axis=-1).astype(np.float32)
+    if blur_px > 0.05:
+        cover = cv2.GaussianBlur(cover, (0, 0), blur_px, borderType=cv2.BORDER_CONSTANT)
+    if mark.kind == "bite":
+        dark[v0:v1, u0:u1] -= cover * dark[v0:v1, u0:u1]
+    else:
+        dark[v0:v1, u0:u1] += np.float32(mark.level) * cover
 
 
 def _draw_dot(camera: CameraModel, dot: Dot, n: np.ndarray, look: Look, dark: np.ndarray) -> DotTruth | None:

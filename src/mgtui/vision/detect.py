@@ -176,8 +176,7 @@ def _measure(frame: _Frame, blob: _Blob, radius_range_px: tuple[float, float]) -
     uu, vv = np.meshgrid(xs, ys)
     d = np.hypot(uu, vv)
     fit = d > r + band + 2
-    fit[1::2, :] = False                                          # every other row and column is plenty
-    fit[:, 1::2] = False
+    fit[1::2, :] = False                        # every other row is plenty (not every other column too: worse)
     if fit.sum() < 200:
         return Detection(CUT, detail=f"dot at ({u:.0f}, {v:.0f}) px: too little board around it in view")
     light = _light(uu[fit], vv[fit], roi[fit], xs, ys)

@@ -15,6 +15,14 @@ def new(path, gather=None):
     return Session.create(path, Manifest(SIM, gather))
 
 
+def a_point(**changes) -> Point:
+    """A gathered point of dot (3, 1) on plane 0."""
+    fields = dict(phase=TRAIN, plane=0, dot=(3, 1), desired_mm=(300.0, 0.0, -20.0), commanded_mm=(301.0, 0.5, -22.0),
+                  last_sent_mm=(301.0, 0.5, -22.0), residual_mm=(0.0, 0.0, 0.0), joints_deg=(0.0, 10.0, 20.0, 0.0),
+                  moves=2, converged=True, height_method="direct")
+    return Point(**(fields | changes))
+
+
 def test_records_survive_reopening_typed(tmp_path):
     s = new(tmp_path / "s")
     s.append(Start(command="gather"))
@@ -189,9 +197,7 @@ def test_interleaved_or_repeated_records_are_named_not_fitted_twice(tmp_path):
     from mgtui.storage.session import gathered_points
 
     s = new(tmp_path / "s")
-    point = Point(phase=TRAIN, plane=0, dot=(3, 1), desired_mm=(300.0, 0.0, -20.0), commanded_mm=(301.0, 0.5, -22.0),
-                  last_sent_mm=(301.0, 0.5, -22.0), residual_mm=(0.0, 0.0, 0.0), joints_deg=(0.0, 10.0, 20.0, 0.0),
-                  moves=2, converged=True, height_method="direct")
+    point = a_point()
     s.append(point)
     s.append(point)                                              # a hand-edited journal: the dot twice
     with pytest.raises(FileFormatError, match=r"seq 1: dot \(3, 1\) on plane 0 was already gathered \(seq 0\)"):
@@ -211,9 +217,7 @@ def test_a_record_that_would_not_read_back_is_never_written(tmp_path):
     nan = float("nan")
     with pytest.raises(MgtuiError, match="a point record was not written: .*not a finite number; the session is "
                                          "unchanged"):
-        s.append(Point(phase=TRAIN, plane=0, dot=(0, 0), desired_mm=(300.0, 0.0, -20.0),
-                       commanded_mm=(nan, 0.0, -22.0), last_sent_mm=(301.0, 0.0, -22.0), residual_mm=(0.0, 0.0, 0.0),
-                       joints_deg=(0.0, 10.0, 20.0, 0.0), moves=2, converged=True, height_method="direct"))
+        s.append(a_point(commanded_mm=(nan, 0.0, -22.0)))
     assert (tmp_path / "s" / JOURNAL).read_bytes() == before
     assert s.append(Start(command="test")).seq == 1               # the journal goes on, seq unbroken
     s.close()
@@ -227,9 +231,7 @@ def test_a_discarded_point_no_longer_counts_and_its_dot_is_gathered_anew(tmp_pat
     from mgtui.storage.session import current_points
 
     s = new(tmp_path / "s")
-    first = Point(phase=TRAIN, plane=0, dot=(3, 1), desired_mm=(300.0, 0.0, -20.0), commanded_mm=(301.0, 0.5, -22.0),
-                  last_sent_mm=(301.0, 0.5, -22.0), residual_mm=(0.0, 0.0, 0.0), joints_deg=(0.0, 10.0, 20.0, 0.0),
-                  moves=2, converged=True, height_method="direct")
+    first = a_point()
     s.append(first)
     s.append(Discard(phase=TRAIN, plane=0, dot=(3, 1), reason="misread"))
     assert current_points(s, TRAIN) == []

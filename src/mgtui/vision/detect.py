@@ -194,23 +194,9 @@ def _measure(frame: _Frame, blob: _Blob, radius_range_px: tuple[float, float]) -
     # later passes only look at a ring around the rim; inside it everything counts as dark
     ring = (d >= r - band - RING_SLACK_PX) & (d <= r + band + RING_SLACK_PX)
     core = d < r - band - RING_SLACK_PX
-    n_core, su_core, sv_core = int(core.sum()), float(uu[core].sum(dtype=np.float64)), float(vv[core].sum(dtype=np.float64))
+    core_sums = (int(core.sum()), float(uu[core].sum(dtype=np.float64)), float(vv[core].sum(dtype=np.float64)))
     uu, vv, q = uu[ring], vv[ring], q[ring]
-    cu = cv = 0.0
-    for k in range(REFINEMENTS + 1):
-        d = np.hypot(uu - np.float32(cu), vv - np.float32(cv))
-        inner = d < r - band
-        rim = ~inner & (d <= r + band)
-        c = ((1.0 - q[rim]) / contrast).astype(np.float64)
-        total = n_core + inner.sum() + c.sum()
-        cu = float((su_core + uu[inner].sum(dtype=np.float64) + (c * uu[rim]).sum()) / total)
-        cv = float((sv_core + vv[inner].sum(dtype=np.float64) + (c * vv[rim]).sum()) / total)
-        r = float(np.sqrt(total / np.pi))
-        if k == 0:  # the blur, from the width of the rim, sets the band for the fine passes
-            cc = np.clip(c, 0.0, 1.0)
-            blur = float(np.sqrt(np.pi) * np.sum(cc * (1.0 - cc)) / (2 * np.pi * r))
-            band = min(band, max(3.0 * blur + 3.0, MIN_BAND_PX))
-    moments = (cu, cv, r)
+    moments = cu, cv, r, band = _moments(uu, vv, q, r, band, contrast, core_sums)
     for _ in range(3):           # with sectors left out, cut the rim again around the centre of the rest
         rim_fit = _rim(uu - np.float32(cu), vv - np.float32(cv), q, r, band, contrast)
         if rim_fit.kept.all() or np.hypot(*rim_fit.shift_px) > RING_SLACK_PX:
@@ -227,7 +213,7 @@ def _measure(frame: _Frame, blob: _Blob, radius_range_px: tuple[float, float]) -
         return Detection(RIM_DEFECT, detail=f"{where}: the rim is off its circle at {rim_fit.describe()} "
                          f"({left_out} of {len(rim_fit.kept)} sectors): glare, dust or a damaged print")
     if not left_out:             # a whole rim: the moments' centre and radius
-        cu, cv, r = moments
+        cu, cv, r, _ = moments
     dot = Dot(u + cu, v + cv, r, contrast, rim_fit.axis_ratio)
     note = f"{left_out} of {len(rim_fit.kept)} rim sectors left out (at {rim_fit.describe()})" if left_out else ""
     if rim_fit.axis_ratio < MIN_ROUNDNESS:
@@ -235,6 +221,28 @@ def _measure(frame: _Frame, blob: _Blob, radius_range_px: tuple[float, float]) -
     if not radius_range_px[0] <= r <= radius_range_px[1]:
         return Detection(RADIUS, dot, f"radius {r:.1f} px outside {radius_range_px[0]:g}…{radius_range_px[1]:g} px")
     return Detection(OK, dot, note)
+
+
+def _moments(uu, vv, q, r: float, band: float, contrast: float, core_sums) -> tuple[float, float, float, float]:
+    """Centre (from the coarse one) and radius from the area and first moments of the darkness:
+    the core counted whole, the rim band by its grey levels; the first pass's rim width (the
+    blur) narrows the band for the later ones. Returns (du, dv, r, band)."""
+    n_core, su_core, sv_core = core_sums
+    cu = cv = 0.0
+    for k in range(REFINEMENTS + 1):
+        d = np.hypot(uu - np.float32(cu), vv - np.float32(cv))
+        inner = d < r - band
+        rim = ~inner & (d <= r + band)
+        c = ((1.0 - q[rim]) / contrast).astype(np.float64)
+        total = n_core + inner.sum() + c.sum()
+        cu = float((su_core + uu[inner].sum(dtype=np.float64) + (c * uu[rim]).sum()) / total)
+        cv = float((sv_core + vv[inner].sum(dtype=np.float64) + (c * vv[rim]).sum()) / total)
+        r = float(np.sqrt(total / np.pi))
+        if k == 0:
+            cc = np.clip(c, 0.0, 1.0)
+            blur = float(np.sqrt(np.pi) * np.sum(cc * (1.0 - cc)) / (2 * np.pi * r))
+            band = min(band, max(3.0 * blur + 3.0, MIN_BAND_PX))
+    return cu, cv, r, band
 
 
 def _light(x: np.ndarray, y: np.ndarray, level: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:

@@ -343,7 +343,17 @@ def _light_grid(coef: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
 def _light_terms(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Cubic surface terms: enough for a light gradient times a ring-light falloff over one dot."""
     x, y = x / 100.0, y / 100.0
-    return np.column_stack([np.ones_like(x), x, y, x * x, x * y, y * y, x ** 3, x * x * y, x * y * y, y ** 3])
+    out = np.empty((len(x), 10))
+    out[:, 0] = 1.0
+    out[:, 1], out[:, 2] = x, y
+    np.multiply(x, x, out=out[:, 3])
+    np.multiply(x, y, out=out[:, 4])
+    np.multiply(y, y, out=out[:, 5])
+    np.multiply(out[:, 3], x, out=out[:, 6])
+    np.multiply(out[:, 3], y, out=out[:, 7])
+    np.multiply(out[:, 5], x, out=out[:, 8])
+    np.multiply(out[:, 5], y, out=out[:, 9])
+    return out
 
 
 def detect_nearest(img: np.ndarray, radius_range_px: tuple[float, float], gamma: float = 1.0) -> Detection:

@@ -49,7 +49,7 @@ class CommandParser(Parser):
 
 def build_parser() -> argparse.ArgumentParser:
     ap = Parser(prog="mgtui", description="Measure and compensate the absolute positioning "
-                                 "error of a Dobot MG400 with a flange camera and a circle-grid board.")
+                "error of a Dobot MG400 with a flange camera and a circle-grid board.")
     face = ap.add_mutually_exclusive_group()
     face.add_argument("--sim", action="store_true", help="open the terminal app on the built-in simulator")
     face.add_argument("--host", help="open the terminal app on the MG400 at this address (see --config)")

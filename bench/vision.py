@@ -26,6 +26,7 @@ import tempfile
 import time
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from mgtui.core.camera import CameraModel, Mount
@@ -229,10 +230,26 @@ WRONG_PX = 0.05
 """A dot measured further than this from the truth counts as measured wrong."""
 
 
+def fit_ellipse_error(img: np.ndarray, truth) -> float | None:
+    """The common alternative on the same frame: Otsu's threshold on a crop around the true dot,
+    the largest contour, OpenCV's fitEllipse; its centre's error in px (None if it finds nothing)."""
+    t = min(truth, key=lambda d: np.hypot(d.centre_px[0] - img.shape[1] / 2, d.centre_px[1] - img.shape[0] / 2))
+    half = int(1.4 * t.radius_px)
+    u0, v0 = max(int(t.centre_px[0]) - half, 0), max(int(t.centre_px[1]) - half, 0)
+    crop = np.ascontiguousarray(img[v0:int(t.centre_px[1]) + half, u0:int(t.centre_px[0]) + half])
+    _, mask = cv2.threshold(crop, 0, 255, cv2.THRESH_BINARY_INV + cv2.THRESH_OTSU)
+    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
+    if not contours or len(max(contours, key=len)) < 5:
+        return None
+    (cu, cv_), _, _ = cv2.fitEllipse(max(contours, key=len))
+    return float(np.hypot(cu + u0 - t.centre_px[0], cv_ + v0 - t.centre_px[1]))
+
+
 def conditions(cam: CameraModel, rng, frames: int = 6) -> dict:
     """Shop-floor conditions, each on `frames` frames: how often the dot nearest the centre is
     measured, refused (with which verdicts) or measured wrong (off by more than WRONG_PX, or any
-    position at all where there is no dot), and the centre and radius errors where measured."""
+    position at all where there is no dot), and the centre and radius errors where measured;
+    beside them OpenCV's fitEllipse on the same frames (`fit_ellipse_error`)."""
     r_px = DOT_RADIUS_MM * cam.f_px / Z_REF_MM
     cx, cy = cam.centre_px
     background = Look().background
@@ -269,9 +286,11 @@ def conditions(cam: CameraModel, rng, frames: int = 6) -> dict:
     }
     out = {}
     for name, ((expect, make_dots), changes, make_marks) in cases.items():
-        errs, radii, verdicts, wrong = [], [], [], 0
+        errs, radii, verdicts, wrong, other = [], [], [], 0, []
         for _ in range(frames):
             img, truth = render(cam, make_dots(), NORMAL, look(rng)._replace(**changes), rng, make_marks())
+            if expect == "dot":
+                other.append(fit_ellipse_error(img, truth))
             det = detect_nearest(img, RADIUS_RANGE_PX)
             verdicts.append(det.verdict)
             if not det.ok:
@@ -285,6 +304,9 @@ def conditions(cam: CameraModel, rng, frames: int = 6) -> dict:
             radii.append(abs(det.dot.radius_px - t.radius_px))
             wrong += e > WRONG_PX
         out[name] = _tally(frames, verdicts, wrong, errs, radii)
+        found = [e for e in other if e is not None]
+        if found:
+            out[name]["fit_ellipse_centre_err_px_mean"] = round(float(np.mean(found)), 4)
     clean, _ = render(cam, board((0.0, 0.0), Z_REF_MM), NORMAL, Look(), rng)
     special = {
         "no dot: blank frame, all 0": np.zeros_like(clean),

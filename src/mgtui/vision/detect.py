@@ -38,10 +38,8 @@ BLANK_RANGE = 0.02
 REFINEMENTS = 2
 """Passes with the narrow band after the first, wide one (which gets within ~0.05 px)."""
 RING_SLACK_PX = 4.0
-MIN_BAND_PX = 4.0
-"""The narrowest rim band measured (beyond the rim it must fit in the frame). The fine passes use
-1.5 σ + 2 px of the blur σ: the tails cut off either side cancel, and a narrow band takes in less
-paper texture and noise (3 σ + 3 gave 0.009 px on the bench's clean frames, this 0.006)."""
+MIN_BAND_PX = 6.0
+"""The narrowest rim band measured (beyond the rim it must fit in the frame)."""
 MIN_ROUNDNESS = 0.85
 """Least axis ratio of the rim's ellipse (perspective makes dots ellipses)."""
 SECTOR_ARC_PX = 12.0
@@ -242,14 +240,8 @@ def _moments(uu, vv, q, r: float, band: float, contrast: float, core_sums) -> tu
         r = float(np.sqrt(total / np.pi))
         if k == 0:
             cc = np.clip(c, 0.0, 1.0)
-            edge = cc * (1.0 - cc)
-            blur = float(np.sqrt(np.pi) * np.sum(edge) / (2 * np.pi * r))
-            du, dv = uu[rim] - cu, vv[rim] - cv
-            ev = np.linalg.eigvalsh(np.array([[np.sum(edge * du * du), np.sum(edge * du * dv)],
-                                              [np.sum(edge * du * dv), np.sum(edge * dv * dv)]]))
-            ratio = float(np.sqrt(max(ev[0], 0.0) / ev[1])) if ev[1] > 0 else 1.0
-            # the rim of an ellipse strays (1 − ratio)/(1 + ratio) · r from the circle: the band takes that in
-            band = min(band, max(1.5 * blur + 2.0, MIN_BAND_PX) + r * (1.0 - ratio) / (1.0 + ratio))
+            blur = float(np.sqrt(np.pi) * np.sum(cc * (1.0 - cc)) / (2 * np.pi * r))
+            band = min(band, max(3.0 * blur + 3.0, MIN_BAND_PX))
     return cu, cv, r, band
 
 

@@ -13,8 +13,10 @@ angle of the board frame taught with the camera on two dots 375 mm apart). Tilt:
 pattern of four dots, against random mount tilts (procedures/orientation.py), and its scatter
 run to run on an untouched camera at 1, 2 and 4 × binning against what each run reports.
 Conditions: shop-floor frames (glare, dust, bites, gradients, vignetting, clutter, a dot by the
-border, JPEG, paper texture, marks that are no dot, blank and broken frames), each measured /
-refused / wrong with the centre and radius errors (`conditions`).
+border, JPEG, paper texture, a slanted board, heavy defocus, an overexposed board, marks that
+are no dot, blank and broken frames), each measured / refused / wrong with the centre and
+radius errors (`conditions`). Photographs: crops of photograph-like circle-grid frames, as a
+hand label would cut them (`photographs`). Both beside OpenCV's Otsu + fitEllipse.
 """
 
 from __future__ import annotations
@@ -51,9 +53,11 @@ RADIUS_RANGE_PX = (100.0, 300.0)
 NORMAL = np.array([0.0, 0.0, 1.0])
 
 
-def board(offset_xy_mm, z_mm, span: int = 2) -> list[Dot]:
+def board(offset_xy_mm, z_mm, span: int = 2, normal=NORMAL) -> list[Dot]:
+    """The board's dots around (x, y, z); with another `normal` (in the y–z plane) it is slanted about x."""
     ox, oy = offset_xy_mm
-    return [Dot(c, r, np.array([ox + c * PITCH_MM, oy + r * PITCH_MM, z_mm]), DOT_RADIUS_MM)
+    across = np.array([0.0, normal[2], -normal[1]]) / np.hypot(normal[1], normal[2])
+    return [Dot(c, r, np.array([ox + c * PITCH_MM, oy, z_mm]) + r * PITCH_MM * across, DOT_RADIUS_MM)
             for c in range(-span, span + 1) for r in range(-span, span + 1)]
 
 
@@ -118,6 +122,7 @@ def main() -> int:
         "ms_per_frame_all_dots": round(float(np.median(ms_all)), 1),
         "quality": quality,
         "conditions": conditions(cam, rng),
+        "photographs": {"pitch 4 r": photographs(rng), "pitch 2.5 r (gaps of 0.5 r)": photographs(rng, 4, 2.5)},
         "printed_board_z_err_mm_mean": printed,
         **tcp_over_robots(),
         **tilt_figures(rng),
@@ -231,18 +236,25 @@ WRONG_PX = 0.05
 
 
 def fit_ellipse_error(img: np.ndarray, truth) -> float | None:
-    """The common alternative on the same frame: Otsu's threshold on a crop around the true dot,
-    the largest contour, OpenCV's fitEllipse; its centre's error in px (None if it finds nothing)."""
+    """The common alternative on the same frame: Otsu's threshold on a crop around the true dot and
+    OpenCV's fitEllipse; its centre's error in px (None if it finds nothing)."""
     t = min(truth, key=lambda d: np.hypot(d.centre_px[0] - img.shape[1] / 2, d.centre_px[1] - img.shape[0] / 2))
     half = int(1.4 * t.radius_px)
-    u0, v0 = max(int(t.centre_px[0]) - half, 0), max(int(t.centre_px[1]) - half, 0)
-    crop = np.ascontiguousarray(img[v0:int(t.centre_px[1]) + half, u0:int(t.centre_px[0]) + half])
+    (tu, tv) = t.image_centre_px
+    u0, v0 = max(int(tu) - half, 0), max(int(tv) - half, 0)
+    return fit_ellipse_crop_error(np.ascontiguousarray(img[v0:int(tv) + half, u0:int(tu) + half]), (tu - u0, tv - v0))
+
+
+def fit_ellipse_crop_error(crop: np.ndarray, centre_px) -> float | None:
+    """Otsu's threshold, then fitEllipse on the contour nearest the crop's middle: its error in px."""
     _, mask = cv2.threshold(crop, 0, 255, cv2.THRESH_BINARY_INV + cv2.THRESH_OTSU)
-    contours, _ = cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)
-    if not contours or len(max(contours, key=len)) < 5:
+    contours = [c for c in cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0] if len(c) >= 5]
+    if not contours:
         return None
-    (cu, cv_), _, _ = cv2.fitEllipse(max(contours, key=len))
-    return float(np.hypot(cu + u0 - t.centre_px[0], cv_ + v0 - t.centre_px[1]))
+    middle = np.array([(crop.shape[1] - 1) / 2, (crop.shape[0] - 1) / 2])
+    pick = min(contours, key=lambda c: float(np.hypot(*(c.reshape(-1, 2).mean(axis=0) - middle))))
+    (cu, cv_), _, _ = cv2.fitEllipse(pick)
+    return float(np.hypot(cu - centre_px[0], cv_ - centre_px[1]))
 
 
 def conditions(cam: CameraModel, rng, frames: int = 6) -> dict:
@@ -258,10 +270,13 @@ def conditions(cam: CameraModel, rng, frames: int = 6) -> dict:
         a = rng.uniform(0, 2 * np.pi) if angle is None else angle
         return (cx + (r_px + k) * np.cos(a), cy + (r_px + k) * np.sin(a))
 
-    dot = ("dot", lambda: board(rng.uniform(-0.3, 0.3, 2), Z_REF_MM))
-    alone_at_border = ("dot", lambda: [Dot(0, 0, np.array([(r_px + 20 - cx) * Z_REF_MM / cam.f_px,
-                                                          rng.uniform(-2, 2), Z_REF_MM]), DOT_RADIUS_MM)])
-    none = ("no dot", lambda: [])
+    dot = ("dot", lambda: (board(rng.uniform(-0.3, 0.3, 2), Z_REF_MM), NORMAL))
+    alone_at_border = ("dot", lambda: ([Dot(0, 0, np.array([(r_px + 20 - cx) * Z_REF_MM / cam.f_px,
+                                                           rng.uniform(-2, 2), Z_REF_MM]), DOT_RADIUS_MM)], NORMAL))
+    none = ("no dot", lambda: ([], NORMAL))
+    tilt = np.radians(30.0)
+    tilted = np.array([0.0, np.sin(tilt), np.cos(tilt)])
+    slanted = ("dot", lambda: (board(rng.uniform(-0.3, 0.3, 2), Z_REF_MM, normal=tilted), tilted))
     cases = {
         "clean": (dot, {}, lambda: ()),
         "glare +60 grey on the rim": (dot, {}, lambda: (Mark("glare", rim(), 14.0, 60 / 255),)),
@@ -275,6 +290,9 @@ def conditions(cam: CameraModel, rng, frames: int = 6) -> dict:
             dot, {"dot": background * 0.55}, lambda: (Mark("disc", (150.0, 1800.0), 260.0, 2.0),)),
         "whole dot, rim 20 px from the border": (alone_at_border, {}, lambda: ()),
         "JPEG quality 70": (dot, {"jpeg_quality": 70}, lambda: ()),
+        "board slanted 30° (ellipses, axis ratio 0.87)": (slanted, {"defocus_px_per_mm": 0.05}, lambda: ()),
+        "defocus blur σ 7 px": (dot, {"blur_px": 7.0}, lambda: ()),
+        "board overexposed to full scale, gradient 10 %": (dot, {"background": 1.15, "gradient": 0.10}, lambda: ()),
         "printed texture 1 %": (dot, {"texture": 0.01}, lambda: ()),
         "printed texture 3 %": (dot, {"texture": 0.03}, lambda: ()),
         "no dot: square 220 px": (none, {}, lambda: (Mark("polygon", (cx, cy), 110 * np.sqrt(2), sides=4),)),
@@ -288,7 +306,8 @@ def conditions(cam: CameraModel, rng, frames: int = 6) -> dict:
     for name, ((expect, make_dots), changes, make_marks) in cases.items():
         errs, radii, verdicts, wrong, other = [], [], [], 0, []
         for _ in range(frames):
-            img, truth = render(cam, make_dots(), NORMAL, look(rng)._replace(**changes), rng, make_marks())
+            dots, normal = make_dots()
+            img, truth = render(cam, dots, normal, look(rng)._replace(**changes), rng, make_marks())
             if expect == "dot":
                 other.append(fit_ellipse_error(img, truth))
             det = detect_nearest(img, RADIUS_RANGE_PX)
@@ -299,9 +318,9 @@ def conditions(cam: CameraModel, rng, frames: int = 6) -> dict:
                 wrong += 1
                 continue
             t = min(truth, key=lambda d: np.hypot(d.centre_px[0] - det.dot.u_px, d.centre_px[1] - det.dot.v_px))
-            e = float(np.hypot(det.dot.u_px - t.centre_px[0], det.dot.v_px - t.centre_px[1]))
+            e = float(np.hypot(det.dot.u_px - t.image_centre_px[0], det.dot.v_px - t.image_centre_px[1]))
             errs.append(e)
-            radii.append(abs(det.dot.radius_px - t.radius_px))
+            radii.append(abs(det.dot.radius_px - t.image_radius_px))
             wrong += e > WRONG_PX
         out[name] = _tally(frames, verdicts, wrong, errs, radii)
         found = [e for e in other if e is not None]
@@ -319,6 +338,63 @@ def conditions(cam: CameraModel, rng, frames: int = 6) -> dict:
         wrong = int(det.ok) if name.startswith("no dot") else int(not det.ok)
         out[name] = {"frames": 1, "verdict": det.verdict, "detail": det.detail, "wrong": wrong}
     return out
+
+
+PHOTO_CAM = CameraModel(width_px=1600, height_px=1200, focus_distance_mm=300.0)
+"""A camera further from a finer grid, as in photographs of circle-grid targets (dots r ≈ 28 px)."""
+
+
+def photographs(rng, frames: int = 6, pitch_over_radius: float = 4.0) -> dict:
+    """Photograph-like frames of a circle grid and crops around each dot as a hand label puts it.
+
+    Each frame: the grid slanted 0–30° in a random direction, lens distortion, an sRGB-like
+    response the detector is not told of (γ 2.2), blur σ 0.7–2 px, noise, texture, uneven light
+    and JPEG 75–95. Each dot wholly inside the frame is cropped one pitch either side of a label
+    0.4 px (σ) off its image centre; the crop goes to `detect_nearest` and to Otsu + fitEllipse.
+    Errors are from the true image centre. A dot is wrong when it is more than WRONG_PX off."""
+    radius_mm = 1.5
+    pitch_mm = pitch_over_radius * radius_mm
+    measured, refusals, errs, other = 0, {}, [], []
+    crops = 0
+    for _ in range(frames):
+        cam = PHOTO_CAM._replace(k1=float(rng.uniform(-0.15, 0.1)))
+        slant, towards = np.radians(rng.uniform(0, 30)), rng.uniform(0, 2 * np.pi)
+        n = np.array([np.sin(slant) * np.cos(towards), np.sin(slant) * np.sin(towards), -np.cos(slant)])
+        e1 = np.cross(n, [0.0, 1.0, 0.0])
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(n, e1)
+        c0 = np.array([rng.uniform(-5, 5), rng.uniform(-5, 5), 300.0 + rng.uniform(-10, 10)])
+        span = int(round(24 / pitch_over_radius))
+        dots = [Dot(c, r, c0 + (c * e1 + r * e2) * pitch_mm, radius_mm)
+                for c in range(-span - 2, span + 3) for r in range(-span, span + 1)]
+        photo = Look(blur_px=float(rng.uniform(0.7, 2.0)), defocus_px_per_mm=0.02, noise=float(rng.uniform(0.005, 0.02)),
+                     gradient=float(rng.uniform(0.0, 0.2)), gradient_deg=float(rng.uniform(0, 360)),
+                     falloff=float(rng.uniform(0.0, 0.3)), gamma=2.2, texture=float(rng.uniform(0.0, 0.015)),
+                     jpeg_quality=int(rng.uniform(75, 96)))
+        img, truth = render(cam, dots, -n, photo, rng)
+        for t in truth:
+            half = int(pitch_mm * cam.f_px / t.distance_mm)
+            label = np.array(t.image_centre_px) + rng.normal(0.0, 0.4, 2)
+            u0, v0 = (np.round(label) - half).astype(int)
+            if u0 < 0 or v0 < 0 or u0 + 2 * half + 1 > img.shape[1] or v0 + 2 * half + 1 > img.shape[0]:
+                continue
+            crop = np.ascontiguousarray(img[v0:v0 + 2 * half + 1, u0:u0 + 2 * half + 1])
+            crops += 1
+            centre = (t.image_centre_px[0] - u0, t.image_centre_px[1] - v0)
+            det = detect_nearest(crop, (0.5 * t.radius_px, 2.0 * t.radius_px))
+            other.append(fit_ellipse_crop_error(crop, centre))
+            if not det.ok:
+                refusals[det.verdict] = refusals.get(det.verdict, 0) + 1
+                continue
+            measured += 1
+            errs.append(float(np.hypot(det.dot.u_px - centre[0], det.dot.v_px - centre[1])))
+    e, f = np.array(errs), np.array([x for x in other if x is not None])
+    return {"dots": crops, "measured": measured, "measured_share": round(measured / crops, 4), "refusals": refusals,
+            "wrong": int((e > WRONG_PX).sum()), "centre_err_px_median": round(float(np.median(e)), 4),
+            "centre_err_px_p95": round(float(np.percentile(e, 95)), 4), "centre_err_px_max": round(float(e.max()), 4),
+            "fit_ellipse_centre_err_px_median": round(float(np.median(f)), 4),
+            "fit_ellipse_centre_err_px_p95": round(float(np.percentile(f, 95)), 4),
+            "fit_ellipse_found": len(f)}
 
 
 def _tally(frames: int, verdicts: list[str], wrong: int, errs: list[float], radii: list[float]) -> dict:

@@ -3,6 +3,8 @@
 import cv2
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mgtui.core.camera import CameraModel
 from mgtui.core.optics import distance_from_radius, distance_thin_lens, px_per_mm_from_grid
@@ -168,3 +170,63 @@ def test_blank_broken_and_colour_frames():
     assert colour.ok and colour.dot.u_px == pytest.approx(grey.dot.u_px, abs=1e-3)
     with pytest.raises(ValueError, match=r"\(H, W\) or \(H, W, 3\)"):
         D.detect_nearest(img[0], RANGE)
+
+
+PHOTO_CAM = CameraModel(width_px=640, height_px=480, focus_distance_mm=300.0)
+"""A small camera further off: dots of 20-30 px, as in photographs of circle grids."""
+
+
+def test_a_slanted_board_gives_ellipses_measured_at_their_image_centre():
+    slant = np.radians(30.0)
+    n = np.array([0.0, np.sin(slant), -np.cos(slant)])
+    e1, e2 = np.array([1.0, 0.0, 0.0]), np.cross(n, [1.0, 0.0, 0.0])
+    dots = [Dot(c, r, np.array([0.0, 0.0, 300.0]) + (c * e1 + r * e2) * 5.0, 1.2) for c in range(-2, 3) for r in (-1, 0, 1)]
+    img, truth = render(PHOTO_CAM, dots, -n, Look(blur_px=1.0, noise=0.01, defocus_px_per_mm=0.02),
+                        np.random.default_rng(10))
+    dets = [d for d in D.detect_all(img, (10.0, 40.0))]
+    assert len(dets) == len(truth) and all(d.ok for d in dets), dets
+    for det in dets:
+        t = min(truth, key=lambda t: np.hypot(t.image_centre_px[0] - det.dot.u_px, t.image_centre_px[1] - det.dot.v_px))
+        assert np.hypot(det.dot.u_px - t.image_centre_px[0], det.dot.v_px - t.image_centre_px[1]) < 0.05
+        assert det.dot.roundness == pytest.approx(np.cos(slant), abs=0.02)
+
+
+def grid_of_discs(gap_px: float, r_px: float = 28.0, centre=(320.3, 240.6)):
+    step = 2 * r_px + gap_px
+    return tuple(Mark("disc", (centre[0] + i * step, centre[1] + j * step), r_px) for i in (-1, 0, 1) for j in (-1, 0, 1))
+
+
+def test_close_neighbours_are_not_taken_for_the_dot_and_touching_ones_are_refused():
+    img, _ = render(PHOTO_CAM, [], NORMAL, Look(blur_px=1.0, noise=0.01), np.random.default_rng(11), grid_of_discs(6.0))
+    det = D.detect_nearest(img, (14.0, 56.0))
+    assert det.ok and np.hypot(det.dot.u_px - 320.3, det.dot.v_px - 240.6) < 0.03, det
+    img, _ = render(PHOTO_CAM, [], NORMAL, Look(blur_px=1.5, noise=0.01), np.random.default_rng(11), grid_of_discs(1.0))
+    assert not D.detect_nearest(img, (14.0, 56.0)).ok
+
+
+@pytest.mark.parametrize("crop_px, r_px, look", [
+    (64, 20.0, Look(blur_px=1.0, noise=0.01)),                  # 12 px of board beyond the rim
+    (200, 40.0, Look(blur_px=6.0, noise=0.01)),                 # a blur wider than the usual band
+    (200, 40.0, Look(background=1.15, noise=0.01, falloff=0.0)),  # the board overexposed to full scale
+])
+def test_tight_crops_heavy_blur_and_an_overexposed_board(crop_px, r_px, look):
+    cam = PHOTO_CAM._replace(width_px=crop_px, height_px=crop_px)
+    centre = (crop_px / 2 - 0.3, crop_px / 2 + 0.2)
+    img, _ = render(cam, [], NORMAL, look, np.random.default_rng(12), (Mark("disc", centre, r_px),))
+    det = D.detect_nearest(img, (0.5 * r_px, 2 * r_px))
+    assert det.ok and np.hypot(det.dot.u_px - centre[0], det.dot.v_px - centre[1]) < 0.05, det
+
+
+@settings(max_examples=60, deadline=None)
+@given(size=st.integers(40, 260), seed=st.integers(0, 99),
+       marks=st.lists(st.tuples(st.sampled_from(["disc", "disc", "polygon", "plus", "bite", "glare"]), st.floats(0, 1),
+                                st.floats(0, 1), st.floats(4, 70), st.floats(0.3, 1.2), st.integers(3, 8)), max_size=6),
+       blur=st.floats(0.0, 5.0), noise=st.floats(0.0, 0.05), background=st.floats(0.3, 1.3))
+def test_any_arrangement_of_marks_gives_a_verdict_never_an_exception(size, seed, marks, blur, noise, background):
+    cam = PHOTO_CAM._replace(width_px=size, height_px=size)
+    marks = tuple(Mark(kind, (x * size, y * size), r, level, sides) for kind, x, y, r, level, sides in marks)
+    img, _ = render(cam, [], NORMAL, Look(blur_px=blur, noise=noise, background=background), np.random.default_rng(seed),
+                    marks)
+    for det in [D.detect_nearest(img, (5.0, 60.0)), *D.detect_all(img, (5.0, 60.0))]:
+        assert det.verdict in (D.OK, D.NO_DOT, D.CUT, D.RADIUS, D.NOT_ROUND, D.LOW_CONTRAST, D.AMBIGUOUS, D.RIM_DEFECT)
+        assert not det.ok or np.isfinite(det.dot).all()

@@ -38,10 +38,18 @@ BLANK_RANGE = 0.02
 REFINEMENTS = 2
 """Passes with the narrow band after the first, wide one (which gets within ~0.05 px)."""
 RING_SLACK_PX = 4.0
-MIN_BAND_PX = 6.0
+MIN_BAND_PX = 4.0
 """The narrowest rim band measured (beyond the rim it must fit in the frame)."""
-MIN_ROUNDNESS = 0.85
-"""Least axis ratio of the rim's ellipse (perspective makes dots ellipses)."""
+BAND_SIGMAS, BAND_PAD_PX = 1.5, 2.0
+"""After the first pass the band reaches this many blur σ, plus the pad, either side of the rim:
+the blurred edge is whole inside it, and little of the paper's texture and noise is taken in."""
+NEIGHBOUR_GAP_SIGMAS = 1.0
+"""Dots whose rims are closer than this many blur σ run together; they are refused."""
+LIGHT_PLANE_PX = 80
+LIGHT_CUBIC_PX = 160
+"""Half-widths of the window below which the light is a plane, below which a quadratic (else a cubic)."""
+MIN_ROUNDNESS = 0.8
+"""Least axis ratio of the rim's ellipse (perspective makes dots ellipses: 0.8 is 37° off square)."""
 SECTOR_ARC_PX = 12.0
 """Rim length per sector (12 to 36 sectors)."""
 SECTOR_OUTLIER_PX = 0.25
@@ -153,20 +161,26 @@ def _coarse(frame: _Frame, r_max_px: float) -> tuple[list[_Blob], str]:
     return blobs, ""
 
 
-def _measure(frame: _Frame, blob: _Blob, radius_range_px: tuple[float, float]) -> Detection:
-    """Refine one blob to sub-pixel centre and radius, or say why not."""
+def _measure(frame: _Frame, blob: _Blob, others: list[_Blob], radius_range_px: tuple[float, float],
+             beyond_px: float | None = None) -> Detection:
+    """Refine one blob to sub-pixel centre and radius, or say why not. Pixels nearer the rim of
+    one of the `others` (a neighbouring dot, a speck) than this one's count as bare board, and so
+    do pixels at full scale. `beyond_px`: how far the band reaches either
+    side of the rim (by default 0.05 r + 8 px, widened once for a blur that needs more)."""
     if blob.touches_border:
         return Detection(CUT, detail=f"blob at ({blob.u:.0f}, {blob.v:.0f}) px touches the border")
     if blob.roundness < MIN_ROUNDNESS - 0.1:                   # coarse: only the plainly elongated
         return Detection(NOT_ROUND, detail=f"blob axis ratio {blob.roundness:.2f} below {MIN_ROUNDNESS}")
     H, W = frame.grey.shape
     u, v, r = blob.u, blob.v, blob.r
-    room = min(u, v, W - 1 - u, H - 1 - v) - r - 2                 # beyond the rim, to the nearest border
-    band = min(0.05 * r + 8.0, room)
-    """Half-width of the rim band that is measured; blur up to σ ≈ band/4 fits inside it."""
-    if band < MIN_BAND_PX:
+    dev = r * (1.0 - blob.roundness) / (1.0 + blob.roundness) + 0.01 * r
+    """How far an elliptical rim may stray from the circle of the blob's area."""
+    room = min(u, v, W - 1 - u, H - 1 - v) - r - dev - 2    # beyond the rim's furthest reach, to the nearest border
+    beyond = min(0.05 * r + 8.0 if beyond_px is None else beyond_px, room)
+    if beyond < MIN_BAND_PX:
         return Detection(CUT, detail=f"dot at ({u:.0f}, {v:.0f}) px: its rim is {max(room + 2, 0):.0f} px from the "
                          f"border, under the {MIN_BAND_PX + 2:g} px its measuring band needs")
+    band = beyond + dev
     half = int(np.ceil(r + band + 0.1 * r + 10))
     u0, v0 = max(int(u) - half, 0), max(int(v) - half, 0)
     u1, v1 = min(int(u) + half + 1, W), min(int(v) + half + 1, H)
@@ -175,12 +189,30 @@ def _measure(frame: _Frame, blob: _Blob, radius_range_px: tuple[float, float]) -
     ys = (np.arange(v0, v1) - v).astype(np.float32)
     uu, vv = np.meshgrid(xs, ys)
     d = np.hypot(uu, vv)
+    near = _neighbours(uu, vv, d - r, blob, others, half)
     fit = d > r + band + 2
+    if near is not None:
+        fit &= ~near.covered
+    clipped = roi >= 1.0 if roi.max() >= 1.0 else None
+    if clipped is not None:
+        fit &= ~clipped
     fit[1::2, :] = False                        # every other row is plenty (not every other column too: worse)
-    if fit.sum() < 200:
+    overexposed = None
+    if clipped is not None and clipped[d <= r + band + 2].any():
+        overexposed = _overexposed(roi, d, r, band, fit, clipped, uu, vv, xs, ys)
+        if isinstance(overexposed, Detection):
+            return overexposed
+    if overexposed is not None:
+        q = overexposed
+    elif fit.sum() < 200:
         return Detection(CUT, detail=f"dot at ({u:.0f}, {v:.0f}) px: too little board around it in view")
-    light = _light(uu[fit], vv[fit], roi[fit], xs, ys)
-    q = (roi / np.maximum(light, 1e-6)).ravel()
+    else:
+        q = roi / np.maximum(_light(uu[fit], vv[fit], roi[fit], xs, ys, half), 1e-6)
+        if clipped is not None:
+            q[clipped] = 1.0
+    if near is not None:
+        q[near.nearer] = 1.0
+    q = q.ravel()
     uu, vv = uu.ravel(), vv.ravel()
     d = d.ravel()
     inner = d < r - band
@@ -194,11 +226,27 @@ def _measure(frame: _Frame, blob: _Blob, radius_range_px: tuple[float, float]) -
     # later passes only look at a ring around the rim; inside it everything counts as dark
     ring = (d >= r - band - RING_SLACK_PX) & (d <= r + band + RING_SLACK_PX)
     core = d < r - band - RING_SLACK_PX
-    core_sums = (int(core.sum()), float(uu[core].sum(dtype=np.float64)), float(vv[core].sum(dtype=np.float64)))
+    cx, cy = uu[core].astype(np.float64), vv[core].astype(np.float64)
+    core_sums = np.array([len(cx), cx.sum(), cy.sum(), (cx * cx).sum(), (cx * cy).sum(), (cy * cy).sum()])
     uu, vv, q = uu[ring], vv[ring], q[ring]
-    moments = cu, cv, r, band = _moments(uu, vv, q, r, band, contrast, core_sums)
+    # a first pass with the wide band finds the blur and the dot's ellipse; the band of the later
+    # passes is narrowed to the blur and follows that ellipse
+    cu, cv, r, blur, shape = _moments(uu, vv, q, (0.0, 0.0), r, band, contrast, core_sums, np.eye(2), passes=1)
+    if 2.0 * blur + 1.0 > beyond and beyond_px is None and room > beyond:   # a wider band for this blur
+        return _measure(frame, blob, others, radius_range_px, 3.0 * blur + 3.0)
+    if 2.0 * blur + 1.0 > beyond:
+        return Detection(CUT, detail=f"dot at ({u + cu:.0f}, {v + cv:.0f}) px: its rim is {room + 2:.0f} px from "
+                         f"the border, too close for its blur (σ {blur:.1f} px)")
+    gap = np.inf if near is None else near.gap_px + 2.0 * (blob.r - r)      # both coarse radii are as much too large
+    if gap < NEIGHBOUR_GAP_SIGMAS * blur + 1.0:
+        return Detection(RIM_DEFECT, detail=f"dot at ({u + cu:.0f}, {v + cv:.0f}) px: its rim is {gap:.0f} px "
+                         f"from another dark blob's, too close for its blur (σ {blur:.1f} px): the two run together")
+    band = min(beyond, max(BAND_SIGMAS * blur + BAND_PAD_PX, MIN_BAND_PX))
+    cu, cv, r, _, _ = _moments(uu, vv, q, (cu, cv), r, band, contrast, core_sums, shape, passes=REFINEMENTS)
+    moments = cu, cv, r
     for _ in range(3):           # with sectors left out, cut the rim again around the centre of the rest
-        rim_fit = _rim(uu - np.float32(cu), vv - np.float32(cv), q, r, band, contrast)
+        rim_fit = _rim(uu - np.float32(cu), vv - np.float32(cv), q, r, band, contrast, shape)
+        shape = rim_fit.shape
         if rim_fit.kept.all() or np.hypot(*rim_fit.shift_px) > RING_SLACK_PX:
             break
         cu, cv, r = cu + rim_fit.shift_px[0], cv + rim_fit.shift_px[1], rim_fit.radius_px
@@ -210,10 +258,10 @@ def _measure(frame: _Frame, blob: _Blob, radius_range_px: tuple[float, float]) -
                          f"{100 * rim_fit.polygon:.1f} % of the radius (a polygon or a cross, not a dot)")
     left_out = int((~rim_fit.kept).sum())
     if left_out > MAX_LEFT_OUT * len(rim_fit.kept):
-        return Detection(RIM_DEFECT, detail=f"{where}: the rim is off its circle at {rim_fit.describe()} "
+        return Detection(RIM_DEFECT, detail=f"{where}: the rim is off its ellipse at {rim_fit.describe()} "
                          f"({left_out} of {len(rim_fit.kept)} sectors): glare, dust or a damaged print")
     if not left_out:             # a whole rim: the moments' centre and radius
-        cu, cv, r, _ = moments
+        cu, cv, r = moments
     dot = Dot(u + cu, v + cv, r, contrast, rim_fit.axis_ratio)
     note = f"{left_out} of {len(rim_fit.kept)} rim sectors left out (at {rim_fit.describe()})" if left_out else ""
     if rim_fit.axis_ratio < MIN_ROUNDNESS:
@@ -223,41 +271,102 @@ def _measure(frame: _Frame, blob: _Blob, radius_range_px: tuple[float, float]) -
     return Detection(OK, dot, note)
 
 
-def _moments(uu, vv, q, r: float, band: float, contrast: float, core_sums) -> tuple[float, float, float, float]:
-    """Centre (from the coarse one) and radius from the area and first moments of the darkness:
-    the core counted whole, the rim band by its grey levels; the first pass's rim width (the
-    blur) narrows the band for the later ones. Returns (du, dv, r, band)."""
-    n_core, su_core, sv_core = core_sums
-    cu = cv = 0.0
-    for k in range(REFINEMENTS + 1):
-        d = np.hypot(uu - np.float32(cu), vv - np.float32(cv))
+class _Neighbours(NamedTuple):
+    nearer: np.ndarray
+    """The window's pixels nearer another blob's rim than to this one's: bare board for this dot."""
+    covered: np.ndarray
+    """The window's pixels on another blob or just around it: not board to fit the light to."""
+    gap_px: float
+    """From this rim to the nearest other one, by the coarse radii."""
+
+
+def _overexposed(roi, d, r: float, band: float, fit, clipped, uu, vv, xs, ys) -> np.ndarray | Detection | None:
+    """The window relative to the light when the board is at full scale by the rim (else None).
+
+    The board's light is unknown there, but the dot's middle shows it too (as a plane). Clipping
+    every pixel at the same fraction of that light cuts the same tail off the edge all round, so
+    the centre stays true (the radius comes out a little small)."""
+    middle = (d < r - band) & ~clipped
+    middle[1::2, :] = False
+    if middle.sum() < 20:
+        return Detection(RADIUS, detail=f"dot radius about {r:.1f} px is too small to measure")
+    light = np.maximum(_light(uu[middle], vv[middle], roi[middle], xs, ys, 0), 1e-6)  # the dot's own level, ∝ the light
+    board = fit & ~clipped
+    paper = float(np.median(roi[board] / light[board])) if board.sum() >= 20 else np.inf
+    brightest = float(light[d <= r + band].max())
+    if paper * brightest <= 1.0:                 # the board is below full scale all round (glare, not exposure)
+        return None
+    return np.minimum(roi * np.float32(brightest) / light, 1.0)
+
+
+def _neighbours(uu: np.ndarray, vv: np.ndarray, off_rim: np.ndarray, blob: _Blob, others: list[_Blob],
+                half: int) -> _Neighbours | None:
+    """What other blobs (neighbouring dots, specks) reach into the window (`off_rim`: each pixel's
+    distance beyond this rim), or None when none does."""
+    nearer = covered = None
+    gap = np.inf
+    for o in others:
+        du, dv = o.u - blob.u, o.v - blob.v
+        if max(abs(du), abs(dv)) - 1.1 * o.r - 4 > half:
+            continue
+        beyond_theirs = np.hypot(uu - np.float32(du), vv - np.float32(dv)) - np.float32(o.r)
+        theirs, on = beyond_theirs < off_rim, beyond_theirs < 0.1 * o.r + 4
+        nearer, covered = (theirs, on) if nearer is None else (nearer | theirs, covered | on)
+        gap = min(gap, float(np.hypot(du, dv)) - blob.r - o.r)
+    return None if nearer is None else _Neighbours(nearer, covered, gap)
+
+
+def _distance(du: np.ndarray, dv: np.ndarray, shape: np.ndarray) -> np.ndarray:
+    """Distance from the centre after `shape` (area-keeping) has turned the dot's ellipse into a circle."""
+    t = shape.astype(np.float32)
+    return np.hypot(t[0, 0] * du + t[0, 1] * dv, t[1, 0] * du + t[1, 1] * dv)
+
+
+def _moments(uu, vv, q, centre: tuple[float, float], r: float, band: float, contrast: float,
+             core_sums: np.ndarray, shape: np.ndarray, passes: int) -> tuple[float, float, float, float, np.ndarray]:
+    """Centre and radius from the area and first moments of the darkness: the core counted
+    whole (`core_sums`: its count and sums of u, v, u², uv, v²), the band of ±`band` around the
+    rim (an ellipse of `shape`) by its grey levels. Returns (du, dv, r, blur σ, the shape of
+    the second moments), the centre relative to the coarse one."""
+    cu, cv = centre
+    for _ in range(passes):
+        d = _distance(uu - np.float32(cu), vv - np.float32(cv), shape)
         inner = d < r - band
         rim = ~inner & (d <= r + band)
         c = ((1.0 - q[rim]) / contrast).astype(np.float64)
-        total = n_core + inner.sum() + c.sum()
-        cu = float((su_core + uu[inner].sum(dtype=np.float64) + (c * uu[rim]).sum()) / total)
-        cv = float((sv_core + vv[inner].sum(dtype=np.float64) + (c * vv[rim]).sum()) / total)
+        x, y = uu[inner].astype(np.float64), vv[inner].astype(np.float64)
+        total = core_sums[0] + len(x) + c.sum()
+        cu = float((core_sums[1] + x.sum() + (c * uu[rim]).sum()) / total)
+        cv = float((core_sums[2] + y.sum() + (c * vv[rim]).sum()) / total)
         r = float(np.sqrt(total / np.pi))
-        if k == 0:
-            cc = np.clip(c, 0.0, 1.0)
-            blur = float(np.sqrt(np.pi) * np.sum(cc * (1.0 - cc)) / (2 * np.pi * r))
-            band = min(band, max(3.0 * blur + 3.0, MIN_BAND_PX))
-    return cu, cv, r, band
+    cc = np.clip(c, 0.0, 1.0)
+    blur = float(np.sqrt(np.pi) * np.sum(cc * (1.0 - cc)) / (2 * np.pi * r))
+    # the second moments of an ellipse of axes a, b are a²/4, b²/4 (blur adds σ² to both)
+    xr, yr = uu[rim].astype(np.float64), vv[rim].astype(np.float64)
+    sxx = (core_sums[3] + (x * x).sum() + (c * xr * xr).sum()) / total - cu * cu - blur ** 2
+    sxy = (core_sums[4] + (x * y).sum() + (c * xr * yr).sum()) / total - cu * cv
+    syy = (core_sums[5] + (y * y).sum() + (c * yr * yr).sum()) / total - cv * cv - blur ** 2
+    ev, vec = np.linalg.eigh(np.array([[sxx, sxy], [sxy, syy]]))
+    if ev[0] <= 0:
+        return cu, cv, r, blur, np.eye(2)
+    return cu, cv, r, blur, vec @ np.diag((ev[0] * ev[1]) ** 0.25 / np.sqrt(ev)) @ vec.T
 
 
-def _light(x: np.ndarray, y: np.ndarray, level: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
-    """The light over the window: a cubic surface through the board around the dot, fitted twice,
-    the second time without what stood out of the first (dust, glare, a neighbour's edge)."""
-    A = _light_terms(x.astype(np.float64), y.astype(np.float64))
+def _light(x: np.ndarray, y: np.ndarray, level: np.ndarray, xs: np.ndarray, ys: np.ndarray,
+           half_px: int) -> np.ndarray:
+    """The light over the window: a surface through the board around the dot (a plane over a small
+    window, a cubic over one wider than LIGHT_CUBIC_PX), fitted twice, the second time without
+    what stood out of the first (dust, glare, a neighbour's edge)."""
+    terms = 3 if half_px < LIGHT_PLANE_PX else 6 if half_px < LIGHT_CUBIC_PX else 10
+    A = _light_terms(x.astype(np.float64), y.astype(np.float64))[:, :terms]
     b = level.astype(np.float64)
-    keep = np.ones(len(b), dtype=bool)
-    for _ in range(2):
-        Ak = A[keep]
-        coef = np.linalg.solve(Ak.T @ Ak, Ak.T @ b[keep])     # the normal equations: 10 terms, well scaled
-        res = b - A @ coef
-        spread = 1.4826 * float(np.median(np.abs(res[keep])))
-        keep = np.abs(res) <= 4.0 * spread + 1e-6
-    return _light_grid(coef, xs, ys)
+    coef = np.linalg.solve(A.T @ A, A.T @ b)            # the normal equations: 10 terms at most, well scaled
+    res = b - A @ coef
+    spread = 1.4826 * float(np.median(np.abs(res[::4])))          # a quarter of the points tell the spread
+    keep = np.abs(res) <= 4.0 * spread + 1e-6
+    Ak = A[keep]
+    coef = np.linalg.solve(Ak.T @ Ak, Ak.T @ b[keep])
+    return _light_grid(np.pad(coef, (0, 10 - terms)), xs, ys)
 
 
 class _RimFit(NamedTuple):
@@ -266,14 +375,22 @@ class _RimFit(NamedTuple):
     shift_px: tuple[float, float]
     """The kept rim's centre from the centre the sectors were cut around."""
     radius_px: float
-    axis_ratio: float
+    shape: np.ndarray
+    """The area-keeping map that turns the fitted ellipse into a circle."""
     polygon: float
     """The largest 3-, 4- or 6-fold wave in the rim, as a fraction of the radius."""
     fold: int
 
+    @property
+    def axis_ratio(self) -> float:
+        s = np.linalg.svd(self.shape, compute_uv=False)
+        return float(s[1] / s[0])
+
     def describe(self) -> str:
         """Where the left-out sectors are: angles from +u towards +v, runs joined."""
         out = np.flatnonzero(~self.kept)
+        if len(out) == len(self.kept):
+            return "all round"
         step = 360.0 / len(self.kept)
         runs: list[list[int]] = []
         for k in out:
@@ -286,16 +403,19 @@ class _RimFit(NamedTuple):
         return ", ".join(f"{(run[0] * step) % 360:.0f}–{((run[-1] + 1) * step) % 360:.0f}°" for run in runs)
 
 
-def _rim(du: np.ndarray, dv: np.ndarray, q: np.ndarray, r: float, band: float, contrast: float) -> _RimFit:
-    """Each sector's radius (from the dark area of its part of the rim band), a shifted ellipse
-    through the sectors that agree (a consensus of samples, so a wide defect cannot bend the fit
-    towards itself), and the rim's polygonal waves."""
+def _rim(du: np.ndarray, dv: np.ndarray, q: np.ndarray, r: float, band: float, contrast: float,
+         shape: np.ndarray) -> _RimFit:
+    """Each sector's radius (from the dark area of its part of the rim band, once `shape` has made
+    the dot's ellipse a circle), a shifted ellipse through the sectors that agree (a consensus of
+    samples, so a wide defect cannot bend the fit towards itself), and the rim's polygonal waves."""
     n = 2 * int(np.clip(round(np.pi * r / SECTOR_ARC_PX), 6, 18))            # even: sector n/2 starts at 0°
-    d = np.hypot(du, dv)
+    t = shape.astype(np.float32)
+    x, y = t[0, 0] * du + t[0, 1] * dv, t[1, 0] * du + t[1, 1] * dv
+    d = np.hypot(x, y)
     rho0, rho1 = max(r - band - 1.0, 1.0), r + band
     sel = (d >= rho0) & (d <= rho1)
     w = np.where(d[sel] < r - band, 1.0, (1.0 - q[sel]) / contrast)
-    theta = np.arctan2(dv[sel], du[sel])
+    theta = np.arctan2(y[sel], x[sel])
     k = (((theta + np.pi) / (2 * np.pi)) * n).astype(np.intp) % n
     counts = np.bincount(k, minlength=n)
     frac = np.bincount(k, weights=w, minlength=n) / np.maximum(counts, 1)
@@ -305,6 +425,8 @@ def _rim(du: np.ndarray, dv: np.ndarray, q: np.ndarray, r: float, band: float, c
     second = radii - 0.5 * (np.roll(radii, 1) + np.roll(radii, -1))          # the sectors' own scatter
     tol = max(SECTOR_OUTLIER_SIGMA * 1.4826 * float(np.median(np.abs(second))) / np.sqrt(1.5), SECTOR_OUTLIER_PX)
     usable = np.flatnonzero(counts > 0)
+    if len(usable) < 7:                                           # the band missed the rim: nothing agrees
+        return _RimFit(np.zeros(n, dtype=bool), (0.0, 0.0), r, shape, 0.0, 0)
     rng = np.random.default_rng(0)                                # the same answer for the same frame
     kept = np.zeros(n, dtype=bool)
     for _ in range(CONSENSUS_TRIES):
@@ -320,7 +442,7 @@ def _rim(du: np.ndarray, dv: np.ndarray, q: np.ndarray, r: float, band: float, c
         err = radii - M @ coef
         kept = (np.abs(err) <= tol) & (counts > 0)
     R, a1, b1, a2, b2 = (float(c) for c in coef)
-    wave = np.hypot(a2, b2)
+    wave = min(np.hypot(a2, b2), 0.5 * R)
     full, *_ = np.linalg.lstsq(M[usable], radii[usable], rcond=None)  # every sector: the shape as a whole
     rest = radii[usable] - M[usable] @ full
     polygon, fold = 0.0, 0
@@ -329,7 +451,14 @@ def _rim(du: np.ndarray, dv: np.ndarray, q: np.ndarray, r: float, band: float, c
         amp = float(np.hypot(*np.linalg.lstsq(H, rest, rcond=None)[0])) / R
         if amp > polygon:
             polygon, fold = amp, f
-    return _RimFit(np.roll(kept, -(n // 2)), (a1, b1), R, (R - wave) / (R + wave), polygon, fold)
+    # the residual ellipse (major axis where the 2-fold wave peaks) joins the shape; the shift,
+    # found in the circle's coordinates, is taken back to the image's
+    ratio, major = (R - wave) / (R + wave), 0.5 * np.arctan2(b2, a2)
+    c, s = np.cos(major), np.sin(major)
+    turn = np.array([[c, -s], [s, c]])
+    new_shape = turn @ np.diag([np.sqrt(ratio), 1.0 / np.sqrt(ratio)]) @ turn.T @ shape
+    shift = np.linalg.solve(shape, [a1, b1])
+    return _RimFit(np.roll(kept, -(n // 2)), (float(shift[0]), float(shift[1])), R, new_shape, polygon, fold)
 
 
 def _light_grid(coef: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
@@ -363,6 +492,7 @@ def detect_nearest(img: np.ndarray, radius_range_px: tuple[float, float], gamma:
     if isinstance(frame, Detection):
         return frame
     blobs, blank = _coarse(frame, radius_range_px[1])
+    specks = [b for b in blobs if b.r < 0.5 * radius_range_px[0]]
     blobs = [b for b in blobs if b.r >= 0.5 * radius_range_px[0]]
     if not blobs:
         return Detection(NO_DOT, detail=blank or "no dark blob of dot size in the image")
@@ -373,7 +503,7 @@ def detect_nearest(img: np.ndarray, radius_range_px: tuple[float, float], gamma:
         d1, d2 = (np.hypot(b.u - cu, b.v - cv) for b in blobs[:2])
         if d2 - d1 < 0.5 * blobs[0].r:
             return Detection(AMBIGUOUS, detail=f"two dots {d1:.0f} and {d2:.0f} px from the centre")
-    return _measure(frame, blobs[0], radius_range_px)
+    return _measure(frame, blobs[0], blobs[1:] + specks, radius_range_px)
 
 
 def detect_all(img: np.ndarray, radius_range_px: tuple[float, float], gamma: float = 1.0) -> list[Detection]:
@@ -382,4 +512,5 @@ def detect_all(img: np.ndarray, radius_range_px: tuple[float, float], gamma: flo
     if isinstance(frame, Detection):
         return []
     blobs, _ = _coarse(frame, radius_range_px[1])
-    return [_measure(frame, b, radius_range_px) for b in blobs if b.r >= 0.5 * radius_range_px[0]]
+    return [_measure(frame, b, blobs[:k] + blobs[k + 1:], radius_range_px)
+            for k, b in enumerate(blobs) if b.r >= 0.5 * radius_range_px[0]]

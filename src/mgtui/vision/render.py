@@ -70,6 +70,11 @@ class DotTruth(NamedTuple):
     """Mean projected radius."""
     distance_mm: float
     """Along the optical axis, projection centre to the dot centre."""
+    image_centre_px: tuple[float, float]
+    """Centroid of the dot's image (the ellipse's centre when the board is viewed at a slant);
+    off the projected centre by about r² tan(slant) / f."""
+    image_radius_px: float
+    """√(area / π) of the dot's image (at a slant, the ellipse's √(ab), not `radius_px`)."""
 
 
 class Dot(NamedTuple):
@@ -185,10 +190,16 @@ def _draw_dot(camera: CameraModel, dot: Dot, n: np.ndarray, look: Look, dark: np
         inside = _edge_distance_px(camera, sub, dot, n, scale) < 0
         cover[edge] = inside.reshape(-1, k * k).mean(axis=1)
     patch = cover.reshape(v1 - v0, u1 - u0)
+    area = float(patch.sum())
+    if area == 0:                                                 # its window only grazes the frame
+        return None
+    image_centre = (float((patch.sum(axis=0) @ np.arange(u0, u1)) / area),
+                    float((patch.sum(axis=1) @ np.arange(v0, v1)) / area))
     if sigma > 0.05:
         patch = cv2.GaussianBlur(patch, (0, 0), sigma, borderType=cv2.BORDER_CONSTANT)
     dark[v0:v1, u0:u1] += patch
-    return DotTruth(dot.col, dot.row, (float(centre_px[0]), float(centre_px[1])), float(r_px), float(c[2]))
+    return DotTruth(dot.col, dot.row, (float(centre_px[0]), float(centre_px[1])), float(r_px), float(c[2]),
+                    image_centre, float(np.sqrt(area / np.pi)))
 
 
 def _edge_distance_px(camera: CameraModel, uv: np.ndarray, dot: Dot, n: np.ndarray, scale: float) -> np.ndarray:

@@ -6,12 +6,17 @@ around the dot. Blur conserves the integral, so neither radius nor centre is bia
 defocus; only the rim band is measured (inside it the dot is fully dark, outside fully
 light), which keeps the noise down. Needs a linear response (or its gamma, to undo it).
 
+A dot seen at a slant is an ellipse: after a first, wide pass the band follows the ellipse of
+the second moments, so its centre (the image's centroid), radius (√(ab)) and axis ratio come out
+as exactly as a round dot's.
+
 What is not a clean dot is refused or measured without it: candidates are found against the
 local background (a morphological closing), so gradients, vignetting and dark clutter do not
-hide a dot; the rim is then cut into sectors, each with its own radius, and fitted by a
-shifted ellipse. Sectors off that fit (glare, dust, a bite) are left out and the centre taken
-from the rest; too many of them is a "rim defect", and a rim with a 3-, 4- or 6-fold shape
-(a square, a cross, a hexagon) is "not round".
+hide a dot; pixels nearer a neighbouring blob than this dot count as bare board; the rim is then
+cut into sectors, each with its own radius, and fitted by a shifted ellipse. Sectors off that
+fit (glare, dust, a bite) are left out and the centre taken from the rest; too many of them is a
+"rim defect", and a rim with a 3-, 4- or 6-fold shape (a square, a cross, a hexagon) is "not
+round". A board overexposed to full scale by the rim is clipped evenly (see `_overexposed`).
 """
 
 from __future__ import annotations
@@ -170,7 +175,8 @@ def _measure(frame: _Frame, blob: _Blob, others: list[_Blob], radius_range_px: t
     if blob.touches_border:
         return Detection(CUT, detail=f"blob at ({blob.u:.0f}, {blob.v:.0f}) px touches the border")
     if blob.roundness < MIN_ROUNDNESS - 0.1:                   # coarse: only the plainly elongated
-        return Detection(NOT_ROUND, detail=f"blob axis ratio {blob.roundness:.2f} below {MIN_ROUNDNESS}")
+        return Detection(NOT_ROUND, detail=f"blob at ({blob.u:.0f}, {blob.v:.0f}) px: axis ratio {blob.roundness:.2f} "
+                         f"below {MIN_ROUNDNESS} (an elongated mark, or dots run together)")
     H, W = frame.grey.shape
     u, v, r = blob.u, blob.v, blob.r
     dev = r * (1.0 - blob.roundness) / (1.0 + blob.roundness) + 0.01 * r
@@ -354,9 +360,9 @@ def _moments(uu, vv, q, centre: tuple[float, float], r: float, band: float, cont
 
 def _light(x: np.ndarray, y: np.ndarray, level: np.ndarray, xs: np.ndarray, ys: np.ndarray,
            half_px: int) -> np.ndarray:
-    """The light over the window: a surface through the board around the dot (a plane over a small
-    window, a cubic over one wider than LIGHT_CUBIC_PX), fitted twice, the second time without
-    what stood out of the first (dust, glare, a neighbour's edge)."""
+    """The light over the window: a surface through the board around the dot (a plane, quadratic or
+    cubic as the window is wider, see LIGHT_PLANE_PX), fitted twice, the second time without what
+    stood out of the first (dust, glare, a neighbour's edge)."""
     terms = 3 if half_px < LIGHT_PLANE_PX else 6 if half_px < LIGHT_CUBIC_PX else 10
     A = _light_terms(x.astype(np.float64), y.astype(np.float64))[:, :terms]
     b = level.astype(np.float64)

@@ -242,7 +242,7 @@ def _measure(frame: _Frame, blob: _Blob, others: list[_Blob], radius_range_px: t
         return _measure(frame, blob, others, radius_range_px, 3.0 * blur + 3.0)
     if 2.0 * blur + 1.0 > beyond:
         return Detection(CUT, detail=f"dot at ({u + cu:.0f}, {v + cv:.0f}) px: its rim is {room + 2:.0f} px from "
-                         f"the border, too close for its blur (σ {blur:.1f} px)")
+                         f"the border, too close for its blur (σ {blur:.1f} px or more)")
     gap = np.inf if near is None else near.gap_px + 2.0 * (blob.r - r)      # both coarse radii are as much too large
     if gap < NEIGHBOUR_GAP_SIGMAS * blur + 1.0:
         return Detection(RIM_DEFECT, detail=f"dot at ({u + cu:.0f}, {v + cv:.0f}) px: its rim is {gap:.0f} px "

@@ -43,9 +43,9 @@ BLANK_RANGE = 0.02
 REFINEMENTS = 2
 """Passes with the narrow band after the first, wide one (which gets within ~0.05 px)."""
 RING_SLACK_PX = 4.0
-MIN_BAND_PX = 4.0
+MIN_BAND_PX = 3.0
 """The narrowest rim band measured (beyond the rim it must fit in the frame)."""
-BAND_SIGMAS, BAND_PAD_PX = 1.5, 2.0
+BAND_SIGMAS, BAND_PAD_PX = 1.5, 1.5
 """After the first pass the band reaches this many blur σ, plus the pad, either side of the rim:
 the blurred edge is whole inside it, and little of the paper's texture and noise is taken in."""
 NEIGHBOUR_GAP_SIGMAS = 1.0

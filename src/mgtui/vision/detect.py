@@ -322,10 +322,10 @@ def _neighbours(uu: np.ndarray, vv: np.ndarray, off_rim: np.ndarray, blob: _Blob
     return None if nearer is None else _Neighbours(nearer, covered, gap)
 
 
-def _distance(du: np.ndarray, dv: np.ndarray, shape: np.ndarray) -> np.ndarray:
-    """Distance from the centre after `shape` (area-keeping) has turned the dot's ellipse into a circle."""
+def _to_circle(du: np.ndarray, dv: np.ndarray, shape: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Offsets from the centre after `shape` (area-keeping) has turned the dot's ellipse into a circle."""
     t = shape.astype(np.float32)
-    return np.hypot(t[0, 0] * du + t[0, 1] * dv, t[1, 0] * du + t[1, 1] * dv)
+    return t[0, 0] * du + t[0, 1] * dv, t[1, 0] * du + t[1, 1] * dv
 
 
 def _moments(uu, vv, q, centre: tuple[float, float], r: float, band: float, contrast: float,
@@ -336,7 +336,7 @@ def _moments(uu, vv, q, centre: tuple[float, float], r: float, band: float, cont
     the second moments), the centre relative to the coarse one."""
     cu, cv = centre
     for _ in range(passes):
-        d = _distance(uu - np.float32(cu), vv - np.float32(cv), shape)
+        d = np.hypot(*_to_circle(uu - np.float32(cu), vv - np.float32(cv), shape))
         inner = d < r - band
         rim = ~inner & (d <= r + band)
         c = ((1.0 - q[rim]) / contrast).astype(np.float64)
@@ -415,8 +415,7 @@ def _rim(du: np.ndarray, dv: np.ndarray, q: np.ndarray, r: float, band: float, c
     the dot's ellipse a circle), a shifted ellipse through the sectors that agree (a consensus of
     samples, so a wide defect cannot bend the fit towards itself), and the rim's polygonal waves."""
     n = 2 * int(np.clip(round(np.pi * r / SECTOR_ARC_PX), 6, 18))            # even: sector n/2 starts at 0°
-    t = shape.astype(np.float32)
-    x, y = t[0, 0] * du + t[0, 1] * dv, t[1, 0] * du + t[1, 1] * dv
+    x, y = _to_circle(du, dv, shape)
     d = np.hypot(x, y)
     rho0, rho1 = max(r - band - 1.0, 1.0), r + band
     sel = (d >= rho0) & (d <= rho1)

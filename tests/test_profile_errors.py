@@ -83,9 +83,9 @@ def test_not_toml_and_missing_file(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text("[profile\nformat = 1")
     expect(bad, "(file)", "not valid TOML")
-    expect(tmp_path / "absent.toml", "(file)", "cannot be read")
+    expect(tmp_path / "absent.toml", "(file)", "not found")
     bad.write_bytes(b"\xff\xfe\x00")
-    expect(bad, "(file)", "not valid TOML")
+    expect(bad, "(file)", "not UTF-8")
 
 
 @pytest.mark.parametrize("mutate, field, match", [
@@ -115,10 +115,10 @@ def test_a_date_or_deep_nesting_is_a_named_error(tmp_path, full_profile):
     dated = tmp_path / "dated.toml"
     created = next(line for line in text.splitlines() if line.startswith("created = "))
     dated.write_text(text.replace(created, "created = 2026-12-15T10:00:00Z"))
-    expect(dated, "profile.created", "TOML datetime")
+    expect(dated, "profile.created", "datetime")
     deep = tmp_path / "deep.toml"
     deep.write_text(text + "\n[extra]\nx = " + "[" * 2000 + "]" * 2000 + "\n")
     expect(deep, "(file)", "nested")
     deeper = tmp_path / "deeper.toml"
     deeper.write_text(text + "\n[extra]\nx = " + "[" * 100 + "]" * 100 + "\n")
-    expect(deeper, "extra.x" + "[0]" * 11, "nested deeper")
+    expect(deeper, "extra.x" + "[0]" * 15, "nested deeper")

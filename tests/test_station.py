@@ -33,7 +33,7 @@ def test_a_full_file_reads_back(tmp_path):
     ("[safety]\ndefault_speed_percent = 50\n", "safety.default_speed_percent", "must not exceed"),
     ("[robots]\n", "robots", "unknown section"),
     ("robot = 3\n", "robot", "must be a table"),
-    ("[robot\n", "(syntax)", ""),
+    ("[robot\n", "(file)", "not valid TOML"),
     ("[robot]\ntimeout_s = 1e300\n", "robot.timeout_s", "beyond ±3600 s"),
     ("[dial]\ntimeout_s = nan\n", "dial.timeout_s", "finite number"),
     ("[safety]\nx_mm = [-inf, inf]\n", "safety.x_mm", "2 finite numbers"),
@@ -63,7 +63,7 @@ def test_an_unreadable_or_binary_file_is_named(tmp_path):
     f.write_bytes(b"[robot]\nhost = '\xff\xfe'\n")
     with pytest.raises(FileFormatError, match="not UTF-8"):
         load_station(f)
-    with pytest.raises(FileFormatError, match="cannot be read"):
+    with pytest.raises(FileFormatError, match="is a folder"):
         load_station(tmp_path)
     f.write_text("x = " + "[" * 3000 + "]" * 3000)
     with pytest.raises(FileFormatError, match="nested"):

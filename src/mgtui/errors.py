@@ -14,6 +14,7 @@ Who raises what, by DESIGN's layers:
   (the safety envelope; nothing was sent);
 - procedures: `ProcedureError` (a step cannot go on: did not converge, wrong dot, no frame yet),
   `Cancelled` (the person stopped it; what was measured is kept);
+- storage.outputs: `OutputExists` (an output is there already: --replace, or the app asks);
 - cell and the faces: plain `MgtuiError` (a session made on another robot, a missing option).
 """
 
@@ -36,6 +37,7 @@ class FileFormatError(MgtuiError, ValueError):
     def __init__(self, path: object, field: str, problem: str, todo: str = "") -> None:
         self.path = str(path)
         self.field = field
+        self.problem = problem
         super().__init__(
             f"{self.path}: {field}: {problem}",
             todo or "fix or regenerate the file; mgtui never guesses a missing value",
@@ -89,3 +91,7 @@ class ProcedureError(MgtuiError):
 
 class MoveRefused(DeviceError):
     """The safety envelope refused a motion before it left the process."""
+
+
+class OutputExists(MgtuiError):
+    """An output would be written over; the CLI needs --replace, the app asks first."""

@@ -16,10 +16,12 @@ import tomli_w
 
 from mgtui.core.camera import NOMINAL_CAMERA_TOOL
 from mgtui.core.kinematics import Tool
+from mgtui.core.numbers import is_finite_number, is_whole_number
 from mgtui.core.plate import PlateSpec
 from mgtui.devices.safety import Envelope
 from mgtui.errors import FileFormatError, MgtuiError
 from mgtui.storage.atomic import write_text_atomic
+from mgtui.storage.documents import load_toml
 from mgtui.storage.manifest import ComparatorSettings, GatherSettings
 
 DEFAULT_PATH = Path("mgtui.toml")
@@ -183,18 +185,9 @@ def load_station(path: str | Path | None = None) -> Station:
             return Station()
         path = DEFAULT_PATH
     path = Path(path)
-    try:
-        doc = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise FileFormatError(path, "(file)", "not found", "give the station file's path, or drop --config") from None
-    except OSError as exc:
-        raise FileFormatError(path, "(file)", f"cannot be read: {exc.strerror}", "check the path") from None
-    except UnicodeDecodeError as exc:
-        raise FileFormatError(path, "(file)", f"not UTF-8 text: {exc.reason} at byte {exc.start}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise FileFormatError(path, "(syntax)", str(exc)) from None
-    except RecursionError:
-        raise FileFormatError(path, "(syntax)", "nested far deeper than any station file") from None
+    if not path.exists():
+        raise FileFormatError(path, "(file)", "not found", "give the station file's path, or drop --config")
+    doc = load_toml(path)
     unknown = set(doc) - set(SECTIONS)
     if unknown:
         raise FileFormatError(path, sorted(unknown)[0], f"unknown section; known: {', '.join(SECTIONS)}")
@@ -231,11 +224,11 @@ def _value(path: Path, key: str, default, value, rule: str | None):
     if isinstance(default, bool):
         raise AssertionError("no boolean keys")
     if isinstance(default, int):
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise bad(f"must be a whole number, not {value!r}")
+        if not is_whole_number(value):
+            raise bad(f"must be a whole number, not {value!r:.40}")
     elif isinstance(default, float):
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise bad(f"must be a finite number, not {value!r}")
+        if not is_finite_number(value):
+            raise bad(f"must be a finite number, not {value!r:.40}")
         value = float(value)
     elif isinstance(default, str):
         if not isinstance(value, (str, int)) or isinstance(value, bool):
@@ -247,7 +240,7 @@ def _value(path: Path, key: str, default, value, rule: str | None):
         if all(isinstance(d, str) for d in default):
             if not all(isinstance(v, str) for v in value):
                 raise bad(f"must be {len(default)} names, not {value!r}")
-        elif not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in value):
+        elif not all(is_finite_number(v) for v in value):
             raise bad(f"must be {len(default)} finite numbers, not {value!r}")
         else:
             value = [float(v) for v in value]

@@ -15,25 +15,21 @@ from pathlib import Path
 import numpy as np
 
 from mgtui.core import kinematics as kin
+from mgtui.core.numbers import is_finite_number
 from mgtui.errors import FileFormatError, MgtuiError, OutsideMappedArea
 from mgtui.runtime import Profile
 from mgtui.storage.atomic import write_text_atomic
+from mgtui.storage.documents import load_json
 
 
 def read_points_json(path: Path) -> list[dict]:
-    try:
-        doc = json.loads(Path(path).read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise FileFormatError(path, "(file)", f"cannot be read: {exc.strerror}") from None
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise FileFormatError(path, "(file)", f"not JSON: {exc}") from None
+    doc = load_json(path)
     if not isinstance(doc, list):
         raise FileFormatError(path, "(file)", "expected a list of points, as DobotStudio Pro writes point.json")
     for n, p in enumerate(doc):
         where = f"[{n}] ({p.get('name', '?')})" if isinstance(p, dict) else f"[{n}]"
         c = p.get("coordinate") if isinstance(p, dict) else None
-        if not isinstance(c, list) or len(c) < 4 or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
-                                                           and math.isfinite(v) for v in c[:4]):
+        if not isinstance(c, list) or len(c) < 4 or not all(is_finite_number(v) for v in c[:4]):
             raise FileFormatError(path, f"{where}.coordinate", "expected [x, y, z, r, …] in mm and degrees")
         if p.get("user", 0) != 0:
             raise FileFormatError(path, f"{where}.user", f"is {p.get('user')!r}: only base-frame points (user 0) "

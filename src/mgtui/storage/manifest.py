@@ -13,6 +13,7 @@ from pathlib import Path
 
 from mgtui.core.camera import NOMINAL_CAMERA_TOOL
 from mgtui.core.kinematics import Tool
+from mgtui.core.numbers import is_finite_number, is_whole_number
 from mgtui.core.plate import PlateSpec
 from mgtui.errors import FileFormatError, MgtuiError
 
@@ -249,14 +250,14 @@ class _Table:
 
     def number(self, key: str) -> float:
         v = self._get(key)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise self.bad(key, f"expected a number, found {v!r}")
+        if not is_finite_number(v):
+            raise self.bad(key, f"expected a number, found {v!r:.40}")
         return float(v)
 
     def integer(self, key: str) -> int:
         v = self._get(key)
-        if isinstance(v, bool) or not isinstance(v, int):
-            raise self.bad(key, f"expected a whole number, found {v!r}")
+        if not is_whole_number(v):
+            raise self.bad(key, f"expected a whole number, found {v!r:.40}")
         return v
 
     def text(self, key: str) -> str:
@@ -267,8 +268,7 @@ class _Table:
 
     def numbers(self, key: str, n: int | None = None) -> tuple[float, ...]:
         v = self._get(key)
-        ok = isinstance(v, list) and (n is None or len(v) == n) and all(
-            isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v)
+        ok = isinstance(v, list) and (n is None or len(v) == n) and all(is_finite_number(x) for x in v)
         if not ok:
             raise self.bad(key, f"expected {n if n is not None else 'a list of'} numbers, found {v!r}")
         return tuple(float(x) for x in v)

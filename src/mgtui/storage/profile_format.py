@@ -5,14 +5,14 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
-import tomllib
 from pathlib import Path
 
 import numpy as np
 
 from mgtui.core.model_kinds import KINDS
+from mgtui.core.numbers import is_finite_number
 from mgtui.errors import FileFormatError
+from mgtui.storage.documents import load_toml
 
 FORMAT = "mgtui-profile"
 SCHEMA = 1
@@ -26,24 +26,10 @@ def checksum(doc: dict) -> str:
     return "sha256:" + hashlib.sha256(blob.encode()).hexdigest()
 
 
-MAX_DEPTH = 12
-"""Deepest nesting of tables and lists a profile has (the network's weight rows are 6 deep)."""
-
-
 def read_profile(path: str | Path) -> tuple[dict, object]:
     """Parse, verify and decode a profile; every problem names the file and the field."""
     path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise FileFormatError(path, "(file)", f"cannot be read: {exc.strerror}", "check the path") from None
-    try:
-        doc = tomllib.loads(raw.decode("utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise FileFormatError(path, "(file)", f"not valid TOML: {exc}") from None
-    except RecursionError:
-        raise FileFormatError(path, "(file)", "nested far deeper than any profile") from None
-    _check_plain(path, doc)
+    doc = load_toml(path)
     f = Fields(path, doc)
     fmt = f.get("profile.format", str)
     if fmt != FORMAT:
@@ -76,23 +62,6 @@ def read_profile(path: str | Path) -> tuple[dict, object]:
         raise FileFormatError(path, "model.kind", f"{model.kind!r} does not match profile.method {method!r}")
     f.refuse_unread("model")
     return doc, model
-
-
-def _check_plain(path: Path, doc: dict) -> None:
-    """Only what profiles hold (text, numbers, booleans, lists, tables), nested no deeper than MAX_DEPTH."""
-    stack: list[tuple[str, object, int]] = [("", doc, 0)]
-    while stack:
-        key, node, depth = stack.pop()
-        if depth > MAX_DEPTH:
-            raise FileFormatError(path, key, f"nested deeper than {MAX_DEPTH} levels: no profile field is")
-        if isinstance(node, dict):
-            stack.extend((f"{key}.{k}" if key else k, v, depth + 1) for k, v in node.items())
-        elif isinstance(node, list):
-            if not all(type(v) in (float, int, str) for v in node):       # a row of numbers needs no visit each
-                stack.extend((f"{key}[{n}]", v, depth + 1) for n, v in enumerate(node))
-        elif not isinstance(node, (str, int, float, bool)):
-            raise FileFormatError(path, key, f"a TOML {type(node).__name__} ({node}); every profile field is text, "
-                                  "a number or a list", "dates are written in quotes")
 
 
 def _check_meta(f: "Fields") -> None:
@@ -155,7 +124,7 @@ def _numbers_only(f: "Fields", key: str, table: dict) -> None:
     for name, value in table.items():
         if isinstance(value, dict):
             _numbers_only(f, f"{key}.{name}", value)
-        elif not _finite(value):
+        elif not is_finite_number(value):
             raise FileFormatError(f.path, f"{key}.{name}", f"expected a finite number, found {value!r}")
 
 
@@ -230,13 +199,13 @@ class Fields:
 
     def number(self, key: str) -> float:
         node = self.get(key, (int, float))  # type: ignore[arg-type]
-        if isinstance(node, bool) or not math.isfinite(node):
+        if not is_finite_number(node):
             raise FileFormatError(self.path, key, f"expected a finite number, found {node!r}")
         return float(node)
 
     def floats(self, key: str, n: int) -> list[float]:
         node = self.get(key, list)
-        if len(node) != n or not all(_finite(v) for v in node):
+        if len(node) != n or not all(is_finite_number(v) for v in node):
             raise FileFormatError(self.path, key, f"expected {n} finite numbers, found {node!r}")
         return [float(v) for v in node]
 
@@ -245,10 +214,8 @@ class Fields:
         if len(node) != rows:
             raise FileFormatError(self.path, key, f"expected {rows} rows, found {len(node)}")
         for k, row in enumerate(node):
-            if not isinstance(row, list) or len(row) != cols or not all(_finite(v) for v in row):
+            if not isinstance(row, list) or len(row) != cols or not all(is_finite_number(v) for v in row):
                 raise FileFormatError(self.path, f"{key}[{k}]", f"expected {cols} finite numbers, found {row!r}")
         return np.array(node, dtype=float)
 
 
-def _finite(v) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)

@@ -13,6 +13,7 @@ from dataclasses import MISSING, dataclass, field, fields
 from typing import Any, Callable, ClassVar
 
 from mgtui.core.camera import AxisMapping
+from mgtui.core.numbers import is_finite_number, is_whole_number
 from mgtui.errors import FileFormatError
 
 TRAIN = "train"
@@ -36,14 +37,14 @@ class BadValue(ValueError):
 
 
 def _number(v) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise BadValue(f"expected a finite number, found {v!r}")
+    if not is_finite_number(v):
+        raise BadValue(f"expected a finite number, found {v!r:.40}")
     return float(v)
 
 
 def _integer(v) -> int:
-    if isinstance(v, bool) or not isinstance(v, int):
-        raise BadValue(f"expected a whole number, found {v!r}")
+    if not is_whole_number(v):
+        raise BadValue(f"expected a whole number, found {v!r:.40}")
     return v
 
 

@@ -15,7 +15,6 @@ import fcntl
 import json
 import os
 import socket
-import tomllib
 from dataclasses import replace
 from datetime import datetime, timezone
 from pathlib import Path
@@ -27,6 +26,7 @@ import tomli_w
 from mgtui.core.dataset import GatheredPoints
 from mgtui.errors import FileFormatError, MgtuiError
 from mgtui.storage.atomic import write_atomic
+from mgtui.storage.documents import load_toml, parse_json
 from mgtui.storage.manifest import Manifest
 from mgtui.storage.records import TRAIN, Discard, Point, Record, from_json
 
@@ -161,11 +161,7 @@ def _read_manifest(path: Path) -> Manifest:
             raise MgtuiError(f"{path}: the journal is here but its {MANIFEST} is missing",
                              f"restore {MANIFEST} from a backup; a new gathering needs another directory")
         raise MgtuiError(f"{path}: no session here ({MANIFEST} missing)", "give the directory a gathering created")
-    try:
-        doc = tomllib.loads(mpath.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise FileFormatError(mpath, "(file)", f"not valid TOML: {exc}") from None
-    return Manifest.from_dict(mpath, doc)
+    return Manifest.from_dict(mpath, load_toml(mpath))
 
 
 def _hold(path: Path) -> int:
@@ -211,16 +207,17 @@ def _read_journal(path: Path, repair: bool) -> list[Record]:
         try:
             if is_last:
                 raise ValueError("no newline: torn write")
-            doc = json.loads(line)
+            doc = parse_json(line.decode("utf-8"), path, f"line {number}")
             if not isinstance(doc, dict) or "type" not in doc:
                 raise ValueError("not a record")
-        except (ValueError, UnicodeDecodeError) as exc:
+        except (ValueError, UnicodeDecodeError) as exc:      # FileFormatError is a ValueError too
             if is_last:  # no newline yet: an interrupted append, which was never reported
                 if repair:
                     with open(path, "r+b") as fh:
                         fh.truncate(good_bytes)
                 break
-            raise FileFormatError(path, f"line {number}", f"unreadable record ({exc})",
+            reason = exc.problem if isinstance(exc, FileFormatError) else exc
+            raise FileFormatError(path, f"line {number}", f"unreadable record ({reason})",
                                   "the journal was edited or damaged; restore it from a backup") from None
         rec = from_json(doc, f"{path}: line {number}")
         if rec.seq != len(records):

@@ -1,0 +1,51 @@
+"""Numbers as mgtui takes them from people and files: strict text, finite values, huge integers refused.
+
+`float()` alone takes `3_30` as 330, `nan`, `inf` and ` 1e5 `; `math.isfinite(10**400)` raises
+OverflowError. Every reader and every typed-in field goes through these instead.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import sys
+
+_NUMBER = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d{1,4})?", re.ASCII)
+_INTEGER = re.compile(r"[+-]?\d{1,18}", re.ASCII)
+
+
+def is_finite_number(v: object) -> bool:
+    """True for an int or float a float can hold exactly enough (not bool, NaN, ±inf or 10**400)."""
+    if isinstance(v, bool):
+        return False
+    if isinstance(v, int):
+        return abs(v) <= sys.float_info.max
+    return isinstance(v, float) and math.isfinite(v)
+
+
+WHOLE_MAX = 2**31 - 1
+"""The largest whole number any mgtui file holds (a count, an index, a sequence number)."""
+
+
+def is_whole_number(v: object) -> bool:
+    """True for an int (not bool) within ±WHOLE_MAX."""
+    return isinstance(v, int) and not isinstance(v, bool) and abs(v) <= WHOLE_MAX
+
+
+def parse_number(text: str) -> float:
+    """A finite decimal number written plainly (`-1.5`, `2e-3`; not `3_30`, `nan`, `0x10`, `1e999`)."""
+    t = text.strip()
+    if not _NUMBER.fullmatch(t):
+        raise ValueError(f"{t!r} is not a number")
+    v = float(t)
+    if not math.isfinite(v):
+        raise ValueError(f"{t!r} is too large")
+    return v
+
+
+def parse_integer(text: str) -> int:
+    """A whole number written plainly, at most 18 digits (not `1_000`, `1.0`, `٣`)."""
+    t = text.strip()
+    if not _INTEGER.fullmatch(t):
+        raise ValueError(f"{t!r} is not a whole number")
+    return int(t)

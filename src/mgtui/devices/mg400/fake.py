@@ -12,11 +12,16 @@ controller does while the client waits in `Sync()`), or `wire()` for a client in
 (no sockets, no threads: `Sync()` runs the queue before it answers).
 
 Differences from the real controller, on purpose: `Tool(i)` and `User(i)` take effect at
-once instead of queuing, only user frame 0 exists, and `MovJ`/`MovL` land the same way.
+once instead of queuing, only user frame 0 exists, and `MovJ`/`MovL` land the same way. The
+wire is bytes and any bytes are survived: what does not frame as a command (a newline inside
+brackets, brackets that do not match, bytes that are not printable ASCII) is answered
+COMMAND_ERROR with its bytes escaped in the echo, and a command over MAX_COMMAND_BYTES is
+answered so and the connection closed.
 """
 
 from __future__ import annotations
 
+import logging
 import re
 import threading
 from collections import deque
@@ -28,6 +33,7 @@ from mgtui.core import kinematics as kin
 from mgtui.core.kinematics import Pose, Tool
 from mgtui.devices.mg400 import codes
 from mgtui.devices.mg400.feedback import Feedback, encode
+from mgtui.devices.mg400.wire import MAX_COMMAND_BYTES, CommandFramer, echo_text
 from mgtui.devices.sim import SimCell
 from mgtui.devices.sim.loopback import LoopbackServer
 from mgtui.devices.sim.memory import MemoryWire
@@ -38,6 +44,9 @@ FEEDBACK_PERIOD_S = 0.008
 PIECE_BYTES = 3
 _CALL = re.compile(r"^\s*(\w+)\s*\((.*)\)\s*$", re.S)
 DASHBOARD, MOTION, FEEDBACK = "dashboard", "motion", "feedback"
+COMMAND_ERROR = -10000
+"""The controller's answer to a command it does not know (G4 §5); the fake's to any bytes that are not one."""
+_log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -165,11 +174,11 @@ class FakeMG400:
     def answer(self, text: str) -> str:
         m = _CALL.match(text)
         if not m:
-            return f"-10000,{{}},{text};"
+            return f"{COMMAND_ERROR},{{}},{text};"
         name, raw = m.group(1), m.group(2)
         handler = getattr(self, "_cmd_" + name.lower(), None)
         if handler is None:
-            return f"-10000,{{}},{text};"
+            return f"{COMMAND_ERROR},{{}},{text};"
         try:
             args = _split_args(raw)
             with self.lock:
@@ -350,49 +359,43 @@ class FakeMG400:
 
 
 class _Commands:
-    """A dashboard or motion connection: commands end with their closing parenthesis."""
+    """A dashboard or motion connection: commands framed by `CommandFramer`; any bytes that are not one
+    get a COMMAND_ERROR reply, and a command over MAX_COMMAND_BYTES one and a hang-up."""
 
     def __init__(self, fake: FakeMG400, dashboard: bool) -> None:
         self.fake, self.dashboard = fake, dashboard
         self._cable = fake._cable
         self._hung_up = False
-        self._buf = ""
+        self._framer = CommandFramer()
 
     @property
     def closed(self) -> bool:
         return self._hung_up or self._cable != self.fake._cable
 
     def feed(self, data: bytes) -> list[bytes]:
-        fake, out = self.fake, []
-        for text in self._frame(data):
+        fake, replies = self.fake, []
+        for frame in self._framer.feed(data):
+            if frame.problem:
+                _log.info("fake MG400: refused %r: %s", frame.raw[:80], frame.problem)
+                replies.append(f"{COMMAND_ERROR},{{}},{echo_text(frame.raw)};".encode("ascii"))
+                continue
+            text = frame.raw.decode("ascii")
             if self.dashboard:
                 fake._dashboard_count += 1
                 if fake.faults.drop_dashboard_after == fake._dashboard_count:
                     self._hung_up = True
-                    return out
+                    break
             fake.commands.append(text)
             reply = fake.answer(text).encode("ascii")
             if self.closed:                      # the cable was pulled while it ran
-                return out
-            if fake.faults.split_replies:
-                out += [reply[i:i + PIECE_BYTES] for i in range(0, len(reply), PIECE_BYTES)]
-            else:
-                out.append(reply)
-        return out
-
-    def _frame(self, data: bytes) -> list[str]:
-        self._buf += data.decode("ascii", errors="replace")
-        out, depth, start = [], 0, 0
-        for i, ch in enumerate(self._buf):
-            if ch in "({[":
-                depth += 1
-            elif ch in ")}]":
-                depth -= 1
-                if depth == 0 and ch == ")":
-                    out.append(self._buf[start:i + 1].strip())
-                    start = i + 1
-        self._buf = self._buf[start:]
-        return out
+                break
+            replies.append(reply)
+        if self._framer.overflowed:
+            _log.info("fake MG400: a command over %d bytes, hanging up", MAX_COMMAND_BYTES)
+            self._hung_up = True
+        if not fake.faults.split_replies:
+            return [b"".join(replies)] if replies else []
+        return [r[i:i + PIECE_BYTES] for r in replies for i in range(0, len(r), PIECE_BYTES)]
 
     def push(self, now: float) -> list[bytes]:
         return []

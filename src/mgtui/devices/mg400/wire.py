@@ -3,7 +3,7 @@
 A reply is `ErrorID,{values},Echo(...);` — it may carry newlines and tabs, arrive split over
 several reads or merged with the next one, and its echo may itself hold braces, so replies
 are framed on a `;` outside every bracket and the value block is taken brace-balanced
-(mg400-interfaces.md §1.2).
+(mg400-interfaces.md §1.2). The controller's side, `CommandFramer`, serves the fake controller.
 """
 
 from __future__ import annotations
@@ -22,6 +22,18 @@ GENERIC_ERRORS = {
     -20000: "wrong number of parameters",
 }
 _NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
+MAX_COMMAND_BYTES = 4096
+"""The longest command the controller's side reads (real ones stay under 300 bytes)."""
+_AT_TOP = re.compile(rb"[^A-Za-z0-9_ \t\r]")
+"""Outside brackets, what is not part of a command name or blank."""
+_IN_BRACKETS = re.compile(rb"[(){}\[\]\n]")
+_JUNK_END = re.compile(rb"[A-Za-z_\n]")
+"""What a run of bytes that cannot start a command ends at: the start of a name, or a newline."""
+_PRINTABLE = re.compile(rb"[\t -~]*")
+_CLOSER = dict(zip(b"({[", b")}]"))
+"""Opening bracket → its closing one."""
+_NEWLINE, _PAREN = ord("\n"), ord("(")
+_ECHOED = frozenset(b for b in range(0x20, 0x7F) if b not in b"(){}[];\\")
 
 
 class Reply(NamedTuple):
@@ -89,6 +101,96 @@ class ReplyFramer:
             i += 1
         self._scanned = len(self._buf)
         return out
+
+
+class Frame(NamedTuple):
+    raw: bytes
+    """One command as it arrived, without the blanks around it (its first MAX_COMMAND_BYTES if longer)."""
+    problem: str = ""
+    """Why it is not a command ('' when it is one)."""
+
+
+class CommandFramer:
+    """The controller's side: feed it bytes as they arrive; it hands back one `Frame` per command.
+
+    A command is a name and a `(...)` in which `()`, `[]` and `{}` nest; it ends at its closing `)`.
+    So that no bytes can stall the stream, a newline ends the text before it, a closing bracket that
+    does not match ends the text up to it, and a run of bytes no name starts with is a frame of its
+    own: frames with a problem. Blanks between commands are dropped. Each byte is looked at once.
+    After a frame over MAX_COMMAND_BYTES nothing more is read (`overflowed`): hang up.
+    """
+
+    def __init__(self) -> None:
+        self._buf = bytearray()
+        self._scan = 0
+        """Where the next byte to look at is; the pending frame starts at 0."""
+        self._closers = bytearray()
+        """The closing brackets the open ones wait for, innermost last."""
+        self._junk = False
+        """The pending frame has a byte no command has outside brackets."""
+        self.overflowed = False
+
+    def feed(self, data: bytes) -> list[Frame]:
+        if self.overflowed:
+            return []
+        buf = self._buf
+        buf += data
+        out, start, i = [], 0, self._scan
+        while True:
+            mark = (_IN_BRACKETS if self._closers else _JUNK_END if self._junk else _AT_TOP).search(buf, i)
+            i = len(buf) if mark is None else mark.start()
+            if i - start > MAX_COMMAND_BYTES:
+                return out + [self._overflow(start)]
+            if mark is None:
+                break
+            end, resume, problem = self._take(start, i)
+            if end is None:
+                i = resume
+                continue
+            if end - start > MAX_COMMAND_BYTES:
+                return out + [self._overflow(start)]
+            raw = bytes(buf[start:end]).strip()
+            if raw:
+                out.append(Frame(raw, problem or ("" if _PRINTABLE.fullmatch(raw) else "not printable ASCII")))
+            self._closers.clear()
+            self._junk = False
+            start = i = resume
+        del buf[:start]
+        self._scan = len(buf)
+        return out
+
+    def _take(self, start: int, i: int) -> tuple[int | None, int, str]:
+        """Take in the marked byte at `i`: where the frame begun at `start` ends (None: it goes on),
+        where to look next, and what is wrong with the frame."""
+        b, closers = self._buf[i], self._closers
+        if self._junk:
+            return i, i, "not a command"
+        if b == _NEWLINE:
+            return i, i + 1, "a newline inside brackets" if closers else "not a command"
+        if not closers:
+            if b == _PAREN and self._buf[start:i].strip():
+                closers.append(_CLOSER[b])
+            else:
+                self._junk = True
+            return None, i + 1, ""
+        if b in _CLOSER:
+            closers.append(_CLOSER[b])
+            return None, i + 1, ""
+        if b != closers.pop():
+            return i + 1, i + 1, "brackets that do not match"
+        return (None, i + 1, "") if closers else (i + 1, i + 1, "")
+
+    def _overflow(self, start: int) -> Frame:
+        self.overflowed = True
+        head = bytes(self._buf[start:start + MAX_COMMAND_BYTES]).strip()
+        self._buf.clear()
+        return Frame(head, f"longer than {MAX_COMMAND_BYTES} bytes")
+
+
+def echo_text(raw: bytes) -> str:
+    """Bytes made safe to echo in a reply: brackets, `;`, `\\` and all but printable ASCII as `\\xNN`, so
+    the reply frames as it should."""
+    return "".join(chr(b) if b in _ECHOED else f"\\x{b:02x}" for b in raw)
 
 
 def parse_reply(text: str) -> Reply:

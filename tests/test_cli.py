@@ -55,7 +55,7 @@ def test_apply_with_a_csv_and_frames(gathered, tmp_path, capsys):
     (["apply", "{prof}"], "no points given"),
     (["fit", "{tmp}/nowhere", "-o", "{tmp}/x.toml"], "no session directory or points CSV here"),
     (["report", "{tmp}/nowhere"], "no session here"),
-    (["apply", "{tmp}/missing.toml", "1,2,3"], "cannot be read"),
+    (["apply", "{tmp}/missing.toml", "1,2,3"], "not found"),
     (["test", "--sim", "--session", "{tmp}/nowhere", "--profile", "{prof}"], "no session here"),
     (["apply", "{prof}", "-20,5,3"], "point (-20.000, 5.000, 3.000) mm is "),            # a negative x is a point
     (["apply", "{prof}", "--extrapolate", "5000,0,900"], "out of the arm's reach"),       # points after an option
@@ -95,7 +95,7 @@ def test_test_run_on_a_slid_board_prints_the_thesis_tables(gathered, tmp_path, c
     assert f"wrote {html_dir / 'index.html'}" in capsys.readouterr().out
     page = (html_dir / "index.html").read_text()
     pngs = sorted(p.name for p in html_dir.glob("*.png"))
-    assert pngs == ["gathered.png", "moved-test-after.png", "moved-test-histogram.png", "moved-test.png"]
+    assert pngs == ["gathered.png", "moved-1-after.png", "moved-1-histogram.png", "moved-1.png"]
     assert page.count("data:image/png;base64,") == 4 and "http" not in page.replace("http-equiv", "")
     assert "RP = l̄ + 3·S" in page and "AP, test test, corrected" in page and "Position errors" in page
     assert all((html_dir / n).read_bytes().startswith(b"\x89PNG") for n in pngs)
@@ -120,7 +120,7 @@ def test_the_app_needs_a_robot(capsys):
                                           (["gather", "--sim", "--session", "s", "--threshold", "nan"],
                                            "'nan' is not a finite number"),
                                           (["gather", "--sim", "--session", "s", "--max-moves", "0"], "0 is out"),
-                                          (["apply", "p.toml", "330,nan,0"], "three finite numbers")])
+                                          (["apply", "p.toml", "330,nan,0"], "is not a finite number")])
 def test_options_are_checked_before_anything_opens(capsys, args, named):
     with pytest.raises(SystemExit) as exit_:
         main(args)
@@ -215,6 +215,8 @@ def test_apply_filters_a_csv_into_a_file_whole_or_not_at_all(capsys, tmp_path, f
     kept = out.read_text()
     src.write_text(src.read_text() + "5000,0,0\n")
     assert main(["apply", str(profile_path), "--csv", str(src), "-o", str(out)]) == 1
+    assert "already exists" in capsys.readouterr().err and out.read_text() == kept
+    assert main(["apply", str(profile_path), "--csv", str(src), "-o", str(out), "--replace"]) == 1
     err = capsys.readouterr().err
     assert f"{src}: line 4: point (5000.000" in err and "--extrapolate" in err and out.read_text() == kept
 

@@ -10,7 +10,6 @@ carries the pictures inside it (data URIs): it opens from disk, nothing is fetch
 from __future__ import annotations
 
 import base64
-import html
 import io
 from pathlib import Path
 
@@ -23,9 +22,11 @@ from matplotlib.colors import Normalize, TwoSlopeNorm  # noqa: E402
 
 from mgtui.core.stats import rp_mm  # noqa: E402
 from mgtui.errors import MgtuiError  # noqa: E402
+from mgtui.escaping import html_text  # noqa: E402
 from mgtui.procedures.moved_board import METHODS as TEST_METHODS  # noqa: E402
 from mgtui.report import session_report  # noqa: E402
-from mgtui.storage.atomic import write_atomic, write_text_atomic  # noqa: E402
+from mgtui.storage.atomic import write_folder  # noqa: E402
+from mgtui.storage.outputs import check_output, only_files  # noqa: E402
 from mgtui.storage.records import TRAIN, BoardLanding, Repeat  # noqa: E402
 from mgtui.storage.session import Journal, current_points  # noqa: E402
 
@@ -110,7 +111,7 @@ def pictures(session: Journal) -> tuple[list[tuple[str, str, bytes]], list[str]]
     if len(misses) > 1:
         iso.append(f"RP = l̄ + 3·S = {rp_mm(misses):.3f} mm over {len(misses)} returns to the gathered points "
                    f"(mean miss {np.mean(misses):.3f} mm)")
-    for phase in sorted({r.phase for r in session.records(BoardLanding)}):
+    for k, phase in enumerate(sorted({r.phase for r in session.records(BoardLanding)}), start=1):
         name = phase.removeprefix("test:")
         recs = [r for r in session.records(BoardLanding, phase=phase) if r.displacement_mm is not None]
         by = {m: [(r.dot, np.array(r.displacement_mm)) for r in recs if r.method == m] for m in TEST_METHODS}
@@ -120,13 +121,13 @@ def pictures(session: Journal) -> tuple[list[tuple[str, str, bytes]], list[str]]
         rows = max(d[1] for v in by.values() for d, _ in v) + 1
         states = {"before (uncorrected)": _grid(by["uncorrected"], cols, rows),
                   "after (corrected)": _grid(by["corrected"], cols, rows)}
-        out.append((f"moved-{name}.png", f"Test {name!r} on the moved board: the error before and after "
+        out.append((f"moved-{k}.png", f"Test {name!r} on the moved board: the error before and after "
                     "correction, on one colour scale", _heat_maps(f"test {name}: landing error", states, g.pitch_mm)))
         totals = {m: np.linalg.norm([e for _, e in v], axis=1) for m, v in by.items()}
-        out.append((f"moved-{name}-after.png", f"Test {name!r}: the error left after correction, on its own scale",
+        out.append((f"moved-{k}-after.png", f"Test {name!r}: the error left after correction, on its own scale",
                     _heat_maps(f"test {name}: after correction", {"after (corrected)": states["after (corrected)"]},
                                g.pitch_mm)))
-        out.append((f"moved-{name}-histogram.png", f"Test {name!r}: how the errors spread",
+        out.append((f"moved-{k}-histogram.png", f"Test {name!r}: how the errors spread",
                     _histogram(f"test {name}", totals)))
         for m, t in totals.items():
             iso.append(f"AP, test {name}, {m}: mean {t.mean():.3f} mm, max {t.max():.3f} mm over {len(t)} dots "
@@ -134,22 +135,28 @@ def pictures(session: Journal) -> tuple[list[tuple[str, str, bytes]], list[str]]
     return out, iso
 
 
-def write_html_report(session: Journal, folder: str | Path) -> Path:
-    """The PNGs and `index.html` into `folder` (each file whole); the path of index.html."""
-    folder = Path(folder)
+def _report_file(name: str) -> bool:
+    return name == "index.html" or (name.endswith(".png") and name[:-4].replace("-", "").isalnum())
+
+
+def write_html_report(session: Journal, folder: str | Path, replace: bool = False) -> Path:
+    """The PNGs and `index.html` as the folder `folder`, written whole (an earlier report there only
+    with `replace`); the path of index.html. File names are numbered, never made of test names."""
+    folder = check_output(folder, [session.path], replace, folder=True,
+                          owned=only_files(_report_file, "an mgtui report"))
     figures, iso = pictures(session)
-    parts = [f"<h1>mgtui report: session {html.escape(session.name)}</h1>",
-             f"<p>{html.escape(session.manifest.robot.name)}, created {html.escape(session.manifest.created)}</p>"]
+    parts = [f"<h1>mgtui report: session {html_text(session.name)}</h1>",
+             f"<p>{html_text(session.manifest.robot.name)}, created {html_text(session.manifest.created)}</p>"]
     if iso:
-        parts.append("<h2>ISO 9283</h2><ul>" + "".join(f"<li>{html.escape(line)}</li>" for line in iso) + "</ul>")
+        parts.append("<h2>ISO 9283</h2><ul>" + "".join(f"<li>{html_text(line)}</li>" for line in iso) + "</ul>")
     for name, caption, png in figures:
-        write_atomic(folder / name, png)
         data = base64.b64encode(png).decode("ascii")
-        parts.append(f"<figure><img alt=\"{html.escape(caption)}\" src=\"data:image/png;base64,{data}\">"
-                     f"<figcaption>{html.escape(caption)} ({name})</figcaption></figure>")
-    parts.append("<h2>Tables</h2><pre>" + html.escape(session_report(session)) + "</pre>")
+        parts.append(f"<figure><img alt=\"{html_text(caption)}\" src=\"data:image/png;base64,{data}\">"
+                     f"<figcaption>{html_text(caption)} ({html_text(name)})</figcaption></figure>")
+    parts.append("<h2>Tables</h2><pre>" + html_text(session_report(session)) + "</pre>")
     page = ("<!doctype html><html><head><meta charset=\"utf-8\"><title>mgtui report "
-            f"{html.escape(session.name)}</title><style>body{{font-family:sans-serif;max-width:1200px;margin:auto}}"
+            f"{html_text(session.name)}</title><style>body{{font-family:sans-serif;max-width:1200px;margin:auto}}"
             "img{max-width:100%}figure{margin:1.5em 0}pre{background:#f4f4f4;padding:1em;overflow:auto}</style>"
             "</head><body>" + "\n".join(parts) + "</body></html>\n")
-    return write_text_atomic(folder / "index.html", page)
+    files = {name: png for name, _, png in figures} | {"index.html": page.encode("utf-8")}
+    return write_folder(folder, files) / "index.html"

@@ -22,6 +22,7 @@ def register(sub) -> None:
     f.add_argument("--method", choices=[*KINDS, AUTO], default="bilinear", metavar="METHOD",
                    help="one of the methods below (default bilinear)")
     f.add_argument("-o", "--output", type=Path, required=True, help="profile file to write (.toml)")
+    options.add_replace(f)
     _source_options(f)
     f.add_argument("--height-band", type=options.finite(at_least=0), default=None,
                    help="mm beyond the gathered planes still accepted (default 25 for one plane, 2 for several)")
@@ -37,7 +38,8 @@ def register(sub) -> None:
     a = sub.add_parser("apply", help="correct points with a profile")
     a.add_argument("profile", type=Path)
     a.add_argument("points", nargs="*", type=options.point, metavar="x,y,z", help="desired TCP positions, mm")
-    a.add_argument("--csv", type=Path, help="read x,y,z rows from this CSV (header optional)")
+    a.add_argument("--csv", type=Path, help="read points from this CSV: x,y,z rows, or a header naming x, y, z (and "
+                   "name, kept in the output)")
     a.add_argument("--points-json", type=Path, metavar="FILE",
                    help="a DobotStudio Pro point.json whose coordinates are desired positions (typed or computed, "
                         "not jogged): each point corrected, its joints recomputed; needs -o")
@@ -51,6 +53,7 @@ def register(sub) -> None:
                         "with (with --points-json: the tool of every point whose tool index is not 0)")
     a.add_argument("-o", "--output", type=Path,
                    help="write the desired,command CSV to this file (whole, or not at all) instead of stdout")
+    options.add_replace(a)
     a.set_defaults(run=cmd_apply)
 
     pl = sub.add_parser("pallet", help="corrected pallet slots from the taught points, as PalletCreate lays them out",
@@ -76,17 +79,20 @@ def register(sub) -> None:
     how.add_argument("--lua", action="store_const", const="lua", dest="format",
                      help="a Lua table: slots[m] = {x, y, z, r}, m as PalletCreate numbers the slots")
     pl.add_argument("-o", "--output", type=Path, help="write to this file (whole or not at all) instead of stdout")
+    options.add_replace(pl)
     pl.set_defaults(run=cmd_pallet, format="csv")
 
     r = sub.add_parser("report", help="print a session's tables (--html: with pictures)")
     r.add_argument("session", type=Path)
     r.add_argument("--html", type=Path, metavar="DIR",
                    help="also write heat maps, histograms and index.html (opens from disk) into DIR")
+    options.add_replace(r, "write over an earlier report in DIR (replaced whole)")
     r.set_defaults(run=cmd_report)
 
     p = sub.add_parser("points", help="export a session's points as CSV")
     p.add_argument("session", type=Path)
-    p.add_argument("-o", "--output", type=Path, required=True)
+    p.add_argument("-o", "--output", type=Path, required=True, help="the CSV to write")
+    options.add_replace(p)
     p.set_defaults(run=cmd_points)
 
 
@@ -101,7 +107,7 @@ def cmd_fit(args) -> int:
     from mgtui.report import profile_summary
 
     profile = export_profile(args.source, args.output, args.method, plane=args.plane,
-                             height_band_mm=args.height_band, tool=args.tool, r_deg=args.r_deg)
+                             height_band_mm=args.height_band, tool=args.tool, r_deg=args.r_deg, replace=args.replace)
     print(f"wrote {args.output}: {profile_summary(profile)}")
     if "selection" in profile.meta:
         print(profile.meta["selection"]["report"])
@@ -124,8 +130,14 @@ def cmd_compare(args) -> int:
 def cmd_apply(args) -> int:
     import numpy as np
 
+    from mgtui.escaping import csv_text
     from mgtui.runtime import load_profile
+    from mgtui.storage.atomic import write_text_atomic
+    from mgtui.storage.outputs import check_output
+    from mgtui.storage.points_csv import csv_lines, read_xyz_csv
 
+    if args.output is not None:
+        check_output(args.output, [args.profile, *filter(None, (args.csv, args.points_json))], args.replace)
     profile = load_profile(args.profile)
     if args.points_json is not None:
         if args.output is None or args.points or args.csv or args.frame or args.translated:
@@ -138,9 +150,9 @@ def cmd_apply(args) -> int:
         return 0
     if args.tool is not None:
         profile = profile.with_tool(args.tool)
-    given = [(f"point {k} on the command line", p) for k, p in enumerate(args.points, start=1)]
+    given = [(f"point {k} on the command line", "", p) for k, p in enumerate(args.points, start=1)]
     if args.csv:
-        given += [(f"{args.csv}: line {n}", p) for n, p in _read_xyz_csv(args.csv)]
+        given += [(f"{args.csv}: line {n}", name, p) for n, name, p in read_xyz_csv(args.csv)]
     if not given:
         raise MgtuiError("no points given", "pass x,y,z arguments or --csv FILE")
     if args.frame and args.translated:
@@ -159,25 +171,27 @@ def cmd_apply(args) -> int:
         p = np.array(points, dtype=float)
         return target.correct_many(p) if target is not None else profile.correct_many(p, extrapolate=args.extrapolate)
 
-    pts = [p for _, p in given]
+    pts = [p for _, _, p in given]
     try:
         out = correct(pts)
     except OutsideMappedArea:
-        for where, p in given:                          # name the first point that is outside
+        for where, _, p in given:                       # name the first point that is outside
             try:
                 correct([p])
             except OutsideMappedArea as exc:
                 raise OutsideMappedArea(f"{where}: {exc.what}", "keep points on the gathered board area, or pass "
                                         "--extrapolate (nothing was written)") from None
         raise
-    rows = ["desired_x,desired_y,desired_z,command_x,command_y,command_z"]
-    rows += [",".join(f"{v:.4f}" for v in (*p, *c)) for p, c in zip(pts, out, strict=True)]
+    named = any(name for _, name, _ in given)
+    rows = [(["name"] if named else []) + ["desired_x", "desired_y", "desired_z", "command_x", "command_y",
+                                          "command_z"]]
+    rows += [([csv_text(name)] if named else []) + [f"{v:.4f}" for v in (*p, *c)]
+             for (_, name, p), c in zip(given, out, strict=True)]
+    text = csv_lines(rows)
     if args.output is None:
-        print("\n".join(rows))
+        print(text, end="")
     else:
-        from mgtui.storage.atomic import write_text_atomic
-
-        write_text_atomic(args.output, "\n".join(rows) + "\n")
+        write_text_atomic(args.output, text)
         print(f"wrote {len(pts)} corrected points to {args.output}")
     return 0
 
@@ -185,9 +199,13 @@ def cmd_apply(args) -> int:
 def cmd_pallet(args) -> int:
     from mgtui.core.pallet import PalletError
     from mgtui.deploy.lua_module import lua_value
+    from mgtui.escaping import lua_comment
     from mgtui.runtime import Tool, load_profile
     from mgtui.storage.atomic import write_text_atomic
+    from mgtui.storage.outputs import check_output
 
+    if args.output is not None:
+        check_output(args.output, [args.profile], args.replace)
     profile = load_profile(args.profile).with_tool(args.tool or Tool())
     if len({len(p) for p in args.teach}) != 1:
         raise PalletError("pallet: some teach points have r and some do not", "give every point as x,y,z,r, "
@@ -200,7 +218,7 @@ def cmd_pallet(args) -> int:
     flat = slots.reshape(-1, 4)
     nx, ny = (*args.counts, 1)[:2]
     if args.format == "lua":
-        text = (f"-- {ascii(profile.name)} ({profile.method}): {flat.shape[0]} slots, counts "
+        text = (f"-- {lua_comment(repr(profile.name))} ({profile.method}): {flat.shape[0]} slots, counts "
                 f"{{{', '.join(str(n) for n in args.counts)}}}, slots[m] = {{x, y, z, r}} as PalletCreate numbers "
                 "them\nslots = {\n" + ",\n".join("  " + lua_value(s) for s in flat) + "\n}\n")
     else:
@@ -216,29 +234,6 @@ def cmd_pallet(args) -> int:
     return 0
 
 
-def _read_xyz_csv(path: Path) -> list[tuple[int, tuple[float, float, float]]]:
-    """(line number, x y z) for each row."""
-    from mgtui.errors import FileFormatError
-
-    out = []
-    for n, line in enumerate(path.read_text(encoding="utf-8-sig").splitlines(), start=1):
-        cells = [c.strip() for c in line.split(",")]
-        if not line.strip() or (n == 1 and not _is_number(cells[0])):
-            continue
-        if len(cells) < 3 or not all(_is_number(c) for c in cells[:3]):
-            raise FileFormatError(path, f"line {n}", f"expected x,y,z in mm, found {line.strip()!r}")
-        out.append((n, tuple(float(c) for c in cells[:3])))
-    return out
-
-
-def _is_number(text: str) -> bool:
-    try:
-        float(text)
-    except ValueError:
-        return False
-    return True
-
-
 def cmd_report(args) -> int:
     from mgtui.report import session_report
     from mgtui.storage.session import Session
@@ -248,14 +243,16 @@ def cmd_report(args) -> int:
         if args.html is not None:
             from mgtui.report_pictures import write_html_report
 
-            print(f"wrote {write_html_report(session, args.html)}")
+            print(f"wrote {write_html_report(session, args.html, args.replace)}")
     return 0
 
 
 def cmd_points(args) -> int:
+    from mgtui.storage.outputs import check_output
     from mgtui.storage.points_csv import write_points_csv
     from mgtui.storage.session import Session, gathered_points
 
+    check_output(args.output, [args.session], args.replace)
     with Session.read(args.session) as session:
         points = gathered_points(session)
     write_points_csv(args.output, points)

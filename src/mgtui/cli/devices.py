@@ -30,6 +30,7 @@ def register(sub) -> None:
     fr.add_argument("--fault", type=options.fault,
                     help="simulate a fault on the arm: alarm@N (link@N drops the dashboard)")
     fr.add_argument("--write-config", type=Path, metavar="PATH", help="write a station file for this fake cell")
+    options.add_replace(fr, "write over the station file at --write-config if it exists")
     fr.set_defaults(run=cmd_fake_robot)
 
     pr = sub.add_parser("probe", help="check that a robot, camera or dial gauge answers",
@@ -106,8 +107,12 @@ def cmd_fake_robot(args) -> int:
     from mgtui.cell.fake import FakeServers
     from mgtui.devices.mg400.fake import FakeFaults
     from mgtui.devices.sim import SimFaults
-    from mgtui.station import Station
+    from mgtui.station import Station, load_station
+    from mgtui.storage.atomic import write_text_atomic
+    from mgtui.storage.outputs import check_output
 
+    if args.write_config:
+        check_output(args.write_config, replace=args.replace)
     kind, n = args.fault or (None, None)
     station = Station()
     servers = FakeServers(args.seed, station, SimFaults(alarm_after_moves=n if kind == "alarm" else None),
@@ -118,7 +123,7 @@ def cmd_fake_robot(args) -> int:
                   args.gauge_port)
     try:
         if args.write_config:
-            args.write_config.write_text(servers.station_toml(), encoding="utf-8")
+            write_text_atomic(args.write_config, servers.station_toml(), load_station)
         ports = servers.mg400.ports
         print(f"fake MG400 (simulated robot {args.seed}) on {args.host}: dashboard {ports[0]}, "
               f"motion {ports[1]}, feedback {ports[2]}; fake DobotVisionStudio on {servers.dvs_port}; "

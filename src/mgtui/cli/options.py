@@ -3,42 +3,46 @@
 from __future__ import annotations
 
 import argparse
-import math
 from pathlib import Path
 
 from mgtui.cell import Cell, Mg400, Person, Simulator, open_cell
 from mgtui.core.kinematics import Tool, check_tool_offsets
+from mgtui.core.numbers import parse_integer, parse_number
 from mgtui.devices.sim import SimFaults
 from mgtui.errors import MgtuiError
 from mgtui.station import BOARD, Station, load_station
 
 
+def _numbers(text: str, parse=parse_number) -> tuple:
+    """Comma-separated numbers, strictly (core.numbers); ValueError naming the first bad one."""
+    return tuple(parse(v) for v in text.split(","))
+
+
 def point(text: str) -> tuple[float, float, float]:
-    parts = text.split(",")
     try:
-        values = tuple(float(v) for v in parts)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not x,y,z in mm") from None
-    if len(values) != 3 or not all(math.isfinite(v) for v in values):
-        raise argparse.ArgumentTypeError(f"{text!r} is not x,y,z in mm (three finite numbers)")
+        values = _numbers(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"{text!r} is not x,y,z in mm ({exc})") from None
+    if len(values) != 3:
+        raise argparse.ArgumentTypeError(f"{text!r} is not x,y,z in mm (three numbers)")
     return values  # type: ignore[return-value]
 
 
 def teach_point(text: str) -> tuple[float, ...]:
     """x,y,z or x,y,z,r: a point as read off the pendant (mm, degrees)."""
     try:
-        values = tuple(float(v) for v in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not x,y,z or x,y,z,r (mm, degrees)") from None
-    if len(values) not in (3, 4) or not all(math.isfinite(v) for v in values):
-        raise argparse.ArgumentTypeError(f"{text!r} is not x,y,z or x,y,z,r (three or four finite numbers)")
+        values = _numbers(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"{text!r} is not x,y,z or x,y,z,r in mm and degrees ({exc})") from None
+    if len(values) not in (3, 4):
+        raise argparse.ArgumentTypeError(f"{text!r} is not x,y,z or x,y,z,r (three or four numbers)")
     return values
 
 
 def counts(text: str) -> tuple[int, ...]:
     """N, NX,NY or NX,NY,NZ: PalletCreate's counts."""
     try:
-        values = tuple(int(v) for v in text.split(","))
+        values = _numbers(text, parse_integer)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not N, NX,NY or NX,NY,NZ (whole numbers)") from None
     if not 1 <= len(values) <= 3 or min(values) < 1:
@@ -56,17 +60,15 @@ def tool(text: str) -> Tool:
 
 def pair(text: str) -> tuple[float, float]:
     try:
-        a, b = (float(v) for v in text.split(","))
+        a, b = _numbers(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not two numbers a,b") from None
-    if not (math.isfinite(a) and math.isfinite(b)):
-        raise argparse.ArgumentTypeError(f"{text!r} is not two finite numbers a,b")
     return a, b
 
 
 def dot(text: str) -> tuple[int, int]:
     try:
-        c, r = (int(v) for v in text.split(","))
+        c, r = _numbers(text, parse_integer)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not a dot COL,ROW (two whole numbers)") from None
     return c, r
@@ -78,7 +80,7 @@ def whole(low: int, high: int | None = None):
 
     def parse(text: str) -> int:
         try:
-            value = int(text)
+            value = parse_integer(text)
         except ValueError:
             raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
         if value < low or (high is not None and value > high):
@@ -91,11 +93,9 @@ def finite(above: float | None = None, at_least: float | None = None):
     """An argument type: a finite number, above `above` or at least `at_least` when given."""
     def parse(text: str) -> float:
         try:
-            value = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-        if not math.isfinite(value):
-            raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+            value = parse_number(text)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
         if above is not None and not value > above:
             raise argparse.ArgumentTypeError(f"{value:g} is out of range: above {above:g}")
         if at_least is not None and value < at_least:
@@ -109,19 +109,16 @@ PORT = whole(1, 65535)
 
 def fault(text: str) -> tuple[str, int]:
     kind, _, n = text.partition("@")
-    if kind not in ("alarm", "link") or not n.isdigit():
+    if kind not in ("alarm", "link") or not (n.isascii() and n.isdigit()) or len(n) > 9:
         raise argparse.ArgumentTypeError(f"{text!r}: use alarm@N or link@N (N = move number)")
     return kind, int(n)
 
 
 def floats(text: str) -> tuple[float, ...]:
     try:
-        values = tuple(float(v) for v in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of numbers") from None
-    if not all(math.isfinite(v) for v in values):
-        raise argparse.ArgumentTypeError(f"{text!r}: every number must be finite")
-    return values
+        return _numbers(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of numbers ({exc})") from None
 
 
 def add_cell(p: argparse.ArgumentParser, sim_help: str = "use the built-in simulator",
@@ -133,6 +130,11 @@ def add_cell(p: argparse.ArgumentParser, sim_help: str = "use the built-in simul
     where.add_argument("--host", help=host_help)
     add_station(p)
     p.add_argument("--seed", type=whole(0), default=None, help="simulated robot for a new session (default 0)")
+
+
+def add_replace(p: argparse.ArgumentParser, what: str = "write over the output if it exists (else refused)") -> None:
+    """--replace: the one way every command is told to write over an output that exists."""
+    p.add_argument("--replace", action="store_true", help=what)
 
 
 def add_station(p: argparse.ArgumentParser) -> None:

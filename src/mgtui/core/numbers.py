@@ -35,12 +35,13 @@ def is_whole_number(v: object) -> bool:
 def parse_number(text: str) -> float:
     """A finite decimal number written plainly (`-1.5`, `2e-3`; not `3_30`, `nan`, `0x10`, `1e999`)."""
     t = text.strip()
-    if not _NUMBER.fullmatch(t):
-        raise ValueError(f"{t!r} is not a number")
-    v = float(t)
-    if not math.isfinite(v):
-        raise ValueError(f"{t!r} is too large")
-    return v
+    if _NUMBER.fullmatch(t):
+        v = float(t)
+        if math.isfinite(v):
+            return v
+    elif t.lower().lstrip("+-") not in ("nan", "inf", "infinity"):
+        raise ValueError(f"{t!r:.40} is not a number")
+    raise ValueError(f"{t!r:.40} is not a finite number")
 
 
 def parse_integer(text: str) -> int:

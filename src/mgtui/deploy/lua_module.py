@@ -28,6 +28,7 @@ from mgtui.core.hybrid import REACH_SCALE_MM, Hybrid
 from mgtui.core.kinematics import FLANGE, NOMINAL, Geometry, check_tool_offsets, tcp_offset_mm
 from mgtui.core.mlp import MLP
 from mgtui.errors import MgtuiError
+from mgtui.escaping import lua_comment, lua_string
 from mgtui.runtime import Profile
 
 BEGIN = "-- >>> mgtui correction: written by mgtui export-lua; it replaces this whole block (do not edit inside) >>>"
@@ -44,12 +45,6 @@ def lua_number(v: float) -> str:
     if not math.isfinite(v):
         raise ValueError(f"{v} cannot be written as a Lua number")
     return f"{v:.17g}"
-
-
-def lua_string(text: str) -> str:
-    """A Lua string literal of `text`, ASCII only (other bytes and quotes as decimal escapes)."""
-    return '"' + "".join(c if " " <= c <= "~" and c not in '"\\' else "".join(f"\\{b:03d}" for b in c.encode())
-                         for c in text) + '"'
 
 
 def _depth(v) -> int:
@@ -113,7 +108,7 @@ def module_block(profile: Profile, tool_index: int) -> str:
     tool = "0 (the flange)" if tool_index == 0 else f"{tool_index}, {_xyz(t)} mm from the flange"
     header = "\n".join([
         BEGIN,
-        f"-- mgtui correction for DobotStudio Pro ({LUA_VERSIONS}), profile {ascii(profile.name)}, "
+        f"-- mgtui correction for DobotStudio Pro ({LUA_VERSIONS}), profile {lua_comment(repr(profile.name))}, "
         f"method {profile.method}, checksum {info['checksum']}.",
         f"-- Set for tool {tool}; points taught in user 0 with that tool. Gathered with a tool at "
         f"{_xyz(profile.gathered_tool)} mm, r {profile.gathered_r_deg:g} deg.",

@@ -4,7 +4,8 @@ Only two files change: the project's global module (named by prj.json, usually g
 gets the marked block — an earlier block is replaced in place, otherwise the block is added at
 the end — and fileCRCCode.json gets every file it lists checksummed again (scratch.xml too).
 The programs, the teach points and every byte of global.lua outside the block are left as
-they are. A project that defines `mgtui` anywhere else (in code, not in a comment or a string)
+they are. The two change as one: a copy of the folder is changed and swapped in whole
+(storage.atomic.update_folder). A project that defines `mgtui` anywhere else (in code, not in a comment or a string)
 is refused, and so is anything that would not leave a project DobotStudio Pro can load.
 """
 
@@ -18,9 +19,10 @@ from typing import NamedTuple
 
 from mgtui.deploy.lua_module import BEGIN, DSP_HEADER, END, module_block
 from mgtui.deploy.lua_source import defines_mgtui, ends_with_return, scan
-from mgtui.errors import MgtuiError
+from mgtui.errors import FileFormatError, MgtuiError
 from mgtui.runtime import Profile
-from mgtui.storage.atomic import write_atomic
+from mgtui.storage.atomic import update_folder
+from mgtui.storage.documents import load_json
 
 NOT_GLOBAL = ("prj.json", "fileCRCCode.json", "scratch.xml", "point.json", "point.json.lua")
 """Project files that are never the global module."""
@@ -42,12 +44,10 @@ def _refuse(what: str, todo: str = "repair the project, or export it again from 
 
 
 def _read_json(path: Path):
-    def no_constant(name: str):
-        raise ValueError(f"{name} is not a JSON number")
     try:
-        return json.loads(path.read_text(encoding="utf-8"), parse_constant=no_constant)
-    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
-        raise _refuse(f"{path}: cannot be read as JSON ({exc})") from None
+        return load_json(path)
+    except FileFormatError as exc:
+        raise _refuse(exc.what) from None
 
 
 def _file_name(source: Path, name: object, field: str) -> Path:
@@ -174,9 +174,10 @@ def merge_into(profile: Profile, tool_index: int, folder: str | Path) -> Merged:
                 raise _refuse(f"{crc_path}: lists {name}, which is not a file in {folder}",
                               "give the whole project folder")
         crc_doc = {**crc_doc, "fileName": names, "crcCode": codes}
-    write_atomic(target, merged)
+    changes = {target.name: merged}
     if crc_doc is not None:
-        write_atomic(crc_path, json.dumps(crc_doc, separators=(",", ":"), allow_nan=False).encode("utf-8"))
+        changes[crc_path.name] = json.dumps(crc_doc, separators=(",", ":"), allow_nan=False).encode("utf-8")
+    update_folder(folder, changes)                  # both files or neither: a kill never leaves a mixed project
     return Merged(target, where is not None, tuple(crc_doc["fileName"]) if crc_doc else (), previous)
 
 

@@ -17,10 +17,12 @@ from pathlib import Path
 import numpy as np
 
 from mgtui.core import kinematics as kin
-from mgtui.deploy.lua_module import DSP_HEADER, LUA_VERSIONS, check_tool, lua_string, module_block
+from mgtui.deploy.lua_module import DSP_HEADER, LUA_VERSIONS, check_tool, module_block
 from mgtui.errors import MgtuiError
+from mgtui.escaping import lua_comment, lua_string, terminal
 from mgtui.runtime import Profile
-from mgtui.storage.atomic import write_atomic
+from mgtui.storage.atomic import write_folder
+from mgtui.storage.outputs import check_output, only_files
 
 PRJ = {"cpus": ["src0.lua"], "global": "global.lua", "teach_point": "point.json"}
 CRC_FILES = ("global.lua", "point.json", "prj.json", "src0.lua")
@@ -73,7 +75,7 @@ def example_program(profile: Profile, tool_index: int, placeholders: np.ndarray)
     guard = " or\n   ".join(f"placeholder(P{n + 1}, {{{', '.join(f'{v:.4f}' for v in c)}}})"
                            for n, c in enumerate(placeholders))
     return f"""-- Version: Lua 5.3.5
--- Example pallet program with the mgtui correction of profile {ascii(profile.name)} ({profile.method}),
+-- Example pallet program with the mgtui correction of profile {lua_comment(repr(profile.name))} ({profile.method}),
 -- set for {tool}. Teach P1..P4 on the pallet's corner slots with User 0 and {tool}:
 -- P1 the first slot, P2 the last slot of its row (NX slots), P3 the opposite corner, P4 the last
 -- slot of P1's column (NY slots). mgtui.PalletCreate takes what DobotStudio Pro's PalletCreate
@@ -148,7 +150,7 @@ def check_points(profile: Profile) -> list[tuple[tuple[float, float, float, floa
 def check_program(profile: Profile, tool_index: int) -> str:
     rows = ",\n".join("  {{{}}}".format(", ".join(f"{v:.17g}" for v in (*p, *cmd))) for p, cmd in check_points(profile))
     return f"""-- Version: Lua 5.3.5
--- mgtui first-contact check for profile {ascii(profile.name)} ({profile.method}): no motion. Run it
+-- mgtui first-contact check for profile {lua_comment(repr(profile.name))} ({profile.method}): no motion. Run it
 -- and read the log: what this controller's Lua has, and the correction of three points next to
 -- the values mgtui computed. The last line says PASSED or FAILED.
 
@@ -226,21 +228,21 @@ def holds_program(folder: Path) -> bool:
         return True
 
 
-def write_project(files: dict[str, bytes], folder: str | Path, replace: bool = False) -> Path:
-    """Write a project folder (each file whole); a folder with other contents is refused unless
-    `replace`, and a project with a program of its own always (see `holds_program`)."""
+PROJECT_FILES = frozenset({*CRC_FILES, "point.json.lua", "fileCRCCode.json"})
+"""Every file a project mgtui writes holds; a folder with anything else is never replaced."""
+
+
+def write_project(files: dict[str, bytes], folder: str | Path, replace: bool = False,
+                  inputs: tuple[Path, ...] = ()) -> Path:
+    """Write a project folder whole (built beside it, swapped in). An existing project folder is
+    replaced only with `replace` and only if it holds nothing but a project's files and no program of
+    its own (see `holds_program`: that one takes --into)."""
     folder = Path(folder)
-    if folder.exists() and not folder.is_dir():
-        raise MgtuiError(f"{folder}: a file is in the way, not a project folder", "give a folder for the project")
-    present = sorted(p.name for p in folder.iterdir()) if folder.is_dir() else []
-    if present and holds_program(folder):
-        raise MgtuiError(f"{folder}: holds a DobotStudio Pro project; a new one over it would lose its teach points "
-                         "and its program", f"give --into {folder} to update only its correction, or a new folder "
+    if folder.is_dir() and holds_program(folder):
+        shown = terminal(str(folder))
+        raise MgtuiError(f"{shown}: holds a DobotStudio Pro project; a new one over it would lose its teach points "
+                         "and its program", f"give --into {shown} to update only its correction, or a new folder "
                          "(delete this one first to start over); nothing was written")
-    if present and not replace:
-        listing = ", ".join(present[:4]) + ("…" if len(present) > 4 else "")
-        raise MgtuiError(f"{folder}: the folder is not empty ({listing})",
-                         "give a new folder, or --replace to write the project over it")
-    for name, data in files.items():
-        write_atomic(folder / name, data)
-    return folder
+    check_output(folder, inputs, replace, folder=True,
+                 owned=only_files(PROJECT_FILES.__contains__, "a project mgtui writes"))
+    return write_folder(folder, files)

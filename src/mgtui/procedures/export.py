@@ -19,6 +19,7 @@ from mgtui.correction.outliers import refuse_outliers
 from mgtui.errors import MgtuiError
 from mgtui.runtime import Profile, correction_bound_mm
 from mgtui.storage.points_csv import read_points_csv
+from mgtui.storage.outputs import check_output
 from mgtui.storage.profile_writer import write_profile
 from mgtui.storage.records import TRAIN, Frame, Repeat
 from mgtui.storage.session import Session, gathered_points
@@ -90,7 +91,9 @@ def load_source(source: str | Path, plane: int | None = None, tool: Tool | None 
 
 def export_profile(source: str | Path, out: str | Path, method: str = "bilinear", name: str | None = None,
                    plane: int | None = None, height_band_mm: float | None = None, tool: Tool | None = None,
-                   r_deg: float | None = None) -> Profile:
+                   r_deg: float | None = None, replace: bool = False) -> Profile:
+    """Fit `method` to `source` and write the profile to `out` (an existing one only with `replace`)."""
+    check_output(out, [source], replace)
     src = load_source(source, plane, tool, r_deg, height_band_mm)
     if method != AUTO and method not in KINDS:
         raise MgtuiError(f"unknown method {method!r}", f"choose one of {', '.join([*KINDS, AUTO])}")

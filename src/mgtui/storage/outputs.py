@@ -1,0 +1,90 @@
+"""The rules every command's output obeys, checked once before anything is computed or written.
+
+An output is refused when it is one of the command's inputs, a file of a session (or a session
+itself), a folder where a file goes or a file where a folder goes; an output that exists is written
+over only with `replace` (the CLI's --replace; the app asks first). A folder output replaced whole
+must also hold nothing but what its writer would write (`owned`): `--html ~ --replace` never
+deletes a home directory.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Callable, Iterable
+
+from mgtui.errors import MgtuiError, OutputExists
+from mgtui.escaping import terminal
+from mgtui.storage.session import JOURNAL, LOCK, MANIFEST
+
+SESSION_FILES = (MANIFEST, JOURNAL, LOCK)
+
+
+def _session_of(path: Path) -> Path | None:
+    """The session folder `path` is in or is, if any."""
+    for folder in (path, path.parent):
+        if any(os.path.lexists(folder / name) for name in (MANIFEST, JOURNAL)):
+            return folder
+    return None
+
+
+def _same(a: Path, b: Path) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return os.path.abspath(a) == os.path.abspath(b)
+
+
+def check_output(path: str | Path, inputs: Iterable[str | Path] = (), replace: bool = False,
+                 folder: bool = False, owned: Callable[[Path], str | None] | None = None) -> Path:
+    """`path` if the command may write it; else a named refusal (nothing has been written).
+    `folder`: the output is a folder; `owned(existing)` names what in an existing folder is not the
+    writer's own (None when all of it is)."""
+    path = Path(path)
+    shown = terminal(str(path))
+    session = _session_of(path)
+    if session is not None:
+        part = "is a session" if session == path else f"is in the session {terminal(str(session))}"
+        raise MgtuiError(f"{shown}: the output {part}; writing there would damage its record",
+                         "give an output outside every session folder (nothing was written)")
+    for given in inputs:
+        given = Path(given)
+        if os.path.lexists(path) and (_same(path, given) or (given.is_dir() and _inside(path, given))):
+            raise MgtuiError(f"{shown}: the output is this command's input {terminal(str(given))}",
+                             "give another output (nothing was written)")
+    if not os.path.lexists(path):
+        return path
+    is_dir = path.is_dir() and not path.is_symlink()
+    if folder and not is_dir:
+        raise MgtuiError(f"{shown}: a file is in the way, not a folder", "give a folder (a new one is made)")
+    if not folder and is_dir:
+        raise MgtuiError(f"{shown}: a folder is in the way, not a file", "give a file name")
+    if folder and not any(path.iterdir()):
+        return path
+    if not replace:
+        raise OutputExists(f"{shown}: already exists", "give --replace to write over it, or another name "
+                         "(nothing was written)")
+    if folder and owned is not None:
+        foreign = owned(path)
+        if foreign is not None:
+            raise MgtuiError(f"{shown}: {foreign}, so it is not replaced even with --replace",
+                             "give a new folder, or empty this one first (nothing was written)")
+    return path
+
+
+def _inside(path: Path, folder: Path) -> bool:
+    try:
+        Path(os.path.abspath(path)).relative_to(os.path.abspath(folder))
+    except ValueError:
+        return False
+    return True
+
+
+def only_files(allowed: Callable[[str], bool], what: str) -> Callable[[Path], str | None]:
+    """An `owned` check: the folder may hold only plain files whose names `allowed` accepts."""
+    def foreign(folder: Path) -> str | None:
+        for entry in sorted(folder.iterdir()):
+            if entry.is_symlink() or not entry.is_file() or not allowed(entry.name):
+                return f"it holds {terminal(entry.name)!s}, which is not part of {what}"
+        return None
+    return foreign

@@ -6,7 +6,7 @@ from mgtui.core.kinematics import Tool
 from mgtui.errors import FileFormatError, MgtuiError
 from mgtui.storage.manifest import GatherSettings, Manifest, RobotIdentity
 from mgtui.storage.records import TRAIN, Frame, Point, Start, from_json
-from mgtui.storage.session import JOURNAL, MANIFEST, Session
+from mgtui.storage.session import JOURNAL, LOCK, MANIFEST, Session
 
 SIM = RobotIdentity("sim", "simulated MG400 (seed 0)", seed=0)
 
@@ -127,12 +127,32 @@ def test_a_complete_but_damaged_last_line_is_an_error_not_a_silent_loss(tmp_path
 
 def test_one_writer_at_a_time_and_the_second_is_told_who_holds_it(tmp_path):
     s = new(tmp_path / "s")
-    with pytest.raises(MgtuiError, match=r"in use by mgtui \(pid \d+ on .*\) — close mgtui there"):
+    with pytest.raises(MgtuiError, match=r"in use \(held by a running mgtui process: pid \d+ on .*\) — close mgtui there"):
         Session.open(tmp_path / "s")
-    with pytest.raises(MgtuiError, match="in use by"):
+    with pytest.raises(MgtuiError, match="in use"):
         new(tmp_path / "s")
+    assert "deleting this file does not release it" in (tmp_path / "s" / LOCK).read_text()
     s.close()
     Session.open(tmp_path / "s").close()                       # closing let go of it
+
+
+@pytest.mark.parametrize("how", ["deleted", "replaced"])
+def test_a_stolen_lock_lets_no_second_writer_in_and_stops_the_first(tmp_path, how):
+    s = new(tmp_path / "s")
+    s.append(Start(command="a"))
+    lock = tmp_path / "s" / LOCK
+    lock.unlink()
+    if how == "replaced":
+        lock.write_text("stale")
+    with pytest.raises(MgtuiError, match="another process is writing this session's journal"):
+        Session.open(tmp_path / "s")                          # the journal itself is still locked
+    with pytest.raises(MgtuiError, match=r"\.lock was deleted or replaced while this process held it"):
+        s.append(Start(command="b"))
+    s.close()
+    with Session.open(tmp_path / "s") as again:                # one record, intact, and writable again
+        assert [r.command for r in again.records()] == ["a"]
+        again.append(Start(command="c"))
+    assert [r.seq for r in Session.read(tmp_path / "s").records()] == [0, 1]
 
 
 def test_a_killed_writer_leaves_the_session_free(tmp_path):

@@ -2,24 +2,54 @@
 
 One module per family of commands (each registers its own); they parse, open the cell the
 options name, run the steps of mgtui.procedures and print. Results go to stdout, progress to
-stderr; any failure exits non-zero with one line.
+stderr; any failure exits non-zero with one line. Everything printed passes `escaping.terminal`
+(a name read from a file cannot drive the terminal), and SIGTERM stops a command as Ctrl-C does,
+removing any output half-written.
 """
 
 from __future__ import annotations
 
 import argparse
 import re
+import signal
 import sys
+import threading
 from pathlib import Path
 
 from mgtui.cli import app, camera, comparator, data, deploy, devices, gathering, options
 from mgtui.errors import Cancelled, MgtuiError
+from mgtui.escaping import terminal
 
 STEP_NAMES = ("station", "jog", "orient", "tcp", "frame", "gather", "repeatability", "fit", "test", "comparator",
               "export", "verify")
 """The app's steps (tui/steps.py; listed here so `mgtui --help` does not load the app)."""
 EXIT_FAILURE = 1
 EXIT_CANCELLED = 130
+
+
+class Terminated(BaseException):
+    """SIGTERM arrived: unwinds like Ctrl-C, so every `finally` (robot stopped, temporaries removed) runs."""
+
+
+class TerminalText:
+    """A text stream whose writes pass `escaping.terminal`; `controls` is the stream itself, for the
+    progress line's own cursor codes."""
+
+    def __init__(self, stream) -> None:
+        self.controls = stream
+
+    def write(self, text: str) -> int:
+        return self.controls.write(terminal(text))
+
+    def __getattr__(self, name: str):
+        return getattr(self.controls, name)
+
+
+def _terminate(signum, frame) -> None:
+    from mgtui.storage.atomic import remove_temporaries
+
+    remove_temporaries()
+    raise Terminated()
 
 
 class Parser(argparse.ArgumentParser):
@@ -71,9 +101,26 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    streams = sys.stdout, sys.stderr
+    if not isinstance(sys.stdout, TerminalText):
+        sys.stdout, sys.stderr = TerminalText(sys.stdout), TerminalText(sys.stderr)
+    try:
+        return _run(argv)
+    finally:
+        if sys.stdout is not None:
+            sys.stdout, sys.stderr = streams
+
+
+def _run(argv: list[str] | None) -> int:
     args = build_parser().parse_args(argv)
+    if args.run is not app.run_app and threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _terminate)   # the app stops on SIGTERM by itself (tui.app)
     try:
         return args.run(args)
+    except Terminated:
+        print("mgtui: stopped (SIGTERM) — everything recorded is kept, nothing half-written is left",
+              file=sys.stderr)
+        return 128 + signal.SIGTERM
     except Cancelled as exc:
         print(f"mgtui: {exc}", file=sys.stderr)
         return EXIT_CANCELLED

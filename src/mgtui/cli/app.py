@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import sys
-from datetime import datetime
 from pathlib import Path
 
 from mgtui.cli import options
@@ -18,11 +17,11 @@ def run_app(args) -> int:
               "`mgtui --host ADDRESS` for an MG400", file=sys.stderr)
         return 1
     from mgtui.tui.app import MgtuiApp
+    from mgtui.storage.session import new_session_path
     from mgtui.tui.person import TuiPerson
 
     station = options.station(args)
-    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-    session = args.session or Path("sessions") / stamp
+    session = args.session or new_session_path(Path("sessions"))
     args.seconds_per_move = SIM_SECONDS_PER_MOVE
     target = options.target(args)
     settings = station.gather_settings(camera_binning=args.camera)

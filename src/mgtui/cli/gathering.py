@@ -48,7 +48,8 @@ def register(sub) -> None:
     options.add_frame_dots(t, "on a cell, the moved board: ", "the --x-dot dot")
     t.add_argument("--session", type=Path, required=True, help="the session the profile was gathered in")
     t.add_argument("--profile", type=Path, required=True, help="the profile to test")
-    t.add_argument("--name", default="test", help="name of this test in the session")
+    t.add_argument("--name", type=options.plain_name("test name"), default="test",
+                   help="name of this test in the session (a plain name: letters, digits, - _ and spaces)")
     t.add_argument("--shift", type=options.pair, default=(7.3, 4.1),
                    help="simulator: slide the board by dx,dy mm along its axes (default 7.3,4.1)")
     t.add_argument("--x-dot", type=options.dot, metavar="COL,ROW",
@@ -109,18 +110,17 @@ EXIT_NO_LONGER_HOLDS = 3
 
 
 def cmd_verify(args) -> int:
-    from datetime import datetime
-
     from mgtui.errors import MgtuiError
     from mgtui.procedures import verify
     from mgtui.runtime import load_profile
+    from mgtui.storage.session import new_session_path
 
     profile = load_profile(args.profile)
     if args.disturb is not None and not args.sim:
         raise MgtuiError("--disturb is for the simulator", "add --sim, or leave --disturb out on a real arm")
     station = options.station(args)
     settings = verify.settings_for(profile, station.gather_settings(camera_binning=args.camera))
-    session = args.session or Path("sessions") / f"verify-{profile.name}-{datetime.now():%Y%m%d-%H%M%S}"
+    session = args.session or new_session_path(Path("sessions"), f"verify-{args.profile.stem}")
     shift = {} if args.disturb is None else {"joint_zero_shift_deg": (0.0, args.disturb, 0.0, 0.0)}
     with options.open_cell_for(args, station, **shift) as cell, \
             cell.session(session, "verify", gather=settings) as journal:

@@ -10,6 +10,7 @@ from mgtui.core.kinematics import Tool, check_tool_offsets
 from mgtui.core.numbers import parse_integer, parse_number
 from mgtui.devices.sim import SimFaults
 from mgtui.errors import MgtuiError
+from mgtui.escaping import file_name
 from mgtui.station import BOARD, Station, load_station
 
 
@@ -130,6 +131,16 @@ def add_cell(p: argparse.ArgumentParser, sim_help: str = "use the built-in simul
     where.add_argument("--host", help=host_help)
     add_station(p)
     p.add_argument("--seed", type=whole(0), default=None, help="simulated robot for a new session (default 0)")
+
+
+def plain_name(what: str):
+    """An argument type: a name that may become a file name (escaping.file_name)."""
+    def parse(text: str) -> str:
+        try:
+            return file_name(text, what)
+        except MgtuiError as exc:
+            raise argparse.ArgumentTypeError(exc.what) from None
+    return parse
 
 
 def add_replace(p: argparse.ArgumentParser, what: str = "write over the output if it exists (else refused)") -> None:

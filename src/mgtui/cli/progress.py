@@ -20,7 +20,8 @@ class StderrProgress:
         pct = 100 * p.done // max(p.total, 1)
         line = f"{self.label}: {p.done}/{p.total} ({pct}%) {format_eta(p.eta_s)} — {p.message}"
         if self.tty:
-            self.stream.write("\r\x1b[K" + line[:200])
+            getattr(self.stream, "controls", self.stream).write("\r\x1b[K")   # past cli.TerminalText
+            self.stream.write(line[:200])
             if p.done >= p.total:
                 self.stream.write("\n")
         elif pct // self.every != self._last_bucket or p.done >= p.total:

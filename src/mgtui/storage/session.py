@@ -4,9 +4,11 @@ Every record is one JSON line, flushed and fsynced before the call returns, so a
 session killed at any instant loses at most the record being written — which was
 never reported — and resumes from the last complete line. See docs/formats.md.
 
-One process at a time writes a session: the writer holds an OS lock on its `.lock` file
-(released when it closes the session or dies, kill -9 included). Readers take no lock and
-never write: a torn last line is left for the writer to repair.
+One process at a time writes a session: the writer holds OS locks on its `.lock` file and on
+the journal itself (released when it closes the session or dies, kill -9 included), so deleting
+`.lock` lets no second writer in; before each append the writer checks that `.lock` is still the
+file it locked and stops, naming it, if not. Readers take no lock and never write: a torn last
+line is left for the writer to repair.
 """
 
 from __future__ import annotations
@@ -18,13 +20,14 @@ import socket
 from dataclasses import replace
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Protocol, TypeVar
+from typing import NamedTuple, Protocol, TypeVar
 
 import numpy as np
 import tomli_w
 
 from mgtui.core.dataset import GatheredPoints
 from mgtui.errors import FileFormatError, MgtuiError
+from mgtui.escaping import terminal
 from mgtui.storage.atomic import write_atomic
 from mgtui.storage.documents import load_toml, parse_json
 from mgtui.storage.manifest import Manifest
@@ -39,6 +42,18 @@ R = TypeVar("R", bound=Record)
 
 def now_iso() -> str:
     return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
+def new_session_path(parent: Path, prefix: str = "") -> Path:
+    """A session folder no run has used: `parent/PREFIX-YYYYmmdd-HHMMSS`, with -2, -3… when two runs
+    start in one second (a new run never resumes, or reports, another's session)."""
+    stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
+    base = f"{prefix}-{stamp}" if prefix else stamp
+    path, n = Path(parent) / base, 1
+    while os.path.lexists(path):
+        n += 1
+        path = Path(parent) / f"{base}-{n}"
+    return path
 
 
 class Journal(Protocol):
@@ -63,12 +78,12 @@ class Session:
     """Open with `Session.create` (new) or `Session.open` (existing, repairs a torn tail), both
     holding the session's lock; `Session.read` for a look without writing."""
 
-    def __init__(self, path: Path, manifest: Manifest, records: list[Record], lock: int | None) -> None:
+    def __init__(self, path: Path, manifest: Manifest, records: list[Record], lock: "_Lock | None") -> None:
         self.path = path
         self.manifest = manifest
         self._records = records
         self._lock = lock
-        self._fh = open(path / JOURNAL, "a", encoding="utf-8") if lock is not None else None
+        self._fh = os.fdopen(lock.journal_fd, "a", encoding="utf-8", closefd=False) if lock is not None else None
 
     @property
     def name(self) -> str:
@@ -82,15 +97,22 @@ class Session:
         except (FileExistsError, NotADirectoryError):
             raise MgtuiError(f"{path}: a file is in the way, not a session directory",
                              "give a directory for the session (a new one is created)") from None
-        lock = _hold(path)
-        if (path / MANIFEST).exists() or (path / JOURNAL).exists():
+        except PermissionError:
+            raise MgtuiError(f"{path}: no permission to make the session folder",
+                             "give a session folder where you may write") from None
+        lock = _hold(path, create=True)
+        try:
+            if (path / MANIFEST).exists() or os.fstat(lock.journal_fd).st_size > 0:
+                _read_manifest(path)                      # names a journal whose manifest is missing
+                raise MgtuiError(f"{path}: a session already exists here",
+                                 "resume it, or choose another session directory")
+            full = replace(manifest, name=path.name, created=now_iso())
+            write_atomic(path / MANIFEST, tomli_w.dumps(full.to_dict()).encode())
+        except BaseException:
+            if not (path / MANIFEST).exists() and os.fstat(lock.journal_fd).st_size == 0:
+                (path / JOURNAL).unlink(missing_ok=True)      # no half-made session is left behind
             _release(lock)
-            _read_manifest(path)                      # names a journal whose manifest is missing
-            raise MgtuiError(f"{path}: a session already exists here",
-                             "resume it, or choose another session directory")
-        full = replace(manifest, name=path.name, created=now_iso())
-        write_atomic(path / MANIFEST, tomli_w.dumps(full.to_dict()).encode())
-        (path / JOURNAL).touch()
+            raise
         return cls(path, full, [], lock)
 
     @classmethod
@@ -98,7 +120,7 @@ class Session:
         """The session at `path`, to write (resume); refused while another process holds it."""
         path = Path(path)
         manifest = _read_manifest(path)
-        lock = _hold(path)
+        lock = _hold(path, create=False)
         try:
             return cls(path, manifest, _read_journal(path / JOURNAL, repair=True), lock)
         except BaseException:
@@ -114,6 +136,7 @@ class Session:
     def append(self, record: R) -> R:
         if self._fh is None:
             raise MgtuiError(f"{self.path}: opened to read only", "open it with Session.open to write")
+        _check_held(self.path, self._lock)
         rec = replace(record, seq=len(self._records), at=now_iso())
         try:                     # only what reads back is written: a NaN from a device never enters the journal
             line = json.dumps(rec.to_json(), separators=(",", ":"), allow_nan=False)
@@ -136,12 +159,13 @@ class Session:
         """Rewrite the manifest atomically (the camera TCP measured before the gathering began)."""
         if self._fh is None:
             raise MgtuiError(f"{self.path}: opened to read only", "open it with Session.open to write")
+        _check_held(self.path, self._lock)
         self.manifest = replace(manifest, name=self.manifest.name, created=self.manifest.created)
         write_atomic(self.path / MANIFEST, tomli_w.dumps(self.manifest.to_dict()).encode())
 
     def close(self) -> None:
         if self._fh is not None:
-            self._fh.close()
+            self._fh.close()                        # the descriptor itself is the lock's, closed below
             self._fh = None
         if self._lock is not None:
             _release(self._lock)
@@ -164,22 +188,66 @@ def _read_manifest(path: Path) -> Manifest:
     return Manifest.from_dict(mpath, load_toml(mpath))
 
 
-def _hold(path: Path) -> int:
-    """Take the session's lock (held until `_release` or the process's end); refused, naming the
-    holder, while another process has it."""
-    fd = os.open(path / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+class _Lock(NamedTuple):
+    """A writer's hold on a session: `.lock` and the journal, each flocked."""
+
+    lock_fd: int
+    journal_fd: int
+
+
+HELD_TEXT = ("held by a running mgtui process: pid {pid} on {host}, since {since}. It is released when that "
+             "process ends; deleting this file does not release it.\n")
+"""What `.lock` says while a process holds it."""
+
+
+def _hold(path: Path, create: bool) -> _Lock:
+    """Take the session's locks (held until `_release` or the process's end); refused, naming the
+    holder, while another process has them. `create`: the journal may be made."""
+    try:
+        fd = os.open(path / LOCK, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o644)
+    except OSError as exc:
+        raise MgtuiError(f"{path}: cannot take the session's lock ({exc.strerror})",
+                         "the session folder must be one you may write in to gather or resume; `mgtui report` "
+                         "and `mgtui points` read it without writing") from None
     if not _try_lock(fd):
-        holder = os.pread(fd, 200, 0).decode("utf-8", "replace").strip() or "another process"
+        holder = os.pread(fd, 300, 0).decode("utf-8", "replace").split(". It is released")[0].strip() \
+            or "held by another process"
         os.close(fd)
-        raise MgtuiError(f"{path}: the session is in use by {holder}",
+        raise MgtuiError(f"{path}: the session is in use ({terminal(holder)})",
                          "close mgtui there (or let it finish), then try again; or use another session")
+    flags = os.O_WRONLY | os.O_APPEND | os.O_NOFOLLOW | os.O_CLOEXEC | (os.O_CREAT if create else 0)
+    try:
+        journal_fd = os.open(path / JOURNAL, flags, 0o644)
+    except OSError as exc:
+        os.close(fd)
+        raise MgtuiError(f"{path / JOURNAL}: cannot be opened to write ({exc.strerror})",
+                         "the session folder must be one you may write in to gather or resume") from None
+    if not _try_lock(journal_fd):
+        os.close(fd)
+        os.close(journal_fd)
+        raise MgtuiError(f"{path}: another process is writing this session's journal (its {LOCK} was deleted "
+                         "or replaced)", "stop the other mgtui on this session, then try again")
     os.ftruncate(fd, 0)
-    os.pwrite(fd, f"mgtui (pid {os.getpid()} on {socket.gethostname()}, since {now_iso()})".encode(), 0)
-    return fd
+    os.pwrite(fd, HELD_TEXT.format(pid=os.getpid(), host=socket.gethostname(), since=now_iso()).encode(), 0)
+    return _Lock(fd, journal_fd)
 
 
-def _release(fd: int) -> None:
-    os.close(fd)                                    # closing the descriptor drops the lock
+def _check_held(path: Path, lock: _Lock) -> None:
+    """Stop, naming it, if `.lock` is no longer the file this process locked (deleted or replaced)."""
+    mine = os.fstat(lock.lock_fd)
+    try:
+        now = os.stat(path / LOCK, follow_symlinks=False)
+    except FileNotFoundError:
+        now = None
+    if now is None or (now.st_dev, now.st_ino) != (mine.st_dev, mine.st_ino):
+        raise MgtuiError(f"{path}: its {LOCK} was deleted or replaced while this process held it",
+                         "nothing more was written; stop any other mgtui on this session, then resume it (every "
+                         "record written so far is kept)")
+
+
+def _release(lock: _Lock) -> None:
+    os.close(lock.journal_fd)                       # closing the descriptors drops the locks
+    os.close(lock.lock_fd)
 
 
 def _try_lock(fd: int) -> bool:
@@ -195,7 +263,11 @@ def _read_journal(path: Path, repair: bool) -> list[Record]:
     off the file when `repair` (the writer's opening)."""
     if not path.exists():
         raise FileFormatError(path, "(file)", "journal missing", "the session directory is incomplete")
-    data = path.read_bytes()
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise FileFormatError(path, "(file)", f"cannot be read ({exc.strerror})",
+                              "check the session folder's permissions") from None
     lines = data.split(b"\n")
     records: list[Record] = []
     good_bytes = 0

@@ -3,7 +3,8 @@
 One screen per step (tui/steps.py) over one workbench (the cell, the sessions, the profile);
 the step bar shows where you are, what is done and what is next; `[` and `]` move between
 steps, F1 explains the one on screen, ctrl+q quits (the caller closes the bench: the robot is
-left stopped and every link released).
+left stopped and every link released). SIGTERM quits the same way, with exit status 143, after
+removing any output half-written.
 
 Once the screens are up, the cyclic garbage collector is told to leave them alone (gc.freeze):
 its full passes over the app's long-lived objects stalled the event loop for ~0.1 s mid-run.
@@ -11,7 +12,9 @@ its full passes over the app's long-lived objects stalled the event loop for ~0.
 
 from __future__ import annotations
 
+import asyncio
 import gc
+import signal
 from pathlib import Path
 
 from textual.app import App
@@ -19,6 +22,7 @@ from textual.binding import Binding
 
 from mgtui.cell import Target
 from mgtui.station import Station
+from mgtui.storage.atomic import remove_temporaries
 from mgtui.storage.manifest import GatherSettings
 from mgtui.tui.bench import Workbench
 from mgtui.tui.person import TuiPerson
@@ -41,6 +45,7 @@ class MgtuiApp(App):
         self.first_step = step
 
     def on_mount(self) -> None:
+        asyncio.get_running_loop().add_signal_handler(signal.SIGTERM, self._terminated)
         for s in STEPS:
             self.install_screen(s.screen(), name=s.name)
         self.push_screen(self.first_step)
@@ -75,3 +80,9 @@ class MgtuiApp(App):
         for name in NAMES:
             self.get_screen(name).stop()
         self.exit()
+
+    def _terminated(self) -> None:
+        remove_temporaries()
+        for name in NAMES:
+            self.get_screen(name).stop()
+        self.exit(return_code=128 + signal.SIGTERM)

@@ -121,17 +121,26 @@ class Workbench:
         return Job(self.cell, self.session, cancel, progress)
 
     def sessions(self) -> list[SessionInfo]:
-        """The session directories next to this one, newest first, with what each holds."""
+        """The session directories next to this one, newest first, with what each holds; one that
+        cannot be read is listed as unreadable, saying why."""
         root = self.session_dir.parent
         found = []
         if root.is_dir():
-            for d in sorted((p for p in root.iterdir() if (p / MANIFEST).exists()),
-                            key=lambda p: p.stat().st_mtime, reverse=True):
+            candidates = []
+            for p in root.iterdir():
+                try:
+                    if (p / MANIFEST).exists():
+                        candidates.append((p.stat().st_mtime, p))
+                except OSError:                       # no permission to look inside: listed as unreadable
+                    candidates.append((0.0, p))
+            for _, d in sorted(candidates, key=lambda c: c[0], reverse=True):
                 try:
                     with Session.read(d) as s:
                         found.append(SessionInfo(d, s.manifest.robot.name, holds(s)))
                 except MgtuiError as exc:
-                    found.append(SessionInfo(d, "?", exc.what))
+                    found.append(SessionInfo(d, "?", f"unreadable: {exc.what}"))
+                except OSError as exc:
+                    found.append(SessionInfo(d, "?", f"unreadable: {exc.strerror or exc}"))
         return found
 
     def close(self) -> None:

@@ -73,7 +73,7 @@ class StepScreen(Screen):
     # --- layout -----------------------------------------------------------------------------
     def compose(self) -> ComposeResult:
         yield StepBar(id="steps")
-        yield Static("", id="facts")
+        yield Static("", id="facts", markup=False)
         yield Label(self.KEYS, id="keys", markup=False)
         yield from self.compose_body()
         with Horizontal(id="progress-row"):
@@ -234,6 +234,12 @@ class StepScreen(Screen):
             self.query_one("#log", RichLog).write(f"cancelled: {error.todo}")
         elif isinstance(error, MgtuiError):
             self.app.push_screen(ErrorDialog(f"{self.STEP}: the job stopped", str(error)))
+        elif isinstance(error, OSError):
+            where = f"{error.filename}: " if error.filename else ""
+            self.app.push_screen(ErrorDialog(f"{self.STEP}: a file could not be read or written",
+                                             f"{where}{error.strerror or error} — check that the folder exists, "
+                                             "that you may write there and that the disk is not full; nothing "
+                                             "recorded is lost"))
         elif error is not None:
             detail = "".join(traceback.format_exception_only(type(error), error)).strip()
             self.app.push_screen(ErrorDialog("Internal error (please report it)", detail))

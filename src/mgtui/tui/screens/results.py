@@ -3,7 +3,6 @@ and hand its path on."""
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 from textual import on
@@ -17,7 +16,9 @@ from mgtui.core.kinematics import check_tool_offsets
 from mgtui.deploy.lua_module import tool_words
 from mgtui.deploy.merge import block_tool, merge_into, merge_summary
 from mgtui.deploy.project import check_files, holds_program, project_files, write_project
-from mgtui.errors import MgtuiError
+from mgtui.core.numbers import parse_number
+from mgtui.errors import MgtuiError, OutputExists
+from mgtui.escaping import file_name
 from mgtui.procedures import moved_board
 from mgtui.procedures.export import AUTO, compare, export_profile
 from mgtui.report import moved_board_tables, profile_summary
@@ -93,10 +94,12 @@ Keys: c compare; ↑↓ scroll the table; m next model; tab to the name; w write
         path, method = self._path(), self.models[self.model]
 
         def work(replace: bool = False):
-            if path.exists() and not replace:
+            file_name(path.stem, "the profile name")
+            try:
+                profile = export_profile(self.bench.session.path, path, method, replace=replace)
+            except OutputExists:
                 self.app.call_from_thread(self.ask_then, f"{path} exists. Replace it?", lambda: work(replace=True))
                 return
-            profile = export_profile(self.bench.session.path, path, method)
             self.bench.profile_path = path
             self.post_message(JobDone(f"{'replaced' if replace else 'wrote'} {path}: {profile_summary(profile)}"))
         self.run_job(work)
@@ -258,10 +261,10 @@ project; i merge; r report; c/s copy; tab to the fields, Enter or Esc back to th
             raise MgtuiError(f"tool {index} needs its X,Y,Z offsets",
                              f"type tool {index}'s offsets in mm as set on the controller, e.g. 40,-10,-30")
         try:
-            xyz = [float(v) for v in xyz_text.split(",")]
+            xyz = [parse_number(v) for v in xyz_text.split(",")]
         except ValueError:
             xyz = []
-        if len(xyz) != 3 or not all(math.isfinite(v) for v in xyz):
+        if len(xyz) != 3:
             raise MgtuiError(f"tool {index}: {xyz_text!r} is not X,Y,Z in mm",
                              f"type tool {index}'s offsets as set on the controller, e.g. 40,-10,-30")
         return index, check_tool_offsets(Tool(*xyz))
@@ -292,12 +295,13 @@ project; i merge; r report; c/s copy; tab to the fields, Enter or Esc back to th
                 self.app.call_from_thread(self.ask_then, f"{folder} holds a project. Update only its correction "
                                           "(its P1..P4 and src0.lua stay)?", lambda: self._merge(folder, index, tool))
                 return
-            if folder.exists() and any(folder.iterdir()) and not replace:
-                self.app.call_from_thread(self.ask_then, f"{folder} is not empty. Write the project over it?",
+            profile = load_profile(self.bench.profile_path).with_tool(tool)
+            try:
+                write_project(make_files(profile, index), folder, replace, (self.bench.profile_path,))
+            except OutputExists:
+                self.app.call_from_thread(self.ask_then, f"{folder} holds an earlier project. Replace it whole?",
                                           lambda: work(replace=True))
                 return
-            profile = load_profile(self.bench.profile_path).with_tool(tool)
-            write_project(make_files(profile, index), folder, replace=True)
             self._look_at_folders()
             self.post_message(JobDone(f"wrote {folder.absolute()}: {done}"))
         self.run_job(work)
@@ -365,13 +369,14 @@ project; i merge; r report; c/s copy; tab to the fields, Enter or Esc back to th
         folder = self._report_dir()
 
         def work(replace: bool = False):
-            if (folder / "index.html").exists() and not replace:
+            from mgtui.report_pictures import write_html_report  # matplotlib: loaded when first needed
+
+            try:
+                page = write_html_report(self.bench.session, folder, replace)
+            except OutputExists:
                 self.app.call_from_thread(self.ask_then, f"{folder} holds a report. Write it again?",
                                           lambda: work(replace=True))
                 return
-            from mgtui.report_pictures import write_html_report  # matplotlib: loaded when first needed
-
-            page = write_html_report(self.bench.session, folder)
             self.post_message(JobDone(f"wrote {page}"))
         self.run_job(work)
 

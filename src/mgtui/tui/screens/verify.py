@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from datetime import datetime
-
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.widgets import DataTable
@@ -11,6 +9,7 @@ from textual.widgets import DataTable
 from mgtui.procedures import verify
 from mgtui.procedures.job import Job
 from mgtui.runtime import load_profile
+from mgtui.storage.session import new_session_path
 from mgtui.tui.messages import JobDone
 from mgtui.tui.screens.base import StepScreen
 
@@ -66,8 +65,7 @@ Keys: v verify (or go on); Esc cancels; F1 this help."""
 
     def action_verify(self) -> None:
         if self.journal_dir is None or self.result is not None:
-            stamp = datetime.now().strftime("%Y%m%d-%H%M%S")
-            self.journal_dir = self.bench.session_dir.with_name(f"{self.bench.session_dir.name}-verify-{stamp}")
+            self.journal_dir = new_session_path(self.bench.session_dir.parent, f"{self.bench.session_dir.name}-verify")
         folder = self.journal_dir
 
         def work():

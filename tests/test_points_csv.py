@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from mgtui.core.dataset import GatheredPoints
+from mgtui.correction.grid import infer_grid
 from mgtui.correction.grid_fit import PlanarLayout
 from mgtui.correction.outliers import refuse_outliers
 from mgtui.errors import FileFormatError, MgtuiError
@@ -60,7 +61,7 @@ def test_bad_rows_are_reported_with_line_numbers(tmp_path):
     with pytest.raises(FileFormatError) as err:
         read_points_csv(p)
     msg = str(err.value)
-    assert "line 3: desired_z = 'x' is not a number" in msg
+    assert "line 3: desired_z: 'x' is not a number" in msg
     assert "line 4: 3 fields, expected 6" in msg and "line 5" in msg and str(p) in msg
 
 
@@ -70,7 +71,7 @@ def test_bad_rows_are_reported_with_line_numbers(tmp_path):
     (HEADER + ",speed\n", "unknown column(s) speed"),
     (HEADER + ",j1,j2\n", "all of j1, j2, j3, j4"),
     (HEADER + "\n", "no data rows"),
-    (HEADER + ",plane\n1,2,3,4,5,6,a\n", "plane = 'a' is not an integer"),
+    (HEADER + ",plane\n1,2,3,4,5,6,a\n", "plane: 'a' is not a whole number"),
 ])
 def test_bad_files_are_named(tmp_path, text, match):
     p = tmp_path / "bad.csv"
@@ -107,8 +108,6 @@ def test_several_planes_need_a_choice(tmp_path):
 
 
 def test_a_large_grid_is_inferred_without_comparing_every_pair():
-    from mgtui.correction.grid import infer_grid
-
     cols, rows = 200, 100                                       # 20,000 points: n² took 9.4 GB and 32 s
     c, r = np.meshgrid(np.arange(cols), np.arange(rows))
     t = np.radians(20.0)
@@ -118,6 +117,41 @@ def test_a_large_grid_is_inferred_without_comparing_every_pair():
     layout = infer_grid(p, axis_hint_deg=20.0)
     assert layout.shape == (rows, cols) and np.allclose(layout.pitch_mm, (10.0, 10.0))
     assert abs(layout.frame.angle_deg - 20.0) < 1e-9 and (layout.index[123] == (123, 0)).all()
+
+
+def turned_grid(cols, rows, pitch_mm, angle_deg, scatter_mm, seed=0):
+    """Desired points of a cols × rows grid, row by row, turned about z, scattered by `scatter_mm` (standard deviation along x and y)."""
+    c, r = np.meshgrid(np.arange(cols), np.arange(rows))
+    t = np.radians(angle_deg)
+    x, y = pitch_mm[0] * c.ravel(), pitch_mm[1] * r.ravel()
+    xy = np.stack([np.cos(t) * x - np.sin(t) * y, np.sin(t) * x + np.cos(t) * y], 1) + (150.0, -80.0)
+    xy += np.random.default_rng(seed).normal(0, scatter_mm, xy.shape)
+    return np.column_stack([xy, np.full(len(xy), -20.0)])
+
+
+@pytest.mark.parametrize("cols, rows, angle_deg", [(1000, 50, 3.0), (2000, 20, -4.0)])
+def test_a_long_noisy_grid_is_inferred_over_its_whole_length(cols, rows, angle_deg):
+    p = turned_grid(cols, rows, (15.0, 15.0), angle_deg, 0.01)
+    layout = infer_grid(p, axis_hint_deg=angle_deg)     # from neighbours alone: one node off by column ~700
+    assert layout.shape == (rows, cols) and np.allclose(layout.pitch_mm, (15.0, 15.0), atol=1e-4)
+    assert abs(layout.frame.angle_deg - angle_deg) < 1e-4
+    k = np.arange(len(p))
+    assert (layout.index == np.column_stack([k % cols, k // cols])).all()
+
+
+@pytest.mark.parametrize("angle_deg", [0.0, 20.0])
+def test_a_grid_with_a_different_pitch_along_each_axis_is_inferred(angle_deg):
+    layout = infer_grid(turned_grid(4, 4, (50.0, 125.0), angle_deg, 0.01), axis_hint_deg=angle_deg)
+    assert layout.shape == (4, 4) and np.allclose(layout.pitch_mm, (50.0, 125.0), atol=0.05)
+    assert layout.index[5].tolist() == [1, 1] and abs(layout.frame.angle_deg - angle_deg) < 0.05
+
+
+@pytest.mark.parametrize("cols, rows, pitch_mm, k", [(1000, 50, (15.0, 15.0), 31_234), (4, 4, (50.0, 125.0), 9)])
+def test_one_point_moved_2_mm_is_refused_by_name(cols, rows, pitch_mm, k):
+    p = turned_grid(cols, rows, pitch_mm, 3.0, 0.01)
+    p[k, :2] += (1.2, -1.6)
+    with pytest.raises(MgtuiError, match=rf"^point {k + 1}: desired point is (1\.9|2\.0)\d\d mm off the regular grid"):
+        infer_grid(p, axis_hint_deg=3.0)
 
 
 def test_one_point_or_a_duplicate_is_named_not_a_traceback(tmp_path):
@@ -148,7 +182,7 @@ def test_a_point_far_from_its_neighbours_is_refused_naming_its_line(tmp_path, fu
     write_points_csv(tmp_path / "p.csv", pts._replace(commanded_mm=commanded))
     good = profile_path.read_bytes()
     with pytest.raises(MgtuiError, match=match):
-        export_profile(tmp_path / "p.csv", profile_path)
+        export_profile(tmp_path / "p.csv", profile_path, replace=True)
     assert profile_path.read_bytes() == good                       # the profile there is untouched
 
 

@@ -1,4 +1,10 @@
-"""Recover the regular grid a set of desired points lies on (from a session or a CSV)."""
+"""Recover the regular grid a set of desired points lies on (from a session or a CSV).
+
+A first rotation and pair of pitches come from the points around a seed; then the grid is fitted by least
+squares over a box around the seed that grows fourfold each time, until it holds every point. Each fit
+places the next box's points from a rotation and pitches measured over a quarter of its span, so an error in
+them cannot grow into a wrong node however long the grid is.
+"""
 
 from __future__ import annotations
 
@@ -7,11 +13,17 @@ from typing import NamedTuple
 
 import numpy as np
 
-from mgtui.core.frames import UserFrame
+from mgtui.core.frames import UserFrame, rot2
 from mgtui.errors import MgtuiError
 
 OFF_GRID_TOLERANCE = 0.02
 """Largest distance of a point from its grid node, as a fraction of the pitch."""
+NEIGHBOURHOOD = 128
+"""Points nearest the seed whose neighbours give the first rotation and pitches."""
+FIRST_REACH = 4
+"""Half-width, in pitches, of the first box fitted around the seed."""
+GROWTH = 4
+"""Each box is this many times wider than the last."""
 
 
 class GridLayout(NamedTuple):
@@ -30,7 +42,7 @@ def _line(lines, k: int) -> str:
 
 def infer_grid(desired_mm: np.ndarray, lines: np.ndarray | None = None,
                axis_hint_deg: float | None = None) -> GridLayout:
-    """Find the grid's rotation, pitch and every point's node; refuse anything irregular.
+    """Find the grid's rotation, pitches and every point's node; refuse anything irregular.
 
     The grid's x axis is the one of its four directions nearest `axis_hint_deg` (the
     gathering frame's x axis), so columns and rows keep their meaning.
@@ -40,52 +52,32 @@ def infer_grid(desired_mm: np.ndarray, lines: np.ndarray | None = None,
         raise MgtuiError(f"{len(p)} points cannot make a grid", "a bilinear map needs at least 2 × 2 points")
     xy = p[:, :2]
     _refuse_duplicates(xy, lines)
-    nn = nearest_neighbours(xy)
-    vec = xy[nn] - xy
-    angle4 = np.arctan2(vec[:, 1], vec[:, 0]) * 4.0
-    theta = math.atan2(np.sin(angle4).mean(), np.cos(angle4).mean()) / 4.0
-    if axis_hint_deg is not None:
-        hint = math.radians(axis_hint_deg)
-        theta += (math.pi / 2) * round((hint - theta) / (math.pi / 2))
-    c, s = math.cos(theta), math.sin(theta)
-    g = np.stack([c * xy[:, 0] + s * xy[:, 1], -s * xy[:, 0] + c * xy[:, 1]], axis=1)
-    along = np.abs(vec @ np.array([c, s]))
-    across = np.abs(vec @ np.array([-s, c]))
-    pitch = []
-    for lengths in (along, across):
-        steps = lengths[lengths > 0.5 * np.linalg.norm(vec, axis=1)]
-        if len(steps) == 0:
-            steps = np.linalg.norm(vec, axis=1)
-        pitch.append(float(np.median(steps)))
-    lo = g.min(axis=0)
-    idx = np.rint((g - lo) / np.array(pitch))
-    lo = np.median(g - idx * np.array(pitch), axis=0)  # one stray point must not shift the grid
-    for _ in range(2):
-        # the nearest neighbour's distance is the least of four noisy ones, a little short of the
-        # pitch: refit pitch and origin over the whole span (an index error far out would grow
-        # with the number of columns), then index again
-        idx = np.rint((g - lo) / np.array(pitch))
-        for axis in range(2):
-            if idx[:, axis].max() > 0:
-                pitch[axis], lo[axis] = (float(v) for v in np.polyfit(idx[:, axis], g[:, axis], 1))
-    idx = _check_on_grid(g, lo, pitch, lines)
-    cols, rows = idx.max(axis=0) + 1
-    seen: dict[tuple[int, int], int] = {}
-    for k, (i, j) in enumerate(idx):
-        if (i, j) in seen:
-            raise MgtuiError(f"{_line(lines, k)} and {_line(lines, seen[(i, j)])} fall on the same grid node",
-                             "remove the duplicate")
-        seen[(int(i), int(j))] = k
-    if len(seen) != rows * cols:
-        missing = [(i, j) for j in range(rows) for i in range(cols) if (i, j) not in seen]
-        raise MgtuiError(f"the grid is incomplete: {len(missing)} of {rows * cols} nodes missing "
-                         f"(first: column {missing[0][0]}, row {missing[0][1]})",
-                         "gather the missing points, or fit the complete part only")
+    seed = int(np.argmin(np.abs(xy - np.median(xy, axis=0)).max(axis=1)))
+    angle_deg, pitch = _first_guess(xy, seed, axis_hint_deg)
+    origin = xy[seed]
+    reach = FIRST_REACH
+    while True:
+        u = _grid_coords(xy, origin, angle_deg, pitch)
+        inside = (np.abs(u) <= reach).all(axis=1)
+        angle_deg, pitch, origin = _fit(xy[inside], np.rint(u[inside]), angle_deg, pitch)
+        if inside.all():
+            break
+        if reach > len(xy):
+            far = int(np.argmax(np.abs(u).max(axis=1)))
+            raise MgtuiError(f"{_line(lines, far)}: desired point is {math.dist(xy[far], xy[seed]):.6g} mm from "
+                             f"the grid's middle, beyond any grid of {len(xy)} points at {pitch[0]:.3f} × "
+                             f"{pitch[1]:.3f} mm", "give the points of one regular grid")
+        reach *= GROWTH
+    idx, angle_deg, pitch, origin = _check_on_grid(xy, angle_deg, pitch, origin, lines)
+    lo = idx.min(axis=0)
+    idx -= lo
+    origin = origin + rot2(angle_deg) @ (lo * pitch)
+    cols, rows = (int(v) for v in idx.max(axis=0) + 1)
+    _refuse_shared_or_missing_nodes(idx, cols, rows, lines)
     if cols < 2 or rows < 2:
         raise MgtuiError(f"the points form a {cols} × {rows} line, not a grid", "a bilinear map needs 2 × 2 or more")
-    origin_xy = lo[0] * np.array([c, s]) + lo[1] * np.array([-s, c])
-    frame = UserFrame((float(origin_xy[0]), float(origin_xy[1]), float(p[:, 2].mean())), math.degrees(theta))
-    return GridLayout(frame, (pitch[0], pitch[1]), idx, (int(rows), int(cols)))
+    frame = UserFrame((float(origin[0]), float(origin[1]), float(p[:, 2].mean())), angle_deg)
+    return GridLayout(frame, (float(pitch[0]), float(pitch[1])), idx, (rows, cols))
 
 
 def _refuse_duplicates(xy: np.ndarray, lines) -> None:
@@ -98,49 +90,97 @@ def _refuse_duplicates(xy: np.ndarray, lines) -> None:
         raise MgtuiError(f"{_line(lines, a)} and {_line(lines, b)} have the same desired point", "remove the duplicate")
 
 
-MAX_NEAR_POINTS = 20000
-"""More points than this within a few spacings of each other: not a grid (and too many to compare)."""
+def _first_guess(xy: np.ndarray, seed: int, axis_hint_deg: float | None) -> tuple[float, np.ndarray]:
+    """Rotation (deg) and pitches from the points nearest the seed: the fourfold mean direction of each one's
+    nearest neighbour; along each axis, the median step to each one's nearest point within 45° of that axis."""
+    near = np.argpartition(np.abs(xy - xy[seed]).max(axis=1), min(NEIGHBOURHOOD, len(xy)) - 1)[:NEIGHBOURHOOD]
+    v = xy[near][None, :, :] - xy[near][:, None, :]
+    dist = np.hypot(v[..., 0], v[..., 1])
+    np.fill_diagonal(dist, np.inf)
+    rows = np.arange(len(near))
+    nn = v[rows, dist.argmin(axis=1)]
+    angle4 = np.arctan2(nn[:, 1], nn[:, 0]) * 4.0
+    angle_deg = math.degrees(math.atan2(np.sin(angle4).mean(), np.cos(angle4).mean()) / 4.0)
+    if axis_hint_deg is not None:
+        angle_deg += 90.0 * round((axis_hint_deg - angle_deg) / 90.0)
+    g = np.abs(v @ rot2(angle_deg))
+    pitch = np.zeros(2)
+    for axis, cone in enumerate((g[..., 0] >= g[..., 1], g[..., 1] > g[..., 0])):
+        in_cone = np.where(cone, dist, np.inf)
+        k = in_cone.argmin(axis=1)
+        found = np.isfinite(in_cone[rows, k])
+        if found.any():
+            pitch[axis] = np.median(g[rows, k, axis][found])
+        else:                       # one row around the seed (very unequal pitches, or a line): look farther
+            w = np.abs((xy - xy[seed]) @ rot2(angle_deg))
+            steps = w[w[:, axis] > w[:, 1 - axis], axis]
+            pitch[axis] = steps.min() if len(steps) else 0.0
+    pitch[pitch == 0] = pitch.max()             # a line: any pitch across it
+    return angle_deg, pitch
 
 
-def nearest_neighbours(xy: np.ndarray) -> np.ndarray:
-    """The index of each point's nearest other point (distinct points, two or more). Points are
-    hashed into cells about one grid spacing wide and compared with the cells around them only,
-    ring after ring until the nearest is certain: O(n) for points spread like a grid."""
-    n = len(xy)
-    lo = xy.min(axis=0)
-    span = xy.max(axis=0) - lo
-    h = max(math.sqrt(span[0] * span[1] / n), float(span.max()) / n, 1e-9)
-    buckets: dict[tuple[int, int], list[int]] = {}
-    for k, cell in enumerate(np.floor((xy - lo) / h).astype(np.int64).tolist()):
-        buckets.setdefault((cell[0], cell[1]), []).append(k)
-    cells = {key: np.array(members) for key, members in buckets.items()}
-    nn = np.empty(n, dtype=np.intp)
-    for (i, j), members in cells.items():
-        ring = 1
-        while True:
-            near = [cells[(a, b)] for a in range(i - ring, i + ring + 1) for b in range(j - ring, j + ring + 1)
-                    if (a, b) in cells]
-            cand = np.concatenate(near)
-            if len(cand) * len(members) > MAX_NEAR_POINTS * 64:
-                raise MgtuiError(f"{len(cand)} points lie within {ring * h:.3g} mm of each other: they are not "
-                                 "spread like a grid", "give the points of one regular grid")
-            d2 = ((xy[members][:, None, :] - xy[cand][None, :, :]) ** 2).sum(-1)
-            d2[members[:, None] == cand[None, :]] = np.inf
-            best = d2.min(axis=1)
-            if np.isfinite(best).all() and math.sqrt(float(best.max())) <= ring * h:
-                nn[members] = cand[d2.argmin(axis=1)]
-                break
-            ring += 1
-    return nn
+def _grid_coords(xy: np.ndarray, origin: np.ndarray, angle_deg: float, pitch: np.ndarray) -> np.ndarray:
+    """(N, 2) column and row of each point as real numbers (node (0, 0) at `origin`)."""
+    return (xy - origin) @ rot2(angle_deg) / pitch
 
 
-def _check_on_grid(g: np.ndarray, lo: np.ndarray, pitch: list[float], lines) -> np.ndarray:
-    idx_f = (g - lo) / np.array(pitch)
-    idx = np.rint(idx_f).astype(int)
-    off = np.linalg.norm((idx_f - idx) * np.array(pitch), axis=1)
+def _fit(xy: np.ndarray, idx: np.ndarray, angle_deg: float,
+         pitch: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """Least squares of xy = origin + R(angle)·(idx·pitch) given each point's node: the angle (a Procrustes
+    step, exact once the pitches are), then each pitch along its axis, twice; then the origin. An axis with
+    one node keeps its pitch."""
+    q = idx - idx.mean(axis=0)
+    ss = (q * q).sum(axis=0)
+    h = (xy - xy.mean(axis=0)) @ rot2(angle_deg)
+    for _ in range(2):
+        m = h.T @ (q * pitch)
+        turn_deg = math.degrees(math.atan2(m[1, 0] - m[0, 1], m[0, 0] + m[1, 1]))
+        h = h @ rot2(turn_deg)
+        pitch = np.divide((h * q).sum(axis=0), ss, out=pitch.copy(), where=ss > 0)
+        angle_deg += turn_deg
+    return angle_deg, pitch, xy.mean(axis=0) - rot2(angle_deg) @ (idx.mean(axis=0) * pitch)
+
+
+def _check_on_grid(xy: np.ndarray, angle_deg: float, pitch: np.ndarray, origin: np.ndarray,
+                   lines) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
+    """Each point's node; refuses the farthest one beyond the tolerance. The grid is refitted first without the
+    points off it (all of them if they are few, else the farthest), so a point off it is measured from where the
+    others put its node."""
+    idx, off = _nodes(xy, origin, angle_deg, pitch)
+    on = off <= OFF_GRID_TOLERANCE * pitch.min()
+    if not on.all():
+        if 2 * on.sum() <= len(xy):
+            on = np.arange(len(xy)) != np.argmax(off)
+        angle_deg, pitch, origin = _fit(xy[on], idx[on], angle_deg, pitch)
+        idx, off = _nodes(xy, origin, angle_deg, pitch)
     worst = int(np.argmax(off))
-    if off[worst] > OFF_GRID_TOLERANCE * min(pitch):
+    if off[worst] > OFF_GRID_TOLERANCE * pitch.min():
         raise MgtuiError(f"{_line(lines, worst)}: desired point is {off[worst]:.3f} mm off the regular grid "
                          f"(pitch {pitch[0]:.3f} × {pitch[1]:.3f} mm)",
                          "bilinear needs points on a regular grid; check that row")
-    return idx
+    return idx.astype(int), angle_deg, pitch, origin
+
+
+def _nodes(xy: np.ndarray, origin: np.ndarray, angle_deg: float, pitch: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The nearest node of each point (as reals) and its distance from it (mm)."""
+    u = _grid_coords(xy, origin, angle_deg, pitch)
+    idx = np.rint(u)
+    return idx, np.linalg.norm((u - idx) * pitch, axis=1)
+
+
+def _refuse_shared_or_missing_nodes(idx: np.ndarray, cols: int, rows: int, lines) -> None:
+    """Every node of the cols × rows grid holds exactly one point; O(n log n)."""
+    order = np.lexsort((idx[:, 0], idx[:, 1]))                  # row by row, stable
+    s = idx[order]
+    same = np.flatnonzero((s[1:] == s[:-1]).all(axis=1)) + 1
+    if len(same):
+        k = same[np.argmin(order[same])]                        # the first point whose node is taken
+        raise MgtuiError(f"{_line(lines, int(order[k]))} and {_line(lines, int(order[k - 1]))} fall on the same "
+                         "grid node", "remove the duplicate")
+    if len(idx) != rows * cols:
+        at = np.arange(len(idx))
+        gaps = np.flatnonzero((s[:, 0] != at % cols) | (s[:, 1] != at // cols))
+        first = int(gaps[0]) if len(gaps) else len(idx)
+        raise MgtuiError(f"the grid is incomplete: {rows * cols - len(idx)} of {rows * cols} nodes missing "
+                         f"(first: column {first % cols}, row {first // cols})",
+                         "gather the missing points, or fit the complete part only")

@@ -127,7 +127,8 @@ def test_a_complete_but_damaged_last_line_is_an_error_not_a_silent_loss(tmp_path
 
 def test_one_writer_at_a_time_and_the_second_is_told_who_holds_it(tmp_path):
     s = new(tmp_path / "s")
-    with pytest.raises(MgtuiError, match=r"in use \(held by a running mgtui process: pid \d+ on .*\) — close mgtui there"):
+    held = r"in use \(held by a running mgtui process: pid \d+ on .*\) — close mgtui there"
+    with pytest.raises(MgtuiError, match=held):
         Session.open(tmp_path / "s")
     with pytest.raises(MgtuiError, match="in use"):
         new(tmp_path / "s")

@@ -8,6 +8,7 @@ technician reads. Nothing else in mgtui builds code, markup or terminal output o
 - `html_text`: HTML text or a quoted attribute's value;
 - `csv_text`: a CSV cell a spreadsheet will not run as a formula;
 - `terminal`: a line for a terminal, with no control sequence in it;
+- `plot_text`: a title or label matplotlib draws as it is (no mathtext);
 - `file_name`: a name that becomes a file name, refused unless it is one plain name.
 """
 
@@ -66,6 +67,12 @@ def csv_text(text: str) -> str:
     a leading apostrophe; control characters (tab, CR, LF…) are shown as escapes. The csv module quotes it."""
     shown = terminal(text, keep_newlines=False)
     return "'" + shown if shown[:1] in ("=", "+", "-", "@") else shown
+
+
+def plot_text(text: str) -> str:
+    """`text` for a matplotlib title or label: control characters shown as escapes, `$` escaped so
+    it is drawn, not parsed as mathtext (an unmatched `$` would stop the picture)."""
+    return terminal(text, keep_newlines=False).replace("$", r"\$")
 
 
 def file_name(name: str, what: str) -> str:

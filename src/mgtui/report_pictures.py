@@ -22,7 +22,7 @@ from matplotlib.colors import Normalize, TwoSlopeNorm  # noqa: E402
 
 from mgtui.core.stats import rp_mm  # noqa: E402
 from mgtui.errors import MgtuiError  # noqa: E402
-from mgtui.escaping import html_text  # noqa: E402
+from mgtui.escaping import html_text, plot_text  # noqa: E402
 from mgtui.procedures.moved_board import METHODS as TEST_METHODS  # noqa: E402
 from mgtui.report import session_report  # noqa: E402
 from mgtui.storage.atomic import write_folder  # noqa: E402
@@ -112,7 +112,7 @@ def pictures(session: Journal) -> tuple[list[tuple[str, str, bytes]], list[str]]
         iso.append(f"RP = l̄ + 3·S = {rp_mm(misses):.3f} mm over {len(misses)} returns to the gathered points "
                    f"(mean miss {np.mean(misses):.3f} mm)")
     for k, phase in enumerate(sorted({r.phase for r in session.records(BoardLanding)}), start=1):
-        name = phase.removeprefix("test:")
+        name = plot_text(phase.removeprefix("test:"))
         recs = [r for r in session.records(BoardLanding, phase=phase) if r.displacement_mm is not None]
         by = {m: [(r.dot, np.array(r.displacement_mm)) for r in recs if r.method == m] for m in TEST_METHODS}
         if not all(by.values()):

@@ -7,8 +7,6 @@ documents every key.
 
 from __future__ import annotations
 
-import math
-import tomllib
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 

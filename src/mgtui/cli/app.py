@@ -16,8 +16,8 @@ def run_app(args) -> int:
         print("mgtui: error: no robot given — `mgtui --sim` for the built-in simulator, "
               "`mgtui --host ADDRESS` for an MG400", file=sys.stderr)
         return 1
-    from mgtui.tui.app import MgtuiApp
     from mgtui.storage.session import new_session_path
+    from mgtui.tui.app import MgtuiApp
     from mgtui.tui.person import TuiPerson
 
     station = options.station(args)

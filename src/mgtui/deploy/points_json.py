@@ -9,7 +9,6 @@ arm's error at that place, and correcting it again would double it.
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np

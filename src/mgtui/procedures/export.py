@@ -18,8 +18,8 @@ from mgtui.correction.methods import FitContext, fit
 from mgtui.correction.outliers import refuse_outliers
 from mgtui.errors import MgtuiError
 from mgtui.runtime import Profile, correction_bound_mm
-from mgtui.storage.points_csv import read_points_csv
 from mgtui.storage.outputs import check_output
+from mgtui.storage.points_csv import read_points_csv
 from mgtui.storage.profile_writer import write_profile
 from mgtui.storage.records import TRAIN, Frame, Repeat
 from mgtui.storage.session import Session, gathered_points

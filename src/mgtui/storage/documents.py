@@ -10,8 +10,9 @@ from __future__ import annotations
 
 import codecs
 import json
-import tomllib
 from pathlib import Path
+
+import tomllib
 
 from mgtui.core.numbers import is_finite_number
 from mgtui.errors import FileFormatError

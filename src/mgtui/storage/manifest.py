@@ -7,7 +7,6 @@ is a `FileFormatError` naming the file and the key.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 

@@ -32,7 +32,7 @@ PLANE = "plane"
 
 def read_points_csv(path: str | Path) -> GatheredPoints:
     path = Path(path)
-    reader = csv.reader(read_text(path).splitlines())
+    reader = csv.reader(io.StringIO(read_text(path), newline=""))
     try:
         header = [h.strip() for h in next(reader)]
     except StopIteration:
@@ -51,7 +51,8 @@ def read_points_csv(path: str | Path) -> GatheredPoints:
         raise FileFormatError(path, "header", "give all of j1, j2, j3, j4 or none")
     col = {h: k for k, h in enumerate(header)}
     rows, joints, planes, lines, problems = [], [], [], [], []
-    for line_no, row in enumerate(reader, start=2):
+    for row in reader:
+        line_no = reader.line_num
         if not any(cell.strip() for cell in row):
             continue
         if len(row) != len(header):
@@ -117,16 +118,16 @@ XYZ_NAMES = {"x": "x", "y": "y", "z": "z", "desired_x": "x", "desired_y": "y", "
 def read_xyz_csv(path: str | Path) -> list[tuple[int, str, tuple[float, float, float]]]:
     """(line number, name or "", (x, y, z) mm) for each row of a CSV of points to correct."""
     path = Path(path)
-    rows = [(n, row) for n, row in enumerate(csv.reader(read_text(path).splitlines()), start=1)
-            if any(cell.strip() for cell in row)]
+    reader = csv.reader(io.StringIO(read_text(path), newline=""))
+    rows = [(reader.line_num, row) for row in reader if any(cell.strip() for cell in row)]
     if not rows:
         raise FileFormatError(path, "rows", "no points", "give one x,y,z row per point")
     header = [cell.strip().lower() for cell in rows[0][1]]
     if all(cell in XYZ_NAMES for cell in header):
         named = [XYZ_NAMES[cell] for cell in header]
         if sorted(named) not in (["x", "y", "z"], ["name", "x", "y", "z"]):
-            raise FileFormatError(path, f"line {rows[0][0]}", f"the header {','.join(header)!r} must name x, y and z once each "
-                                  "(and name at most once)")
+            raise FileFormatError(path, f"line {rows[0][0]}", f"the header {','.join(header)!r} must name x, y and "
+                                  "z once each (and name at most once)")
         col = {what: k for k, what in enumerate(named)}
         rows = rows[1:]
     else:

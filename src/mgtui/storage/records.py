@@ -8,7 +8,6 @@ line and the field when it is wrong. Fields marked optional are left out of the 
 
 from __future__ import annotations
 
-import math
 from dataclasses import MISSING, dataclass, field, fields
 from typing import Any, Callable, ClassVar
 

@@ -11,12 +11,12 @@ from textual.binding import Binding
 from textual.containers import Horizontal, VerticalScroll
 from textual.widgets import Input, Label, Static
 
-from mgtui.core.model_kinds import KINDS
 from mgtui.core.kinematics import check_tool_offsets
+from mgtui.core.model_kinds import KINDS
+from mgtui.core.numbers import parse_number
 from mgtui.deploy.lua_module import tool_words
 from mgtui.deploy.merge import block_tool, merge_into, merge_summary
 from mgtui.deploy.project import check_files, holds_program, project_files, write_project
-from mgtui.core.numbers import parse_number
 from mgtui.errors import MgtuiError, OutputExists
 from mgtui.escaping import file_name
 from mgtui.procedures import moved_board

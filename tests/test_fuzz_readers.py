@@ -1,5 +1,6 @@
 """Every reader of outside input, fed what hypothesis makes up: a named error or a valid result,
-never another exception. Profiles, points CSVs, station files, journals, MG400 replies, dial lines."""
+never another exception. Profiles, points CSVs, CSVs of points to correct, point.json files, station
+files, journals, manifests, numbers typed in, MG400 replies, dial lines."""
 
 import datetime
 import json
@@ -29,7 +30,7 @@ FUZZ = settings(max_examples=80, deadline=None, suppress_health_check=[HealthChe
                                                                        HealthCheck.too_slow])
 
 numbers = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-10**30, 10**30),
-                    st.sampled_from([0, 1, -1, 0.5, 1e308, -1e-308, 2**63]))
+                    st.sampled_from([0, 1, -1, 0.5, 1e308, -1e-308, 2**63, 10**400, -10**400]))
 scalars = st.one_of(numbers, st.text(max_size=12), st.booleans(),
                     st.datetimes(max_value=datetime.datetime(2100, 1, 1)).map(lambda d: d.replace(microsecond=0)))
 values = st.recursive(scalars, lambda inner: st.one_of(st.lists(inner, max_size=4),
@@ -299,3 +300,119 @@ def test_a_dial_line_is_a_reading_or_a_device_error(fmt, line):
         assert 0.0 <= typed.parse(line) <= 12.7
     except DeviceError:
         pass
+
+
+@FUZZ
+@given(text=st.one_of(st.text(max_size=20), st.from_regex(r"\A[+-]?[0-9_.eE]{0,8}\Z")))
+@example(text="3_30")
+@example(text="1e999")
+def test_a_number_typed_in_is_a_plain_finite_number_or_refused(text):
+    from mgtui.core.numbers import parse_number
+
+    try:
+        v = parse_number(text)
+    except ValueError:
+        return
+    assert math.isfinite(v) and "_" not in text and v == float(text)
+
+
+xyz_cells = st.one_of(numbers.map(str), st.sampled_from(["x", "y", "z", "name", "33O", "3_30", "", " 1 ", "nan"]),
+                      st.text(max_size=6))
+
+
+@FUZZ
+@given(rows=st.lists(st.lists(xyz_cells, min_size=0, max_size=5), max_size=5),
+       encoding=st.sampled_from(["utf-8", "utf-8-sig", "utf-16", "latin-1"]))
+@example(rows=[["33O", "0", "-20"], ["330", "0", "-20"]], encoding="utf-8")
+@example(rows=[["3_30", "0", "-20"]], encoding="utf-8")
+def test_a_csv_of_points_to_correct_is_read_or_refused_by_name(rows, encoding):
+    from mgtui.storage.points_csv import read_xyz_csv
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "in.csv"
+        text = "\n".join(",".join(r) for r in rows) + "\n"
+        try:
+            path.write_bytes(text.encode(encoding))
+        except UnicodeEncodeError:
+            return
+        try:
+            got = read_xyz_csv(path)
+        except FileFormatError as exc:
+            assert str(path) in str(exc)
+            return
+    numeric = [r for r in rows if any(c.strip() for c in r) and all(_plain(c) for c in r)]
+    assert len(got) in (len(numeric), len([r for r in rows if any(c.strip() for c in r)]) - 1)
+    assert all(all(math.isfinite(v) for v in p) for _, _, p in got)
+
+
+def _plain(cell: str) -> bool:
+    from mgtui.core.numbers import parse_number
+
+    try:
+        parse_number(cell)
+    except ValueError:
+        return False
+    return True
+
+
+point_json_values = st.recursive(st.one_of(numbers, st.text(max_size=6), st.booleans(), st.none()),
+                                 lambda inner: st.one_of(st.lists(inner, max_size=7),
+                                                         st.dictionaries(st.text(max_size=6), inner, max_size=3)),
+                                 max_leaves=12)
+
+
+@FUZZ
+@given(data=st.data())
+@example(data=None)
+def test_a_point_json_is_corrected_or_refused_by_name(full_profile, data):
+    from mgtui.deploy.points_json import correct_points_json
+
+    point = {"name": "P1", "alias": "", "armOrientation": "right", "coordinate": [350.0, 0.0, -20.0, 0.0, 0, 0],
+             "tool": 0, "user": 0, "joint": [0.0, 30.0, 30.0, 0.0, 0, 0]}
+    if data is None:
+        point["joint"] = 5                                           # was a TypeError
+    else:
+        key = data.draw(st.sampled_from([*point, "extra"]))
+        point[key] = data.draw(point_json_values)
+    with tempfile.TemporaryDirectory() as tmp:
+        src, out = Path(tmp) / "point.json", Path(tmp) / "out.json"
+        try:
+            src.write_text(json.dumps([point]))
+        except ValueError:                                           # an int json.dumps will not write
+            return
+        try:
+            correct_points_json(full_profile[2], src, out, extrapolate=True)
+        except MgtuiError as exc:
+            assert str(src) in str(exc) or "tool" in str(exc)
+            assert not out.exists()
+        else:
+            assert json.loads(out.read_text())[0]["name"] == point["name"]
+
+
+@pytest.mark.parametrize("reader", ["profile", "station", "points.json", "manifest", "journal"])
+def test_deep_nesting_and_huge_integers_are_named_errors(tmp_path, reader, small_session):
+    from mgtui.deploy.points_json import read_points_json
+
+    deep_toml, deep_json = "x = " + "[" * 5000 + "]" * 5000 + "\n", "[" * 100000 + "]" * 100000
+    huge_toml, huge_json = f"x = {10**400}\n", f"[{{\"coordinate\": [{10**400}, 0, 0, 0]}}]"
+    session, _ = small_session
+    session.close()
+    for text in ((deep_toml, huge_toml) if reader in ("profile", "station", "manifest") else (deep_json, huge_json)):
+        if reader == "profile":
+            (tmp_path / "p.toml").write_text(text)
+            read = lambda: load_profile(tmp_path / "p.toml")  # noqa: E731
+        elif reader == "station":
+            (tmp_path / "s.toml").write_text(text)
+            read = lambda: load_station(tmp_path / "s.toml")  # noqa: E731
+        elif reader == "points.json":
+            (tmp_path / "point.json").write_text(text)
+            read = lambda: read_points_json(tmp_path / "point.json")  # noqa: E731
+        elif reader == "manifest":
+            (session.path / "manifest.toml").write_text(text)
+            read = lambda: Session.read(session.path)  # noqa: E731
+        else:
+            (session.path / JOURNAL).write_text(text.replace("[", "{\"a\":[", 1) + "\n" if text is deep_json
+                                               else '{"type":"start","seq":' + str(10**400) + '}\n' + "\n")
+            read = lambda: Session.read(session.path)  # noqa: E731
+        with pytest.raises(FileFormatError, match="nested deeper|integer|too large|whole number|not valid"):
+            read()

@@ -14,8 +14,11 @@ from typing import NamedTuple
 import numpy as np
 
 from mgtui.core.frames import apply, rz_transform
+from mgtui.errors import MgtuiError
 
 AXES = ("x", "y", "z")
+MAX_SPOTS_SIDE = 100
+"""The most spots along a side of a comparator plate (a real one has a handful)."""
 SIDES = {"x": ("-", "+"), "y": ("-", "+"), "z": ("top",)}
 
 
@@ -31,6 +34,12 @@ class PlateSpec:
     """Spot (0, 0)'s centre on the plate surface, in the base frame."""
     angle_deg: float = 90.0
     """Direction of the plate's x axis (its spot columns) in the base frame."""
+
+    @property
+    def __post_init__(self) -> None:
+        if not (1 <= self.cols <= MAX_SPOTS_SIDE and 1 <= self.rows <= MAX_SPOTS_SIDE):
+            raise MgtuiError(f"plate: {self.cols} × {self.rows} spots; each side must be 1 to {MAX_SPOTS_SIDE}",
+                             "give the milled plate's real spot counts")
 
     @property
     def T_base_plate(self) -> np.ndarray:

@@ -33,6 +33,11 @@ class CentringSettings:
     backlash the same way every time (ISO 9283's unidirectional approach); 0 disables."""
 
 
+MAX_DOTS, MAX_PLANES = 100_000, 100
+"""The most dots (all planes) and planes a gathering may plan: far beyond any board, and bounded
+before anything is laid out for them."""
+
+
 @dataclass(frozen=True)
 class GatherSettings:
     """What a gathering needs to know; `[gather]` in the manifest."""
@@ -64,6 +69,9 @@ class GatherSettings:
         for name in ("cols", "rows", "max_moves", "frame_approaches"):
             if getattr(self, name) < 1:
                 raise MgtuiError(f"{name} = {getattr(self, name)}: must be 1 or more", "give a positive count")
+        if self.total_points > MAX_DOTS or len(self.planes_dz_mm) > MAX_PLANES:
+            raise MgtuiError(f"{self.cols} × {self.rows} dots on {len(self.planes_dz_mm)} plane(s): over {MAX_DOTS} "
+                             f"dots or {MAX_PLANES} planes", "give the board's real size (a typo, or a forged file)")
         for name in ("pitch_mm", "threshold_mm", "max_step_mm"):
             if not getattr(self, name) > 0:
                 raise MgtuiError(f"{name} = {getattr(self, name)}: must be above 0", "give a positive length")
@@ -210,10 +218,16 @@ class Manifest:
         if ("comparator" in doc) != ("plate" in doc):
             raise t.bad("comparator" if "plate" in doc else "plate", "a comparator session needs both "
                         "[comparator] and [plate]")
-        return cls(RobotIdentity.from_table(t.sub("robot")),
-                   GatherSettings.from_table(t.sub("gather")) if "gather" in doc else None,
-                   ComparatorSettings.from_table(t.sub("comparator")) if "comparator" in doc else None,
-                   plate_from(t.sub("plate")) if "plate" in doc else None,
+        parts = {}
+        for key, read in (("gather", GatherSettings.from_table), ("comparator", ComparatorSettings.from_table),
+                          ("plate", plate_from)):
+            try:
+                parts[key] = read(t.sub(key)) if key in doc else None
+            except FileFormatError:
+                raise
+            except MgtuiError as exc:                   # a value out of bounds: named with the file and table
+                raise t.bad(key, exc.what) from None
+        return cls(RobotIdentity.from_table(t.sub("robot")), parts["gather"], parts["comparator"], parts["plate"],
                    t.text("name"), t.text("created"))
 
     def needs_gather(self) -> GatherSettings:

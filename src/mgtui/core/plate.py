@@ -35,7 +35,6 @@ class PlateSpec:
     angle_deg: float = 90.0
     """Direction of the plate's x axis (its spot columns) in the base frame."""
 
-    @property
     def __post_init__(self) -> None:
         if not (1 <= self.cols <= MAX_SPOTS_SIDE and 1 <= self.rows <= MAX_SPOTS_SIDE):
             raise MgtuiError(f"plate: {self.cols} × {self.rows} spots; each side must be 1 to {MAX_SPOTS_SIDE}",

@@ -145,3 +145,15 @@ def test_commands_split_into_one_byte_sends_are_answered_once(dashboard, sent, b
     *first, last = read_replies(dashboard, len(before) + 1)
     assert [r.error_id for r in first] == before
     assert_robot_mode(last)
+
+
+def test_the_client_frames_replies_in_linear_time_and_refuses_an_endless_one():
+    from mgtui.devices.mg400.wire import MAX_REPLY_BYTES, ReplyFramer
+
+    f = ReplyFramer()
+    replies = f.feed(b"0,{},RobotMode();" * 20000)                 # many replies in one read
+    assert len(replies) == 20000 and replies[-1] == "0,{},RobotMode();"
+    assert f.feed(b"0,{1,") == [] and f.feed(b"2};x") == ["0,{1,2};"] and f.feed(b"y;") == ["xy;"]
+    with pytest.raises(ValueError, match="without its end"):
+        for _ in range(MAX_REPLY_BYTES // 4096 + 2):
+            f.feed(b"{" + b"9" * 4095)

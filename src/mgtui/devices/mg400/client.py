@@ -119,6 +119,11 @@ class _CommandPort(_Port):
                 self.close()          # a late reply would be taken for the next one's
                 raise LinkLost(f"{self.device}: no reply to {text} on the {self.label} port within {wait:g} s",
                                RECONNECT_TODO) from None
+            except ValueError as exc:
+                self.close()
+                raise DeviceError(f"{self.device}: the {self.label} port sent {exc}: not an MG400's reply",
+                                  "check the address and port are the MG400's (29999 dashboard, 30003 motion)") \
+                    from None
             if replies:
                 break
         try:

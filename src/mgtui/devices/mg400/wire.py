@@ -76,30 +76,34 @@ def _fmt(v) -> str:
     return str(v)
 
 
+MAX_REPLY_BYTES = 65536
+"""No controller reply is near this long; a longer one is a wrong peer, not a reply."""
+
+
 class ReplyFramer:
-    """Feed it bytes as they arrive; it hands back complete replies, one per `;` outside brackets."""
+    """Feed it bytes as they arrive; it hands back complete replies, one per `;` outside brackets.
+    Each byte is looked at once; a reply over MAX_REPLY_BYTES is a ValueError."""
 
     def __init__(self) -> None:
-        self._buf = ""
+        self._part: list[str] = []
+        self._size = 0
         self._depth = 0
-        self._scanned = 0
 
     def feed(self, data: bytes) -> list[str]:
-        self._buf += data.decode("ascii", errors="replace")
-        out = []
-        i = self._scanned
-        while i < len(self._buf):
-            ch = self._buf[i]
+        text = data.decode("ascii", errors="replace")
+        out, start = [], 0
+        for i, ch in enumerate(text):
             if ch in "{([":
                 self._depth += 1
             elif ch in "})]":
                 self._depth = max(0, self._depth - 1)
             elif ch == ";" and self._depth == 0:
-                out.append(self._buf[:i + 1].strip())
-                self._buf = self._buf[i + 1:]
-                i = -1
-            i += 1
-        self._scanned = len(self._buf)
+                out.append(("".join(self._part) + text[start:i + 1]).strip())
+                self._part, self._size, start = [], 0, i + 1
+        self._part.append(text[start:])
+        self._size += len(text) - start
+        if self._size > MAX_REPLY_BYTES:
+            raise ValueError(f"a reply over {MAX_REPLY_BYTES} bytes without its end")
         return out
 
 

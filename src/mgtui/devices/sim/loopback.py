@@ -9,11 +9,14 @@ need no sockets.
 
 from __future__ import annotations
 
+import logging
 import socket
 import threading
 from typing import Callable, Protocol
 
 from mgtui.devices.transport import SYSTEM_CLOCK, Clock
+
+log = logging.getLogger(__name__)
 
 IDLE_S = 0.2
 """How often a quiet connection looks at the stop flag."""
@@ -118,6 +121,9 @@ class LoopbackServer:
                         return
                     self._send(conn, talk.feed(data))
                 except OSError:
+                    return
+                except Exception:                       # noqa: BLE001 — one bad conversation never kills the server
+                    log.exception("loopback server: a conversation failed; its connection is closed")
                     return
 
     def _send(self, conn: socket.socket, pieces: list[bytes]) -> None:

@@ -155,7 +155,7 @@ def test_hostile_test_names_reach_neither_the_terminal_nor_the_page_nor_the_disk
     page.feed((report / "index.html").read_text())
     assert page.tags <= {"html", "head", "meta", "title", "style", "body", "h1", "h2", "p", "ul", "li", "figure",
                          "img", "figcaption", "pre"}
-    assert {k for k, _ in page.attrs} <= {"charset", "alt", "src"}
+    assert {k for k, _ in page.attrs} <= {"charset", "name", "content", "alt", "src"}
     assert all(v.startswith("data:image/png;base64,") for k, v in page.attrs if k == "src")
 
 
@@ -205,10 +205,10 @@ def test_a_link_planted_at_any_temporary_name_is_never_written_through(tmp_path,
     assert victim.read_text() == "keep me" and out.read_bytes() == b"new"
     monkeypatch.setattr(atomic.secrets, "token_hex", lambda n: "f" * (2 * n))   # a name an attacker predicted
     (tmp_path / f".out.csv.{'f' * 12}.tmp").symlink_to(victim)
-    with pytest.raises(FileExistsError):
+    with pytest.raises(MgtuiError, match="no free temporary name"):
         write_atomic(out, b"newer")
     (tmp_path / f".prj.{'f' * 12}.tmp").symlink_to(tmp_path)
-    with pytest.raises(FileExistsError):
+    with pytest.raises(MgtuiError, match="cannot be written"):
         write_folder(tmp_path / "prj", {"a.lua": b"x"})
     assert victim.read_text() == "keep me" and out.read_bytes() == b"new" and not (tmp_path / "a.lua").exists()
     out.unlink()
@@ -296,11 +296,21 @@ def test_a_folder_with_other_files_is_never_replaced_whole(tmp_path, flange_prof
     home = tmp_path / "home"
     home.mkdir()
     (home / "thesis.pdf").write_text("years of work")
-    with pytest.raises(MgtuiError, match="thesis.pdf, which is not part of a project mgtui writes"):
-        write_project(check_files(flange_profile), home, replace=True)
-    with pytest.raises(OutputExists):
-        write_project(check_files(flange_profile), home)
+    for replace in (True, False):                                     # refused before anyone is asked
+        with pytest.raises(MgtuiError, match="thesis.pdf, which is not part of a project mgtui writes"):
+            write_project(check_files(flange_profile), home, replace=replace)
     assert sorted(p.name for p in home.iterdir()) == ["thesis.pdf"]
+    own = tmp_path / "own"                                             # a user's files with mgtui's names
+    own.mkdir()
+    (own / "src0.lua").write_text("my program")
+    (own / "global.lua").write_text("my globals")
+    with pytest.raises(MgtuiError, match="not a check project mgtui wrote"):
+        write_project(check_files(flange_profile), own, replace=True)
+    assert (own / "src0.lua").read_text() == "my program"
+    write_project(check_files(flange_profile), tmp_path / "chk")
+    with pytest.raises(OutputExists):
+        write_project(check_files(flange_profile), tmp_path / "chk")
+    write_project(check_files(flange_profile), tmp_path / "chk", replace=True)
     with pytest.raises(MgtuiError, match="a file is in the way"):
         check_output(home / "thesis.pdf", folder=True)
 
@@ -390,3 +400,54 @@ def test_sigterm_mid_write_removes_the_temporary(tmp_path, kind):
     child.send_signal(signal.SIGTERM)
     child.wait(timeout=10)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_of_two_racing_writers_without_replace_one_gets_output_exists(tmp_path):
+    out = tmp_path / "p.toml"
+    write_atomic(out, b"first", replace=False)
+    with pytest.raises(OutputExists):                                  # as if it appeared after the check
+        write_atomic(out, b"second", replace=False)
+    write_folder(tmp_path / "r", {"index.html": b"first"})
+    with pytest.raises(OutputExists):
+        write_folder(tmp_path / "r", {"index.html": b"second"})
+    assert out.read_bytes() == b"first" and (tmp_path / "r" / "index.html").read_bytes() == b"first"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["p.toml", "r"]
+
+
+def test_no_output_anywhere_under_a_session_nor_over_a_folder_that_holds_an_input(outputs_case, tmp_path, capsys):
+    s, profile, _ = outputs_case
+    for argv in (["fit", str(s), "-o", str(s / "sub" / "p.toml")], ["report", str(s), "--html", str(s / "sub" / "h")],
+                 ["export-lua", str(profile), "--check", "-o", str(s / "sub" / "prj")]):
+        assert main(argv) == 1 and "is in the session" in capsys.readouterr().err
+    assert not (s / "sub").exists()
+    folder = tmp_path / "gl"
+    folder.mkdir()
+    shutil.copy(profile, folder / "global.lua")
+    assert main(["export-lua", str(folder / "global.lua"), "--check", "-o", str(folder), "--replace"]) == 1
+    assert "holds this command's input" in capsys.readouterr().err and (folder / "global.lua").exists()
+
+
+def test_into_follows_a_link_to_the_project_and_names_a_pipe_in_it(tmp_path, flange_profile):
+    from mgtui.deploy.merge import merge_into
+
+    real = tmp_path / "real"
+    write_project(project_files(flange_profile), real)
+    (tmp_path / "link").symlink_to(real)
+    merge_into(flange_profile, 0, tmp_path / "link")
+    assert (tmp_path / "link").is_symlink() and (real / "global.lua").read_bytes().count(b"mgtui correction") >= 1
+    os.mkfifo(real / "pipe")
+    with pytest.raises(MgtuiError, match="pipe, which is not a file, a folder or a link"):
+        merge_into(flange_profile, 0, real)
+
+
+def test_the_cli_gives_sigterm_back_and_reads_csv_and_options_strictly(outputs_case, tmp_path, capsys):
+    s, profile, _ = outputs_case
+    before = signal.getsignal(signal.SIGTERM)
+    assert main(["report", str(s)]) == 0 and signal.getsignal(signal.SIGTERM) is before
+    big = tmp_path / "big.csv"
+    big.write_text("x,y,z\n" + "1" * 200_000 + ",0,0\n")
+    assert main(["apply", str(profile), "--csv", str(big)]) == 1
+    assert "line 2: not readable as CSV" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["fit", str(s), "-o", str(tmp_path / "x.toml"), "--plane", "1_0"])
+    assert "'1_0' is not a whole number" in capsys.readouterr().err

@@ -364,3 +364,48 @@ async def test_o_gathers_the_outliers_again_and_the_fit_takes_the_new_points(tmp
         await settle(app, pilot)
         assert "no outliers" in log_text(app)
     app.bench.close()
+
+
+async def test_odd_session_names_and_an_unwritable_session_never_reach_the_terminal_or_crash(tmp_path, monkeypatch):
+    """A session that cannot be opened to write (here its .lock is a folder: as root no permission
+    is refused) still fits and reports; the jobs that write say why; sessions with markup, escape
+    codes or a damaged manifest beside it are listed as they are."""
+    from conftest import gather_board, sim_session
+    from rich.text import Text
+    from textual.widgets import DataTable
+
+    from mgtui.escaping import terminal
+
+    cell, session = sim_session(tmp_path / "sessions" / "s", SMALL)
+    gather_board(cell, session)
+    session.close()
+    cell.close()
+    sessions = tmp_path / "sessions"
+    for name in ("[bold red]BOLD", "esc\x1b[2J\x1b]0;TITLE\x07", "x" * 200):
+        (sessions / name).mkdir()
+        (sessions / name / "manifest.toml").write_text("[broken\n")
+    (sessions / "s" / ".lock").unlink()
+    (sessions / "s" / ".lock").mkdir()
+    app = app_on(tmp_path)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await settle(app, pilot)
+        assert isinstance(app.screen, ErrorDialog) and "cannot take the session's lock" in \
+            str(app.screen.query_one("#text").render())
+        await pilot.press("enter")
+        await pilot.pause()
+        table = app.screen.query_one("#sessions", DataTable)
+        cells = [table.get_row_at(k) for k in range(table.row_count)]
+        assert all(isinstance(c, Text) and not any(ch in c.plain for ch in "\x1b\x07") for row in cells for c in row)
+        shown = {row[0].plain for row in cells}
+        assert terminal("[bold red]BOLD") in shown and "s" in shown
+        assert any("unreadable" in row[2].plain for row in cells)
+        await go(app, pilot, "gather")
+        await pilot.press("g")                                    # a job that writes: a named error
+        await settle(app, pilot)
+        assert isinstance(app.screen, ErrorDialog) and "lock" in str(app.screen.query_one("#text").render())
+        await pilot.press("enter")
+        await go(app, pilot, "fit")
+        await pilot.press("w")                                    # fitting only reads the session
+        await settle(app, pilot)
+        assert (tmp_path / "profiles" / "s.toml").exists() and not isinstance(app.screen, ErrorDialog)
+    app.bench.close()

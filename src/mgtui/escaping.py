@@ -7,7 +7,8 @@ technician reads. Nothing else in mgtui builds code, markup or terminal output o
 - `lua_string`, `lua_comment`: a Lua literal; the text of a one-line Lua comment;
 - `html_text`: HTML text or a quoted attribute's value;
 - `csv_text`: a CSV cell a spreadsheet will not run as a formula;
-- `terminal`: a line for a terminal, with no control sequence in it;
+- `terminal`: text for a terminal, with no control sequence in it; `one_line`: a name or path
+  within one line of a message (no line break either, so no line can be forged);
 - `plot_text`: a title or label matplotlib draws as it is (no mathtext);
 - `file_name`: a name that becomes a file name, refused unless it is one plain name.
 """
@@ -41,6 +42,11 @@ def terminal(text: str, keep_newlines: bool = True) -> str:
     Newlines and tabs stay when `keep_newlines`."""
     kept = "\n\t" if keep_newlines else ""
     return "".join(_visible(c) if _is_control(c) and c not in kept else c for c in text)
+
+
+def one_line(text: object) -> str:
+    """A name or path as it is shown inside one line: `terminal` without newlines or tabs."""
+    return terminal(str(text), keep_newlines=False)
 
 
 def lua_string(text: str) -> str:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from mgtui.core.stats import ErrorTable, error_table, rp_mm
+from mgtui.escaping import one_line
 from mgtui.procedures.moved_board import METHODS as TEST_METHODS
 from mgtui.storage.records import TRAIN, BoardLanding, PlateFrame, Repeat
 from mgtui.storage.session import Journal, current_points
@@ -16,7 +17,7 @@ def gathering_summary(session: Journal) -> str:
     pts = current_points(session, TRAIN)
     planes = g.planes_dz_mm
     on = f" on {len(planes)} planes ({', '.join(f'{d:+g}' for d in planes)} mm)" if len(planes) > 1 else ""
-    lines = [f"session {session.name}: {m.robot.name}, created {m.created}",
+    lines = [f"session {one_line(session.name)}: {one_line(m.robot.name)}, created {one_line(m.created)}",
              f"gathered {len(pts)} of {g.total_points} dots ({g.cols} × {g.rows} at {g.pitch_mm:g} mm{on}), "
              f"threshold {g.threshold_mm:g} mm"]
     if pts:
@@ -56,7 +57,7 @@ def profile_summary(profile) -> str:
 
 def moved_board_tables(session: Journal, phase: str) -> str:
     recs = session.records(BoardLanding, phase=phase)
-    out = [f"test {phase.removeprefix('test:')} (single landings, as the camera measured them)"]
+    out = [f"test {one_line(phase.removeprefix('test:'))} (single landings, as the camera measured them)"]
     for method in TEST_METHODS:
         measured = [r.displacement_mm for r in recs if r.method == method and r.displacement_mm is not None]
         skipped = sum(1 for r in recs if r.method == method and r.skipped is not None)
@@ -73,9 +74,9 @@ def comparator_report(session: Journal) -> str:
 
     tables = comparator_tables(session)
     if not tables:
-        return f"comparator test {session.name}: no spot measured on all three axes yet"
+        return f"comparator test {one_line(session.name)}: no spot measured on all three axes yet"
     names = list(tables)
-    lines = [f"comparator test {session.name}: {session.manifest.robot.name}, errors in mm",
+    lines = [f"comparator test {one_line(session.name)}: {one_line(session.manifest.robot.name)}, errors in mm",
              f"({AS_DRAWN}: teaching spots against the drawing; others against the taught frame)"]
     for col, label in (("total", "Error tot"), ("x", "Error x"), ("y", "Error y"), ("z", "Error z")):
         lines += ["", f"{label + ' (mm)':<14}" + "".join(f"{n[:13]:>14}" for n in names)]

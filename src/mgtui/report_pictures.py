@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import base64
 import io
+import re
 from pathlib import Path
 
 import matplotlib
@@ -112,7 +113,8 @@ def pictures(session: Journal) -> tuple[list[tuple[str, str, bytes]], list[str]]
         iso.append(f"RP = l̄ + 3·S = {rp_mm(misses):.3f} mm over {len(misses)} returns to the gathered points "
                    f"(mean miss {np.mean(misses):.3f} mm)")
     for k, phase in enumerate(sorted({r.phase for r in session.records(BoardLanding)}), start=1):
-        name = plot_text(phase.removeprefix("test:"))
+        name = phase.removeprefix("test:")
+        drawn = plot_text(name)
         recs = [r for r in session.records(BoardLanding, phase=phase) if r.displacement_mm is not None]
         by = {m: [(r.dot, np.array(r.displacement_mm)) for r in recs if r.method == m] for m in TEST_METHODS}
         if not all(by.values()):
@@ -122,28 +124,44 @@ def pictures(session: Journal) -> tuple[list[tuple[str, str, bytes]], list[str]]
         states = {"before (uncorrected)": _grid(by["uncorrected"], cols, rows),
                   "after (corrected)": _grid(by["corrected"], cols, rows)}
         out.append((f"moved-{k}.png", f"Test {name!r} on the moved board: the error before and after "
-                    "correction, on one colour scale", _heat_maps(f"test {name}: landing error", states, g.pitch_mm)))
+                    "correction, on one colour scale", _heat_maps(f"test {drawn}: landing error", states, g.pitch_mm)))
         totals = {m: np.linalg.norm([e for _, e in v], axis=1) for m, v in by.items()}
         out.append((f"moved-{k}-after.png", f"Test {name!r}: the error left after correction, on its own scale",
-                    _heat_maps(f"test {name}: after correction", {"after (corrected)": states["after (corrected)"]},
+                    _heat_maps(f"test {drawn}: after correction", {"after (corrected)": states["after (corrected)"]},
                                g.pitch_mm)))
         out.append((f"moved-{k}-histogram.png", f"Test {name!r}: how the errors spread",
-                    _histogram(f"test {name}", totals)))
+                    _histogram(f"test {drawn}", totals)))
         for m, t in totals.items():
             iso.append(f"AP, test {name}, {m}: mean {t.mean():.3f} mm, max {t.max():.3f} mm over {len(t)} dots "
                        "(one landing each: AP per dot is its miss)")
     return out, iso
 
 
+GENERATOR = '<meta name="generator" content="mgtui report">'
+"""In every index.html mgtui writes: a folder is replaced only when its index.html has it."""
+
+
 def _report_file(name: str) -> bool:
-    return name == "index.html" or (name.endswith(".png") and name[:-4].replace("-", "").isalnum())
+    return name == "index.html" or re.fullmatch(r"gathered|moved-\d+(-after|-histogram)?", name.removesuffix(".png")) \
+        is not None and name.endswith(".png")
+
+
+def _replaceable(folder: Path) -> str | None:
+    """What keeps `folder` from being replaced whole (None: it holds an mgtui report and nothing else)."""
+    foreign = only_files(_report_file, "an mgtui report")(folder)
+    if foreign is not None:
+        return foreign
+    try:
+        mine = GENERATOR in (folder / "index.html").read_text(encoding="utf-8", errors="replace")
+    except OSError:
+        mine = False
+    return None if mine else "it is not a report mgtui wrote (no index.html of mgtui's)"
 
 
 def write_html_report(session: Journal, folder: str | Path, replace: bool = False) -> Path:
     """The PNGs and `index.html` as the folder `folder`, written whole (an earlier report there only
     with `replace`); the path of index.html. File names are numbered, never made of test names."""
-    folder = check_output(folder, [session.path], replace, folder=True,
-                          owned=only_files(_report_file, "an mgtui report"))
+    folder = check_output(folder, [session.path], replace, folder=True, owned=_replaceable)
     figures, iso = pictures(session)
     parts = [f"<h1>mgtui report: session {html_text(session.name)}</h1>",
              f"<p>{html_text(session.manifest.robot.name)}, created {html_text(session.manifest.created)}</p>"]
@@ -154,9 +172,9 @@ def write_html_report(session: Journal, folder: str | Path, replace: bool = Fals
         parts.append(f"<figure><img alt=\"{html_text(caption)}\" src=\"data:image/png;base64,{data}\">"
                      f"<figcaption>{html_text(caption)} ({html_text(name)})</figcaption></figure>")
     parts.append("<h2>Tables</h2><pre>" + html_text(session_report(session)) + "</pre>")
-    page = ("<!doctype html><html><head><meta charset=\"utf-8\"><title>mgtui report "
+    page = ("<!doctype html><html><head><meta charset=\"utf-8\">" + GENERATOR + "<title>mgtui report "
             f"{html_text(session.name)}</title><style>body{{font-family:sans-serif;max-width:1200px;margin:auto}}"
             "img{max-width:100%}figure{margin:1.5em 0}pre{background:#f4f4f4;padding:1em;overflow:auto}</style>"
             "</head><body>" + "\n".join(parts) + "</body></html>\n")
     files = {name: png for name, _, png in figures} | {"index.html": page.encode("utf-8")}
-    return write_folder(folder, files) / "index.html"
+    return write_folder(folder, files, replace) / "index.html"

@@ -18,7 +18,7 @@ from pathlib import Path
 
 from mgtui.cli import app, camera, comparator, data, deploy, devices, gathering, options
 from mgtui.errors import Cancelled, MgtuiError
-from mgtui.escaping import terminal
+from mgtui.escaping import one_line, terminal
 
 STEP_NAMES = ("station", "jog", "orient", "tcp", "frame", "gather", "repeatability", "fit", "test", "comparator",
               "export", "verify")
@@ -113,8 +113,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def _run(argv: list[str] | None) -> int:
     args = build_parser().parse_args(argv)
-    if args.run is not app.run_app and threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, _terminate)   # the app stops on SIGTERM by itself (tui.app)
+    handling = args.run is not app.run_app and threading.current_thread() is threading.main_thread()
+    before = signal.signal(signal.SIGTERM, _terminate) if handling else None  # the app handles its own
     try:
         return args.run(args)
     except Terminated:
@@ -122,7 +122,7 @@ def _run(argv: list[str] | None) -> int:
               file=sys.stderr)
         return 128 + signal.SIGTERM
     except Cancelled as exc:
-        print(f"mgtui: {exc}", file=sys.stderr)
+        print(f"mgtui: {one_line(exc)}", file=sys.stderr)
         return EXIT_CANCELLED
     except KeyboardInterrupt:
         print("mgtui: interrupted — everything recorded is in the session; run the same command to resume",
@@ -132,8 +132,11 @@ def _run(argv: list[str] | None) -> int:
         sys.stdout = None
         return EXIT_FAILURE
     except (MgtuiError, OSError) as exc:
-        print(f"mgtui: error: {exc}", file=sys.stderr)
+        print(f"mgtui: error: {one_line(exc)}", file=sys.stderr)
         return EXIT_FAILURE
     except Exception as exc:  # noqa: BLE001 — no traceback reaches a technician
-        print(f"mgtui: internal error (please report it): {type(exc).__name__}: {exc}", file=sys.stderr)
+        print(f"mgtui: internal error (please report it): {type(exc).__name__}: {one_line(exc)}", file=sys.stderr)
         return EXIT_FAILURE
+    finally:
+        if handling:
+            signal.signal(signal.SIGTERM, before)

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from mgtui.cli import options
 from mgtui.errors import MgtuiError, OutsideMappedArea
+from mgtui.escaping import one_line
 
 
 def register(sub) -> None:
@@ -97,7 +98,8 @@ def register(sub) -> None:
 
 
 def _source_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--plane", type=int, help="fit only this plane (a session's plane number or a CSV's label)")
+    p.add_argument("--plane", type=options.integer,
+                   help="fit only this plane (a session's plane number or a CSV's label)")
     p.add_argument("--tool", type=options.tool, metavar="X,Y,Z", help="for a CSV: the TCP the points were measured with")
     p.add_argument("--r", type=options.finite(), dest="r_deg", help="for a CSV: the tool orientation kept, degrees")
 
@@ -108,7 +110,7 @@ def cmd_fit(args) -> int:
 
     profile = export_profile(args.source, args.output, args.method, plane=args.plane,
                              height_band_mm=args.height_band, tool=args.tool, r_deg=args.r_deg, replace=args.replace)
-    print(f"wrote {args.output}: {profile_summary(profile)}")
+    print(one_line(f"wrote {args.output}: {profile_summary(profile)}"))
     if "selection" in profile.meta:
         print(profile.meta["selection"]["report"])
     return 0
@@ -145,8 +147,8 @@ def cmd_apply(args) -> int:
                              "give it with -o OUT only (no other points, no --frame)")
         from mgtui.deploy.points_json import correct_points_json
 
-        n = correct_points_json(profile, args.points_json, args.output, args.tool, args.extrapolate)
-        print(f"wrote {n} corrected points to {args.output}")
+        n = correct_points_json(profile, args.points_json, args.output, args.tool, args.extrapolate, args.replace)
+        print(one_line(f"wrote {n} corrected points to {args.output}"))
         return 0
     if args.tool is not None:
         profile = profile.with_tool(args.tool)
@@ -191,8 +193,8 @@ def cmd_apply(args) -> int:
     if args.output is None:
         print(text, end="")
     else:
-        write_text_atomic(args.output, text)
-        print(f"wrote {len(pts)} corrected points to {args.output}")
+        write_text_atomic(args.output, text, replace=args.replace)
+        print(one_line(f"wrote {len(pts)} corrected points to {args.output}"))
     return 0
 
 
@@ -229,8 +231,8 @@ def cmd_pallet(args) -> int:
     if args.output is None:
         print(text, end="")
     else:
-        write_text_atomic(args.output, text)
-        print(f"wrote {flat.shape[0]} slots to {args.output}")
+        write_text_atomic(args.output, text, replace=args.replace)
+        print(one_line(f"wrote {flat.shape[0]} slots to {args.output}"))
     return 0
 
 
@@ -239,11 +241,14 @@ def cmd_report(args) -> int:
     from mgtui.storage.session import Session
 
     with Session.read(args.session) as session:
-        print(session_report(session))
-        if args.html is not None:
+        written = None
+        if args.html is not None:                   # first: a refused output prints nothing else
             from mgtui.report_pictures import write_html_report
 
-            print(f"wrote {write_html_report(session, args.html, args.replace)}")
+            written = write_html_report(session, args.html, args.replace)
+        print(session_report(session))
+        if written is not None:
+            print(one_line(f"wrote {written}"))
     return 0
 
 
@@ -255,6 +260,6 @@ def cmd_points(args) -> int:
     check_output(args.output, [args.session], args.replace)
     with Session.read(args.session) as session:
         points = gathered_points(session)
-    write_points_csv(args.output, points)
-    print(f"wrote {points.count} points to {args.output}")
+    write_points_csv(args.output, points, args.replace)
+    print(one_line(f"wrote {points.count} points to {args.output}"))
     return 0

@@ -44,6 +44,7 @@ def cmd_export_lua(args) -> int:
     from mgtui.deploy.lua_module import tool_words
     from mgtui.deploy.project import check_files, project_files, write_project
     from mgtui.errors import MgtuiError
+    from mgtui.escaping import one_line
     from mgtui.runtime import Tool, load_profile
 
     if args.check and args.output is None:
@@ -60,12 +61,12 @@ def cmd_export_lua(args) -> int:
         from mgtui.deploy.merge import merge_into, merge_summary
 
         merged = merge_into(profile, args.tool_index, args.into)
-        print(merge_summary(merged, f"{profile.name} ({profile.method}) for {tool}"))
+        print(one_line(merge_summary(merged, f"{profile.name} ({profile.method}) for {tool}")))
         return 0
     files = check_files(profile, args.tool_index) if args.check else project_files(profile, args.tool_index)
-    folder = write_project(files, args.output, args.replace)
+    folder = write_project(files, args.output, args.replace, (args.profile,))
     what = "the first-contact check (run it, read the log)" if args.check else \
         "teach P1..P4 with user 0 and that tool"
-    print(f"wrote {folder}: {profile.name} ({profile.method}) for {tool}; import it in DobotStudio Pro "
-          f"(File > Import project), {what}")
+    print(one_line(f"wrote {folder}: {profile.name} ({profile.method}) for {tool}; import it in DobotStudio Pro "
+                   f"(File > Import project), {what}"))
     return 0

@@ -123,7 +123,7 @@ def cmd_fake_robot(args) -> int:
                   args.gauge_port)
     try:
         if args.write_config:
-            write_text_atomic(args.write_config, servers.station_toml(), load_station)
+            write_text_atomic(args.write_config, servers.station_toml(), load_station, args.replace)
         ports = servers.mg400.ports
         print(f"fake MG400 (simulated robot {args.seed}) on {args.host}: dashboard {ports[0]}, "
               f"motion {ports[1]}, feedback {ports[2]}; fake DobotVisionStudio on {servers.dvs_port}; "

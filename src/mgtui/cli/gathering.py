@@ -7,6 +7,7 @@ from pathlib import Path
 
 from mgtui.cli import options
 from mgtui.cli.progress import StderrProgress
+from mgtui.escaping import one_line
 from mgtui.procedures import frame, gather, moved_board, repeatability
 from mgtui.procedures.job import Job
 
@@ -85,8 +86,8 @@ def cmd_gather(args) -> int:
             gather.redo(session, args.redo, "asked for with --redo")
         frame.run(job)
         summary = gather.run(job)
-        print(f"gathered {summary.points} points into {session.path} ({summary.gathered_now} this run, "
-              f"{summary.moves_mean:.2f} landings per point, {summary.not_converged} not converged)")
+        print(one_line(f"gathered {summary.points} points into {session.path} ({summary.gathered_now} this run, "
+                       f"{summary.moves_mean:.2f} landings per point, {summary.not_converged} not converged)"))
         if args.repeatability:
             job.progress = StderrProgress("repeatability")
             print(f"repeatability pass: {repeatability.run(job)} points")
@@ -130,6 +131,6 @@ def cmd_verify(args) -> int:
         print(f"{str(d.dot):<10}" + "".join(f"{v:>+8.3f}" for v in d.residual_mm)
               + f"{sum(v * v for v in d.residual_mm) ** 0.5:>9.3f}{d.miss_mm:>9.3f}")
     print(result.text)
-    print(f"journaled in {session}")
+    print(one_line(f"journaled in {session}"))
     return 0 if result.holds else EXIT_NO_LONGER_HOLDS
 

@@ -75,6 +75,14 @@ def dot(text: str) -> tuple[int, int]:
     return c, r
 
 
+def integer(text: str) -> int:
+    """An argument type: a whole number of either sign, written plainly."""
+    try:
+        return parse_integer(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+
+
 def whole(low: int, high: int | None = None):
     """An argument type: a whole number from `low` (to `high`)."""
     span = f"from {low} to {high}" if high is not None else f"{low} or more"

@@ -16,7 +16,7 @@ import numpy as np
 from mgtui.core import kinematics as kin
 from mgtui.core.numbers import is_finite_number, is_whole_number
 from mgtui.errors import FileFormatError, MgtuiError, OutsideMappedArea
-from mgtui.escaping import terminal
+from mgtui.escaping import one_line
 from mgtui.runtime import Profile
 from mgtui.storage.atomic import write_text_atomic
 from mgtui.storage.documents import load_json
@@ -27,7 +27,7 @@ def read_points_json(path: Path) -> list[dict]:
     if not isinstance(doc, list):
         raise FileFormatError(path, "(file)", "expected a list of points, as DobotStudio Pro writes point.json")
     for n, p in enumerate(doc):
-        where = f"[{n}] ({terminal(str(p.get('name', '?')))[:40]})" if isinstance(p, dict) else f"[{n}]"
+        where = f"[{n}] ({one_line(p.get('name', '?'))[:40]})" if isinstance(p, dict) else f"[{n}]"
         c = p.get("coordinate") if isinstance(p, dict) else None
         if not isinstance(c, list) or len(c) < 4 or not all(is_finite_number(v) for v in c[:4]):
             raise FileFormatError(path, f"{where}.coordinate", "expected [x, y, z, r, …] in mm and degrees")
@@ -36,21 +36,21 @@ def read_points_json(path: Path) -> list[dict]:
             raise FileFormatError(path, f"{where}.joint", "expected [j1, j2, j3, j4, …] in degrees (4 to 6 numbers)")
         if not is_whole_number(p.get("tool", 0)) or not 0 <= p.get("tool", 0) <= 9:
             raise FileFormatError(path, f"{where}.tool", f"expected a tool index 0-9, found {p.get('tool')!r:.40}")
-        if p.get("user", 0) != 0:
+        if type(p.get("user", 0)) is not int or p.get("user", 0) != 0:
             raise FileFormatError(path, f"{where}.user", f"is {p.get('user')!r}: only base-frame points (user 0) "
                                   "can be corrected", "re-teach the point with user 0, or leave it out")
     return doc
 
 
 def correct_points_json(profile: Profile, src: str | Path, out: str | Path, tool: kin.Tool | None = None,
-                        extrapolate: bool = False) -> int:
+                        extrapolate: bool = False, replace: bool = False) -> int:
     """Write `src` corrected to `out`; how many points. A point of tool index 0 is the flange's;
     any other index is the tool whose offset `tool` gives (refused without it)."""
     points = read_points_json(Path(src))
     fixed = []
     for n, p in enumerate(points):
         x, y, z, r = (float(v) for v in p["coordinate"][:4])
-        where = f"{src}: [{n}] ({terminal(str(p.get('name', '?')))[:40]})"
+        where = f"{src}: [{n}] ({one_line(p.get('name', '?'))[:40]})"
         index = p.get("tool", 0)
         if index != 0 and tool is None:
             raise MgtuiError(f"{where}: is for tool {index!r}, whose offset from the flange mgtui does not know",
@@ -67,5 +67,5 @@ def correct_points_json(profile: Profile, src: str | Path, out: str | Path, tool
         joints = [round(float(v), 4) for v in q] + p.get("joint", [0, 0, 0, 0, 0, 0])[4:]
         fixed.append({**p, "coordinate": [round(cx, 4), round(cy, 4), round(cz, 4), r, *p["coordinate"][4:]],
                       "joint": joints})
-    write_text_atomic(out, json.dumps(fixed, separators=(",", ":")))
+    write_text_atomic(out, json.dumps(fixed, separators=(",", ":")), replace=replace)
     return len(fixed)

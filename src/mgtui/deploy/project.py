@@ -232,6 +232,18 @@ PROJECT_FILES = frozenset({*CRC_FILES, "point.json.lua", "fileCRCCode.json"})
 """Every file a project mgtui writes holds; a folder with anything else is never replaced."""
 
 
+def _replaceable(folder: Path) -> str | None:
+    """What keeps `folder` from being replaced whole (None: it is an mgtui check project and nothing else)."""
+    foreign = only_files(PROJECT_FILES.__contains__, "a project mgtui writes")(folder)
+    if foreign is not None:
+        return foreign
+    try:
+        mine = CHECK_MARK in (folder / "global.lua").read_text(encoding="utf-8", errors="replace")
+    except OSError:
+        mine = False
+    return None if mine else "it is not a check project mgtui wrote (its global.lua has no mgtui check)"
+
+
 def write_project(files: dict[str, bytes], folder: str | Path, replace: bool = False,
                   inputs: tuple[Path, ...] = ()) -> Path:
     """Write a project folder whole (built beside it, swapped in). An existing project folder is
@@ -243,6 +255,5 @@ def write_project(files: dict[str, bytes], folder: str | Path, replace: bool = F
         raise MgtuiError(f"{shown}: holds a DobotStudio Pro project; a new one over it would lose its teach points "
                          "and its program", f"give --into {shown} to update only its correction, or a new folder "
                          "(delete this one first to start over); nothing was written")
-    check_output(folder, inputs, replace, folder=True,
-                 owned=only_files(PROJECT_FILES.__contains__, "a project mgtui writes"))
-    return write_folder(folder, files)
+    check_output(folder, inputs, replace, folder=True, owned=_replaceable)
+    return write_folder(folder, files, replace)

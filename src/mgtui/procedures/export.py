@@ -112,7 +112,7 @@ def export_profile(source: str | Path, out: str | Path, method: str = "bilinear"
     statistics = {**src.statistics, "fit": {"seconds": fitted.seconds, **fitted.notes}}
     bound = correction_bound_mm(src.statistics["largest_correction_mm"])
     meta, model = write_profile(out, name or Path(out).stem, method, fitted.model, gathered, src.frames, statistics,
-                                bound, selection)
+                                bound, selection, replace)
     return Profile(meta, model, Path(out))
 
 

@@ -1,12 +1,14 @@
 """The one writer of files: each output whole or not at all, never through a planted link.
 
-- `write_atomic(path, data, check)`: a unique temporary name beside the target, created with
-  O_CREAT|O_EXCL|O_NOFOLLOW (nothing already there, file or link, is ever opened), written, fsynced,
-  read back and compared, `check(tmp)`, renamed over the target, the directory fsynced.
-- `write_folder(folder, files)`: a folder output (a Lua project, an HTML report) built whole in a
-  temporary folder beside it, then swapped in by one rename (an exchange where the kernel has it).
+- `write_atomic(path, data, check, replace)`: a unique temporary name beside the target, created
+  with O_CREAT|O_EXCL|O_NOFOLLOW (nothing already there, file or link, is ever opened), written,
+  fsynced, read back and compared, `check(tmp)`, renamed over the target (without `replace`: linked
+  in only if nothing is there yet, so of two racing writers one gets OutputExists), the directory
+  fsynced.
+- `write_folder(folder, files, replace)`: a folder output (a Lua project, an HTML report) built whole
+  in a temporary folder beside it, then swapped in by one rename (an exchange where the kernel has it).
 - `update_folder(folder, changes)`: some files of an existing folder changed as one transaction
-  (a copy changed, then swapped in).
+  (a copy changed, then swapped in; a link to the folder updates the folder it points to).
 A kill leaves the old output or the new, never a mix. Temporaries are removed on failure, and on
 SIGTERM by `remove_temporaries` (the faces install it); after kill -9 a hidden `.NAME.….tmp` may stay.
 """
@@ -22,8 +24,12 @@ import threading
 from pathlib import Path
 from typing import Callable
 
+from mgtui.errors import MgtuiError, OutputExists
+from mgtui.escaping import one_line
+
 _live: set[Path] = set()
-_live_lock = threading.Lock()
+_live_lock = threading.RLock()
+"""Reentrant: the SIGTERM handler takes it on the thread that may hold it."""
 
 
 def _register(path: Path) -> Path:
@@ -89,64 +95,100 @@ def _fsync_dir(folder: Path) -> None:
         os.close(fd)
 
 
-def write_atomic(path: str | Path, data: bytes, check: Callable[[Path], object] | None = None) -> Path:
+def _cannot_write(path: Path, exc: OSError) -> MgtuiError:
+    return MgtuiError(f"{one_line(path)}: cannot be written ({exc.strerror or exc})",
+                      f"check that you may write in {one_line(path.parent)} and that the disk is not full; the "
+                      "output there (if any) is unchanged")
+
+
+def write_atomic(path: str | Path, data: bytes, check: Callable[[Path], object] | None = None,
+                 replace: bool = True) -> Path:
     """Write `data` to `path` through a temporary file of its own; `check(tmp)` (e.g. reading it back
-    as the format it is) may raise to refuse it, and then the file at `path` is left as it was."""
+    as the format it is) may raise to refuse it, and then the file at `path` is left as it was.
+    Without `replace` a file that appeared at `path` meanwhile is kept (OutputExists)."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     if path.is_dir() and not path.is_symlink():
-        raise IsADirectoryError(errno.EISDIR, "a folder is in the way of the file", str(path))
-    for _ in range(8):
-        tmp = _register(_temporary_name(path))
-        try:
-            _write_new(tmp, data)
-            break
-        except FileExistsError:                     # another writer's temporary: take another name
-            _forget(tmp)
-        except BaseException:
-            _forget(tmp)
-            _remove(tmp)
-            raise
-    else:
-        raise FileExistsError(errno.EEXIST, "no free temporary name beside the output", str(path))
+        raise MgtuiError(f"{one_line(path)}: a folder is in the way, not a file", "give a file name")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        for _ in range(8):
+            tmp = _register(_temporary_name(path))
+            try:
+                _write_new(tmp, data)
+                break
+            except FileExistsError:                 # another writer's temporary: take another name
+                _forget(tmp)
+            except BaseException:
+                _forget(tmp)
+                _remove(tmp)
+                raise
+        else:
+            raise FileExistsError(errno.EEXIST, "no free temporary name beside the output", str(path))
+    except (FileExistsError, PermissionError, OSError) as exc:
+        raise _cannot_write(path, exc) from None
     try:
         if check is not None:
             check(tmp)
-        os.replace(tmp, path)
-        _forget(tmp)
+        _put(tmp, path, replace)
         _fsync_dir(path.parent)
-    except BaseException:
+    finally:
         _forget(tmp)
         _remove(tmp)
-        raise
     return path
 
 
-def write_text_atomic(path: str | Path, text: str, check: Callable[[Path], object] | None = None) -> Path:
-    return write_atomic(path, text.encode("utf-8"), check)
+def _put(tmp: Path, path: Path, replace: bool) -> None:
+    """Rename `tmp` to `path`; without `replace` only if nothing is at `path` (a hard link, which
+    fails on an existing name, stands in for a rename that would not replace)."""
+    if replace:
+        os.replace(tmp, path)
+        return
+    try:
+        os.link(tmp, path, follow_symlinks=False)
+    except FileExistsError:
+        raise OutputExists(f"{one_line(path)}: already exists (written meanwhile by another process)",
+                           "give --replace to write over it, or another name") from None
+    except OSError as exc:
+        if exc.errno not in (errno.EPERM, errno.EOPNOTSUPP, errno.EXDEV, errno.EMLINK):
+            raise
+        if os.path.lexists(path):                  # no hard links here: the narrow race is taken
+            raise OutputExists(f"{one_line(path)}: already exists", "give --replace to write over it") from None
+        os.rename(tmp, path)
+
+
+def write_text_atomic(path: str | Path, text: str, check: Callable[[Path], object] | None = None,
+                      replace: bool = True) -> Path:
+    return write_atomic(path, text.encode("utf-8"), check, replace)
 
 
 def _build_folder(target: Path, files: dict[str, bytes], base: Path | None = None) -> Path:
     """A temporary folder beside `target` holding a copy of `base` (if given) with `files` written in."""
-    target.parent.mkdir(parents=True, exist_ok=True)
+    for name in files:
+        if Path(name).name != name or name in ("", ".", ".."):
+            raise ValueError(f"{name!r} is not a plain file name")
     tmp = _register(_temporary_name(target))
     try:
+        target.parent.mkdir(parents=True, exist_ok=True)
         if base is not None:
+            odd = [p.name for p in base.iterdir() if not (p.is_symlink() or p.is_file() or p.is_dir())]
+            if odd:
+                raise MgtuiError(f"{one_line(base)}: holds {one_line(odd[0])}, which is not a file, a folder or a "
+                                 "link (a pipe, a socket or a device)", "take it out of the project folder")
             shutil.copytree(base, tmp, symlinks=True)
         else:
             tmp.mkdir(mode=0o777)
         for name, data in files.items():
-            if Path(name).name != name or name in ("", ".", ".."):
-                raise ValueError(f"{name!r} is not a plain file name")
             f = tmp / name
-            if base is not None and f.exists():
+            if base is not None and os.path.lexists(f):
                 _replace_in(f, data)
             else:
                 _write_new(f, data)
         _fsync_dir(tmp)
-    except BaseException:
+    except BaseException as exc:
         _forget(tmp)
         _remove(tmp)
+        if isinstance(exc, (OSError, shutil.Error)) and not isinstance(exc, MgtuiError):
+            raise _cannot_write(target, exc if isinstance(exc, OSError) else OSError(str(exc))) from None
         raise
     return tmp
 
@@ -157,13 +199,17 @@ def _replace_in(f: Path, data: bytes) -> None:
     _write_new(f, data)
 
 
-def _swap_in(tmp: Path, target: Path) -> None:
-    """Put the folder `tmp` at `target` by one rename; what was at `target` is removed."""
+def _swap_in(tmp: Path, target: Path, replace: bool) -> None:
+    """Put the folder `tmp` at `target` by one rename; what was at `target` is removed (only with
+    `replace`, or an empty folder: of two racing writers one gets OutputExists)."""
     try:
-        if not os.path.lexists(target):
-            os.rename(tmp, target)
+        empty = target.is_dir() and not target.is_symlink() and not any(target.iterdir())
+        if not os.path.lexists(target) or not (replace or empty):
+            if not _rename(tmp, target, _RENAME_NOREPLACE):
+                raise OutputExists(f"{one_line(target)}: already exists (written meanwhile by another process)",
+                                   "give --replace to write over it, or another name")
             _forget(tmp)
-        elif _exchange(tmp, target):
+        elif _rename(tmp, target, _RENAME_EXCHANGE):
             _forget(tmp)                                # tmp now holds the old folder
             _remove(tmp)
         else:
@@ -180,35 +226,43 @@ def _swap_in(tmp: Path, target: Path) -> None:
         raise
 
 
-_RENAME_EXCHANGE = 2
+_RENAME_NOREPLACE, _RENAME_EXCHANGE = 1, 2
 _AT_FDCWD = -100
 
 
-def _exchange(a: Path, b: Path) -> bool:
-    """Swap `a` and `b` atomically (Linux renameat2); False where the system cannot."""
+def _rename(a: Path, b: Path, flag: int) -> bool:
+    """Linux renameat2: with RENAME_NOREPLACE, False when `b` exists; with RENAME_EXCHANGE, swap `a`
+    and `b` (False where the system cannot). Where renameat2 is missing: a plain rename for
+    NOREPLACE (if nothing is at `b`), False for EXCHANGE."""
     try:
         renameat2 = ctypes.CDLL(None, use_errno=True).renameat2
     except (AttributeError, OSError):
+        renameat2 = None
+    if renameat2 is not None:
+        if renameat2(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), flag) == 0:
+            return True
+        err = ctypes.get_errno()
+        if err == errno.EEXIST or (err == errno.ENOTEMPTY and flag == _RENAME_NOREPLACE):
+            return False
+        if err not in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP):
+            raise OSError(err, os.strerror(err), str(b))
+    if flag == _RENAME_EXCHANGE or os.path.lexists(b):
         return False
-    if renameat2(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE) == 0:
-        return True
-    err = ctypes.get_errno()
-    if err in (errno.ENOSYS, errno.EINVAL, errno.ENOTSUP):
-        return False
-    raise OSError(err, os.strerror(err), str(b))
+    os.rename(a, b)
+    return True
 
 
-def write_folder(folder: str | Path, files: dict[str, bytes]) -> Path:
-    """Make `folder` hold exactly `files` (name → bytes), built beside it and swapped in whole. The
-    caller has decided that whatever is at `folder` may go (see storage.outputs.check_output)."""
+def write_folder(folder: str | Path, files: dict[str, bytes], replace: bool = False) -> Path:
+    """Make `folder` hold exactly `files` (name → bytes), built beside it and swapped in whole. With
+    `replace` whatever is at `folder` goes (the caller has checked it may: storage.outputs)."""
     folder = Path(folder)
-    _swap_in(_build_folder(folder, files), folder)
+    _swap_in(_build_folder(folder, files), folder, replace)
     return folder
 
 
 def update_folder(folder: str | Path, changes: dict[str, bytes]) -> Path:
     """Change (or add) `changes` in the existing `folder` as one transaction: a copy of it with the
     changes is swapped in, so a kill leaves every file old or every file new."""
-    folder = Path(folder)
-    _swap_in(_build_folder(folder, changes, base=folder), folder)
+    folder = Path(os.path.realpath(folder))            # through a link: the folder it points to
+    _swap_in(_build_folder(folder, changes, base=folder), folder, replace=True)
     return folder

@@ -53,7 +53,8 @@ def parse_json(text: str, path: str | Path, field: str = "(file)"):
     except RecursionError:
         raise FileFormatError(path, field, f"nested deeper than {MAX_DEPTH} levels") from None
     except ValueError as exc:                        # JSONDecodeError, NaN, an integer of over 4300 digits
-        raise FileFormatError(path, field, f"not valid JSON: {exc}") from None
+        why = "an integer of over 4300 digits" if "int_max_str_digits" in str(exc) else str(exc)
+        raise FileFormatError(path, field, f"not valid JSON: {why}") from None
     check_plain(doc, path, field)
     return doc
 
@@ -69,7 +70,8 @@ def load_toml(path: str | Path) -> dict:
     except RecursionError:
         raise FileFormatError(path, "(file)", f"nested deeper than {MAX_DEPTH} levels") from None
     except (tomllib.TOMLDecodeError, ValueError) as exc:
-        raise FileFormatError(path, "(file)", f"not valid TOML: {exc}") from None
+        why = "an integer of over 4300 digits" if "int_max_str_digits" in str(exc) else str(exc)
+        raise FileFormatError(path, "(file)", f"not valid TOML: {why}") from None
     check_plain(doc, path, "(file)")
     return doc
 

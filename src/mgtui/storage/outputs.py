@@ -21,8 +21,8 @@ SESSION_FILES = (MANIFEST, JOURNAL, LOCK)
 
 
 def _session_of(path: Path) -> Path | None:
-    """The session folder `path` is in or is, if any."""
-    for folder in (path, path.parent):
+    """The session folder `path` is in (at any depth) or is, if any."""
+    for folder in (path, *Path(os.path.abspath(path)).parents):
         if any(os.path.lexists(folder / name) for name in (MANIFEST, JOURNAL)):
             return folder
     return None
@@ -49,32 +49,34 @@ def check_output(path: str | Path, inputs: Iterable[str | Path] = (), replace: b
                          "give an output outside every session folder (nothing was written)")
     for given in inputs:
         given = Path(given)
-        if os.path.lexists(path) and (_same(path, given) or (given.is_dir() and _inside(path, given))):
-            raise MgtuiError(f"{shown}: the output is this command's input {terminal(str(given))}",
+        if os.path.lexists(path) and (_same(path, given) or (given.is_dir() and _inside(path, given))
+                                      or (folder and _inside(given, path))):
+            raise MgtuiError(f"{shown}: the output is or holds this command's input {terminal(str(given))}",
                              "give another output (nothing was written)")
     if not os.path.lexists(path):
         return path
     is_dir = path.is_dir() and not path.is_symlink()
+    if folder and path.is_symlink():
+        raise MgtuiError(f"{shown}: a link is in the way, not a folder", "give the folder itself, or a new name")
     if folder and not is_dir:
         raise MgtuiError(f"{shown}: a file is in the way, not a folder", "give a folder (a new one is made)")
     if not folder and is_dir:
         raise MgtuiError(f"{shown}: a folder is in the way, not a file", "give a file name")
     if folder and not any(path.iterdir()):
         return path
+    foreign = owned(path) if folder and owned is not None else None
+    if foreign is not None:
+        raise MgtuiError(f"{shown}: {foreign}, so it is never replaced", "give a new folder, or empty this one "
+                         "first (nothing was written)")
     if not replace:
         raise OutputExists(f"{shown}: already exists", "give --replace to write over it, or another name "
-                         "(nothing was written)")
-    if folder and owned is not None:
-        foreign = owned(path)
-        if foreign is not None:
-            raise MgtuiError(f"{shown}: {foreign}, so it is not replaced even with --replace",
-                             "give a new folder, or empty this one first (nothing was written)")
+                           "(nothing was written)")
     return path
 
 
 def _inside(path: Path, folder: Path) -> bool:
     try:
-        Path(os.path.abspath(path)).relative_to(os.path.abspath(folder))
+        Path(os.path.realpath(path)).relative_to(os.path.realpath(folder))
     except ValueError:
         return False
     return True

@@ -30,13 +30,25 @@ JOINTS = ("j1", "j2", "j3", "j4")
 PLANE = "plane"
 
 
+def _csv_rows(path: Path) -> list[tuple[int, list[str]]]:
+    """(line number, cells) for every row of the CSV at `path`; a row csv cannot read is named."""
+    reader = csv.reader(io.StringIO(read_text(path), newline=""))
+    rows = []
+    try:
+        for row in reader:
+            rows.append((reader.line_num, row))
+    except csv.Error as exc:
+        raise FileFormatError(path, f"line {reader.line_num}", f"not readable as CSV: {exc}") from None
+    return rows
+
+
 def read_points_csv(path: str | Path) -> GatheredPoints:
     path = Path(path)
-    reader = csv.reader(io.StringIO(read_text(path), newline=""))
-    try:
-        header = [h.strip() for h in next(reader)]
-    except StopIteration:
-        raise FileFormatError(path, "header", "the file is empty", f"the first line must name the columns {', '.join(REQUIRED)}") from None
+    every = _csv_rows(path)
+    if not every:
+        raise FileFormatError(path, "header", "the file is empty",
+                              f"the first line must name the columns {', '.join(REQUIRED)}")
+    header = [h.strip() for h in every[0][1]]
     missing = [c for c in REQUIRED if c not in header]
     if missing:
         raise FileFormatError(path, "header", f"missing column(s) {', '.join(missing)}",
@@ -51,8 +63,7 @@ def read_points_csv(path: str | Path) -> GatheredPoints:
         raise FileFormatError(path, "header", "give all of j1, j2, j3, j4 or none")
     col = {h: k for k, h in enumerate(header)}
     rows, joints, planes, lines, problems = [], [], [], [], []
-    for row in reader:
-        line_no = reader.line_num
+    for line_no, row in every[1:]:
         if not any(cell.strip() for cell in row):
             continue
         if len(row) != len(header):
@@ -86,8 +97,9 @@ def _cell(text: str, column: str, parse):
         raise ValueError(f"{column}: {exc}") from None
 
 
-def write_points_csv(path: str | Path, points: GatheredPoints) -> Path:
-    """Write `points` (whole, or not at all) as a points CSV that `read_points_csv` reads back."""
+def write_points_csv(path: str | Path, points: GatheredPoints, replace: bool = False) -> Path:
+    """Write `points` (whole, or not at all; over an existing file only with `replace`) as a points
+    CSV that `read_points_csv` reads back."""
     header = list(REQUIRED)
     if points.joints_deg is not None:
         header += JOINTS
@@ -101,7 +113,7 @@ def write_points_csv(path: str | Path, points: GatheredPoints) -> Path:
         if points.plane is not None:
             row.append(str(int(points.plane[k])))
         rows.append(row)
-    return write_text_atomic(path, csv_lines(rows), read_points_csv)
+    return write_text_atomic(path, csv_lines(rows), read_points_csv, replace)
 
 
 def csv_lines(rows: list[list[str]]) -> str:
@@ -118,8 +130,7 @@ XYZ_NAMES = {"x": "x", "y": "y", "z": "z", "desired_x": "x", "desired_y": "y", "
 def read_xyz_csv(path: str | Path) -> list[tuple[int, str, tuple[float, float, float]]]:
     """(line number, name or "", (x, y, z) mm) for each row of a CSV of points to correct."""
     path = Path(path)
-    reader = csv.reader(io.StringIO(read_text(path), newline=""))
-    rows = [(reader.line_num, row) for row in reader if any(cell.strip() for cell in row)]
+    rows = [(n, row) for n, row in _csv_rows(path) if any(cell.strip() for cell in row)]
     if not rows:
         raise FileFormatError(path, "rows", "no points", "give one x,y,z row per point")
     header = [cell.strip().lower() for cell in rows[0][1]]

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from mgtui.core.model_kinds import KINDS
-from mgtui.core.numbers import is_finite_number
+from mgtui.core.numbers import WHOLE_MAX, is_finite_number, is_whole_number
 from mgtui.errors import FileFormatError
 from mgtui.storage.documents import load_toml
 
@@ -160,7 +160,9 @@ class Fields:
                 node = node[k]
         if kind is int and isinstance(node, bool) or not isinstance(node, kind):
             wanted = "number" if isinstance(kind, tuple) else kind.__name__
-            raise FileFormatError(self.path, key, f"expected {wanted}, found {type(node).__name__} {node!r}")
+            raise FileFormatError(self.path, key, f"expected {wanted}, found {type(node).__name__} {node!r:.40}")
+        if kind is int and not is_whole_number(node):
+            raise FileFormatError(self.path, key, f"expected a whole number within ±{WHOLE_MAX}, found {node!r:.40}")
         return node
 
     def keys(self, key: str, known: set[str]) -> None:

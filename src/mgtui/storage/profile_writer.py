@@ -12,9 +12,10 @@ from mgtui.storage.session import now_iso
 
 
 def write_profile(path: str | Path, name: str, method: str, model, gathered: dict, frames: dict, statistics: dict,
-                  max_correction_mm: float, selection: dict | None = None) -> tuple[dict, object]:
-    """Assemble, checksum and write a profile (whole, and only once it reads back); the document
-    and model as read back."""
+                  max_correction_mm: float, selection: dict | None = None,
+                  replace: bool = False) -> tuple[dict, object]:
+    """Assemble, checksum and write a profile (whole, and only once it reads back; over an existing
+    one only with `replace`); the document and model as read back."""
     doc = {
         "profile": {"format": FORMAT, "schema": SCHEMA, "name": name, "created": now_iso(), "method": method,
                     "max_correction_mm": max_correction_mm},
@@ -28,5 +29,5 @@ def write_profile(path: str | Path, name: str, method: str, model, gathered: dic
     doc["profile"]["checksum"] = checksum(doc)
     read_back: list[tuple[dict, object]] = []
     write_atomic(path, tomli_w.dumps(doc).encode("utf-8"),          # the old profile stays unless this one reads
-                 lambda tmp: read_back.append(read_profile(tmp)))
+                 lambda tmp: read_back.append(read_profile(tmp)), replace)
     return read_back[0]

@@ -53,12 +53,15 @@ class MgtuiApp(App):
         self.call_after_refresh(gc.freeze)
 
     def on_unmount(self) -> None:
+        asyncio.get_running_loop().remove_signal_handler(signal.SIGTERM)
         gc.unfreeze()
 
     def _open_bench(self) -> None:
         def work():
-            self.bench.open()
-            self.bench.look()
+            try:
+                self.bench.open()
+            finally:
+                self.bench.look()                       # the sessions are listed even when this one is not open
         self.step_screen().run_job(work)
 
     def step_screen(self):

@@ -19,7 +19,7 @@ from mgtui.procedures.job import Job, ProgressFn, no_progress
 from mgtui.station import Station, load_station
 from mgtui.storage.manifest import GatherSettings
 from mgtui.storage.records import TRAIN, BoardLanding, Frame, Orientation, Reading, Repeat, TcpMeasured
-from mgtui.storage.session import MANIFEST, Session, current_points
+from mgtui.storage.session import JOURNAL, MANIFEST, Journal, Session, current_points
 from mgtui.tui.person import TuiPerson
 
 
@@ -53,15 +53,16 @@ class Workbench:
         self._lock = threading.Lock()
 
     # --- in workers ---------------------------------------------------------------------------
-    def open(self, fixture: str = BOARD) -> None:
+    def open(self, fixture: str = BOARD, with_session: bool = True) -> None:
         """Connect the cell (with `fixture` on the table) and open the gathering session through it,
-        unless they are open and connected already."""
+        unless they are open and connected already. A session that cannot be opened (a named error)
+        leaves the cell connected: jogging (`with_session=False`) goes on without one."""
         with self._lock:
-            if self.cell is not None and self.cell.fixture == fixture and self.cell.state().connected:
-                return
-            self._close_all()
-            self.cell = open_cell(self.target, self.station, fixture=fixture, person=self.person)
-            self.session = self.cell.session(self.session_dir, "tui", gather=self.settings)
+            if not (self.cell is not None and self.cell.fixture == fixture and self.cell.state().connected):
+                self._close_all()
+                self.cell = open_cell(self.target, self.station, fixture=fixture, person=self.person)
+            if with_session and self.session is None:
+                self.session = self.cell.session(self.session_dir, "tui", gather=self.settings)
 
     def use_session(self, path: Path) -> None:
         """Make `path` the gathering session (made on this cell if it is new)."""
@@ -114,9 +115,14 @@ class Workbench:
         mine = self.comparator_dir.absolute()
         return next((s.holds for s in self.known_sessions if s.path.absolute() == mine), None)
 
+    def reading(self) -> Journal:
+        """The gathering session to read: the open one, else as it stands on disk (a folder this
+        process may not write in still reads)."""
+        return self.session if self.session is not None else Session.read(self.session_dir)
+
     def job(self, cancel: threading.Event | None = None, progress: ProgressFn = no_progress) -> Job:
         """A job on the gathering session, the board on the table."""
-        if self.cell is None or self.cell.fixture != BOARD:
+        if self.cell is None or self.cell.fixture != BOARD or self.session is None:
             self.open(BOARD)
         return Job(self.cell, self.session, cancel, progress)
 
@@ -129,7 +135,7 @@ class Workbench:
             candidates = []
             for p in root.iterdir():
                 try:
-                    if (p / MANIFEST).exists():
+                    if (p / MANIFEST).exists() or (p / JOURNAL).exists():
                         candidates.append((p.stat().st_mtime, p))
                 except OSError:                       # no permission to look inside: listed as unreadable
                     candidates.append((0.0, p))

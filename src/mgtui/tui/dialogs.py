@@ -8,6 +8,9 @@ from textual.containers import Vertical, VerticalScroll
 from textual.screen import ModalScreen
 from textual.widgets import Label, Static
 
+from mgtui.escaping import terminal
+from mgtui.tui.widgets import PlainText
+
 
 class ErrorDialog(ModalScreen[None]):
     """Shows what happened and what to do; Enter or Esc closes it."""
@@ -27,8 +30,8 @@ class ErrorDialog(ModalScreen[None]):
 
     def compose(self) -> ComposeResult:
         with Vertical():
-            yield Label(f"✗ {self._title}", id="title")
-            yield Static(self._text, id="text", markup=False)
+            yield Label(terminal(f"✗ {self._title}"), id="title", markup=False)
+            yield PlainText(self._text, id="text")
             yield Label("Enter or Esc to close", id="hint")
 
     def action_close(self) -> None:
@@ -51,7 +54,7 @@ class ConfirmDialog(ModalScreen[bool]):
 
     def compose(self) -> ComposeResult:
         with Vertical():
-            yield Static(self._question, markup=False)
+            yield PlainText(self._question)
             yield Label("y yes · n no")
 
     def action_answer(self, yes: bool) -> None:

@@ -1,4 +1,5 @@
-"""The app's own widgets: the step bar, the error heat map, the camera's view as text."""
+"""The app's own widgets: plain text and a plain log (no markup, no control character reaches the
+terminal: names come from files anyone can edit), the step bar, the error heat map, the camera's view."""
 
 from __future__ import annotations
 
@@ -7,12 +8,38 @@ import math
 import numpy as np
 from rich.style import Style
 from rich.text import Text
-from textual.widgets import Static
+from textual.widgets import RichLog, Static
 
 from mgtui.devices.protocols import DotMeasurement
+from mgtui.escaping import terminal
 
 UNTICKED = ("jog", "export", "verify")
 """Steps used whenever needed, never "done": the bar does not point at them as next."""
+
+
+class PlainText(Static):
+    """Text shown as it is: never read as markup, every control character shown as an escape."""
+
+    def __init__(self, text: str = "", **kwargs) -> None:
+        super().__init__(terminal(text), markup=False, **kwargs)
+
+    def update(self, content="") -> None:
+        super().update(terminal(content) if isinstance(content, str) else content)
+
+
+class PlainLog(RichLog):
+    """A log whose lines are shown as they are (see PlainText)."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(markup=False, **kwargs)
+
+    def write(self, content, *args, **kwargs):
+        return super().write(terminal(content) if isinstance(content, str) else content, *args, **kwargs)
+
+
+def plain_cell(text: str) -> Text:
+    """A table cell shown as it is (a str cell is read as markup)."""
+    return Text(terminal(text, keep_newlines=False))
 
 
 class StepBar(Static):

@@ -21,11 +21,12 @@ from textual.widgets import Footer, Input, Label, ProgressBar, RichLog, Static
 from textual.worker import Worker, WorkerState
 
 from mgtui.errors import Cancelled, MgtuiError
+from mgtui.escaping import terminal
 from mgtui.procedures.job import Progress
 from mgtui.report import format_eta
 from mgtui.tui.dialogs import ConfirmDialog, ErrorDialog, HelpDialog
 from mgtui.tui.messages import JobDone, LogLine, Question, Refresh, WorkProgress
-from mgtui.tui.widgets import StepBar
+from mgtui.tui.widgets import PlainLog, PlainText, StepBar
 
 
 class StepScreen(Screen):
@@ -73,13 +74,13 @@ class StepScreen(Screen):
     # --- layout -----------------------------------------------------------------------------
     def compose(self) -> ComposeResult:
         yield StepBar(id="steps")
-        yield Static("", id="facts", markup=False)
+        yield PlainText(id="facts")
         yield Label(self.KEYS, id="keys", markup=False)
         yield from self.compose_body()
         with Horizontal(id="progress-row"):
             yield ProgressBar(total=None, show_eta=False, id="progress")
             yield Label("", id="eta")
-        yield RichLog(id="log", max_lines=2000, wrap=True, markup=False, min_width=20)
+        yield PlainLog(id="log", max_lines=2000, wrap=True, min_width=20)
         with Horizontal(id="question"):
             yield Label("", id="question-text", markup=False)
         yield Input(id="answer", placeholder="type the answer, Enter; Esc cancels the job", compact=True)
@@ -186,7 +187,7 @@ class StepScreen(Screen):
         self._answered = m.answered
         self.refresh_view()
         self.set_class(True, "asking")
-        self.query_one("#question-text", Label).update(m.prompt)
+        self.query_one("#question-text", Label).update(terminal(m.prompt))
         answer = self.query_one("#answer", Input)
         answer.display = True
         answer.value = ""
@@ -237,8 +238,8 @@ class StepScreen(Screen):
         elif isinstance(error, OSError):
             where = f"{error.filename}: " if error.filename else ""
             self.app.push_screen(ErrorDialog(f"{self.STEP}: a file could not be read or written",
-                                             f"{where}{error.strerror or error} — check that the folder exists, "
-                                             "that you may write there and that the disk is not full; nothing "
+                                             f"{where}{error.strerror or error} — check that it exists, that you "
+                                             "may read and write there and that the disk is not full; nothing "
                                              "recorded is lost"))
         elif error is not None:
             detail = "".join(traceback.format_exception_only(type(error), error)).strip()

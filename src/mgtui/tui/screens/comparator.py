@@ -14,6 +14,7 @@ from mgtui.report import comparator_summary
 from mgtui.runtime import load_profile
 from mgtui.tui.messages import JobDone, WorkProgress
 from mgtui.tui.screens.base import StepScreen
+from mgtui.tui.widgets import PlainText
 
 
 class ComparatorScreen(StepScreen):
@@ -45,8 +46,7 @@ Keys: k run or go on; m typed / gauge; Esc pauses (k goes on); F1 this help."""
 
     def compose_body(self) -> ComposeResult:
         with VerticalScroll(id="tables"):
-            yield Static("k starts the test (the cell is opened with the plate on the table)", id="report",
-                         markup=False)
+            yield PlainText("k starts the test (the cell is opened with the plate on the table)", id="report")
 
     def job_actions(self) -> set[str]:
         return {"run_test", "mode"}

@@ -109,7 +109,7 @@ frame or TCP step maps them); before that the view shows what the camera sees.""
         size = STEPS_MM[self.step_index]
 
         def work():
-            self.bench.open()
+            self.bench.open(with_session=False)
             jog(self.bench.cell, axis, sign * size)
             self._look()
         self.run_job(work)
@@ -120,14 +120,14 @@ frame or TCP step maps them); before that the view shows what the camera sees.""
 
     def action_look(self) -> None:
         def work():
-            self.bench.open()
+            self.bench.open(with_session=False)
             self.bench.look()
             self._look()
         self.run_job(work)
 
     def action_take(self, which: str) -> None:
         def work():
-            self.bench.open()
+            self.bench.open(with_session=False)
             pose = self.bench.cell.robot.pose()
             self.bench.person.take_pose(which, (pose.x_mm, pose.y_mm, pose.z_mm))
             self.pose = pose

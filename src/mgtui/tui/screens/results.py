@@ -27,6 +27,7 @@ from mgtui.storage.records import BoardLanding, moved_board_phase
 from mgtui.tui.dialogs import ErrorDialog
 from mgtui.tui.messages import JobDone, Refresh
 from mgtui.tui.screens.base import StepScreen
+from mgtui.tui.widgets import PlainText
 
 THESIS = ("thesis (one MG400, camera-measured, Tables 5.7–5.8): corrected 0.153 mm on a slid board, "
           "0.111 mm on a turned frame, repeatability 0.066 mm")
@@ -61,7 +62,7 @@ Keys: c compare; ↑↓ scroll the table; m next model; tab to the name; w write
 
     def compose_body(self) -> ComposeResult:
         with VerticalScroll(id="table"):
-            yield Static("c compares the models on held-out points", id="scores", markup=False)
+            yield PlainText("c compares the models on held-out points", id="scores")
         yield Input(placeholder="profile name (default: the session's) — tab here, type, tab back", id="name",
                     compact=True)
 
@@ -73,9 +74,11 @@ Keys: c compare; ↑↓ scroll the table; m next model; tab to the name; w write
         written = f"written {p}" if p else "no profile written yet"
         return f"model  {self.models[self.model]} (m changes it)\nprofile {self._path()}; {written}"
 
+    def _profile_name(self) -> str:
+        return self.query_one("#name", Input).value.strip() or self.bench.session_dir.name
+
     def _path(self):
-        name = self.query_one("#name", Input).value.strip() or (self.bench.session_dir.name)
-        return self.bench.profiles_dir / f"{name}.toml"
+        return self.bench.profiles_dir / f"{self._profile_name()}.toml"
 
     def update_body(self) -> None:
         if self.scores:
@@ -87,16 +90,20 @@ Keys: c compare; ↑↓ scroll the table; m next model; tab to the name; w write
 
     def action_compare(self) -> None:
         def work():
-            self.scores = compare(self.bench.session.path) + "\n" + THESIS
+            self.scores = compare(self.bench.session_dir) + "\n" + THESIS
         self.run_job(work)
 
     def action_write(self) -> None:
         path, method = self._path(), self.models[self.model]
+        try:
+            file_name(self._profile_name(), "the profile name")
+        except MgtuiError as exc:
+            self.app.push_screen(ErrorDialog("fit: check the profile name", str(exc)))
+            return
 
         def work(replace: bool = False):
-            file_name(path.stem, "the profile name")
             try:
-                profile = export_profile(self.bench.session.path, path, method, replace=replace)
+                profile = export_profile(self.bench.session_dir, path, method, replace=replace)
             except OutputExists:
                 self.app.call_from_thread(self.ask_then, f"{path} exists. Replace it?", lambda: work(replace=True))
                 return
@@ -131,7 +138,7 @@ Keys: t test (or go on); x origin only / with x axis; F1 this help."""
 
     def compose_body(self) -> ComposeResult:
         with VerticalScroll(id="tables"):
-            yield Static("", id="result", markup=False)
+            yield PlainText(id="result")
 
     def job_actions(self) -> set[str]:
         return {"test"}
@@ -372,7 +379,7 @@ project; i merge; r report; c/s copy; tab to the fields, Enter or Esc back to th
             from mgtui.report_pictures import write_html_report  # matplotlib: loaded when first needed
 
             try:
-                page = write_html_report(self.bench.session, folder, replace)
+                page = write_html_report(self.bench.reading(), folder, replace)
             except OutputExists:
                 self.app.call_from_thread(self.ask_then, f"{folder} holds a report. Write it again?",
                                           lambda: work(replace=True))

@@ -2,17 +2,20 @@
 
 from __future__ import annotations
 
-from datetime import datetime
-
 from textual import on
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.widgets import DataTable, Input
 
 from mgtui.cell import FakeCell, Mg400, Simulator
+from mgtui.errors import MgtuiError
+from mgtui.escaping import file_name
 from mgtui.station import DEFAULT_PATH, keep_station
+from mgtui.storage.session import new_session_path
+from mgtui.tui.dialogs import ErrorDialog
 from mgtui.tui.messages import JobDone
 from mgtui.tui.screens.base import StepScreen
+from mgtui.tui.widgets import plain_cell
 
 
 class StationScreen(StepScreen):
@@ -84,15 +87,18 @@ Every session is a directory: manifest.toml and journal.jsonl; nothing measured 
         table = self.query_one("#sessions", DataTable)
         table.clear()
         for info in self.bench.known_sessions:
-            table.add_row(info.path.name, info.robot, info.holds, key=str(info.path))
+            table.add_row(plain_cell(_shortened(info.path.name)), plain_cell(info.robot), plain_cell(info.holds),
+                          key=str(info.path))
 
     # --- jobs -------------------------------------------------------------------------------
     def _with_state(self, change=None):
         def work():
-            if change is not None:
-                change()
-            self.bench.open()
-            self.bench.look()
+            try:
+                if change is not None:
+                    change()
+                self.bench.open()
+            finally:
+                self.bench.look()
         return work
 
     def action_connect(self) -> None:
@@ -124,8 +130,13 @@ Every session is a directory: manifest.toml and journal.jsonl; nothing measured 
 
     @on(Input.Submitted, "#new-session")
     def new_session(self, event: Input.Submitted) -> None:
-        name = event.value.strip() or datetime.now().strftime("%Y%m%d-%H%M%S")
-        path = self.bench.session_dir.parent / name
+        name = event.value.strip()
+        try:
+            path = self.bench.session_dir.parent / file_name(name, "the session name") if name else \
+                new_session_path(self.bench.session_dir.parent)
+        except MgtuiError as exc:
+            self.app.push_screen(ErrorDialog("station: check the session name", str(exc)))
+            return
         self.run_job(self._with_state(lambda: self.bench.use_session(path)))
 
     @on(DataTable.RowSelected, "#sessions")
@@ -134,3 +145,8 @@ Every session is a directory: manifest.toml and journal.jsonl; nothing measured 
 
         path = Path(event.row_key.value)
         self.run_job(self._with_state(lambda: self.bench.use_session(path)))
+
+
+def _shortened(name: str, most: int = 32) -> str:
+    """A session's name for the list: a long one cut in the middle, so the other columns stay in view."""
+    return name if len(name) <= most else name[:most // 2 - 1] + "…" + name[-(most // 2):]

@@ -75,7 +75,7 @@ Keys: v verify (or go on); Esc cancels; F1 this help."""
                 raise MgtuiError("no profile to verify", "write one in the fit step first")
             profile = load_profile(self.bench.profile_path)
             cell = self.bench.job().cell                                  # opened with the board on the table
-            settings = verify.settings_for(profile, self.bench.session.manifest.needs_gather())
+            settings = verify.settings_for(profile, self.bench.reading().manifest.needs_gather())
             with cell.session(folder, "tui", gather=settings) as journal:
                 result = verify.run(Job(cell, journal, self._cancel, self.progress), profile)
             self.result = result

@@ -405,7 +405,16 @@ async def test_odd_session_names_and_an_unwritable_session_never_reach_the_termi
         assert isinstance(app.screen, ErrorDialog) and "lock" in str(app.screen.query_one("#text").render())
         await pilot.press("enter")
         await go(app, pilot, "fit")
+        for typed in ("../../x", "a/b", ".hidden"):              # a typed name is one plain file name
+            app.screen.query_one("#name", Input).value = typed
+            await pilot.press("w")
+            await settle(app, pilot)
+            assert isinstance(app.screen, ErrorDialog) and "cannot name a file" in \
+                str(app.screen.query_one("#text").render())
+            await pilot.press("enter")
+        app.screen.query_one("#name", Input).value = ""
         await pilot.press("w")                                    # fitting only reads the session
         await settle(app, pilot)
         assert (tmp_path / "profiles" / "s.toml").exists() and not isinstance(app.screen, ErrorDialog)
+        assert sorted(p.name for p in tmp_path.rglob("*.toml") if "sessions" not in p.parts) == ["s.toml"]
     app.bench.close()

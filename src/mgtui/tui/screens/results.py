@@ -310,7 +310,7 @@ project; i merge; r report; c/s copy; tab to the fields, Enter or Esc back to th
                                           lambda: work(replace=True))
                 return
             self._look_at_folders()
-            self.post_message(JobDone(f"wrote {folder.absolute()}: {done}"))
+            self.post_message(JobDone(f"{'replaced' if replace else 'wrote'} {folder.absolute()}: {done}"))
         self.run_job(work)
 
     def _merge(self, folder: Path, index: int, tool: Tool) -> None:

@@ -416,3 +416,41 @@ def test_deep_nesting_and_huge_integers_are_named_errors(tmp_path, reader, small
             read = lambda: Session.read(session.path)  # noqa: E731
         with pytest.raises(FileFormatError, match="nested deeper|integer|too large|whole number|not valid"):
             read()
+
+
+@FUZZ
+@given(name=st.text(max_size=40))
+@example(name="]]\n--[[\r\x00\x1b[2J\u202e")
+def test_any_name_comes_back_as_it_was_from_every_language_it_is_written_in(name):
+    """The writers' escapes, read back by the real readers: Lua, an HTML parser, the csv module."""
+    import csv
+    import html.parser
+    import io
+
+    from conftest import LUAS
+
+    from mgtui.escaping import csv_text, html_text, lua_comment, lua_string, terminal
+
+    lua = LUAS["5.3"].LuaRuntime(encoding=None)
+    assert lua.execute("return " + lua_string(name)) == name.encode("utf-8", "surrogatepass")
+    assert lua.execute("-- " + lua_comment(name) + "\nreturn 1") == 1          # the comment ends on its line
+
+    class Text(html.parser.HTMLParser):
+        def __init__(self):
+            super().__init__(convert_charrefs=True)
+            self.text, self.tags = "", 0
+
+        def handle_data(self, data):
+            self.text += data
+
+        def handle_starttag(self, tag, attrs):
+            self.tags += 1
+
+    page = Text()
+    page.feed(f"<p>{html_text(name)}</p>")
+    assert page.tags == 1 and page.text == terminal(name)
+    out = io.StringIO()
+    csv.writer(out).writerow([csv_text(name), "1.0"])
+    row = next(csv.reader(io.StringIO(out.getvalue())))
+    shown = terminal(name, keep_newlines=False)
+    assert len(row) == 2 and row[0] == ("'" + shown if shown[:1] in ("=", "+", "-", "@") else shown)

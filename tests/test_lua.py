@@ -175,7 +175,7 @@ def test_a_camera_gathered_profile_is_exported_for_the_flange_unless_told(full_p
     (tmp_path / "other" / "notes.txt").write_text("mine")
     for replace in ([], ["--replace"]):                    # a folder with files of someone else's: never
         assert main(["export-lua", str(path), "-o", str(tmp_path / "other"), *replace]) == 1
-        assert "notes.txt, which is not part of a project mgtui writes" in capsys.readouterr().err
+        assert "notes.txt, which is not part of a check project mgtui wrote" in capsys.readouterr().err
     assert [f.name for f in (tmp_path / "other").iterdir()] == ["notes.txt"]
     for _ in range(2):                                     # a check project can be written again
         assert main(["export-lua", str(path), "--check", "-o", str(tmp_path / "c"), "--replace"]) == 0

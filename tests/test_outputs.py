@@ -297,7 +297,7 @@ def test_a_folder_with_other_files_is_never_replaced_whole(tmp_path, flange_prof
     home.mkdir()
     (home / "thesis.pdf").write_text("years of work")
     for replace in (True, False):                                     # refused before anyone is asked
-        with pytest.raises(MgtuiError, match="thesis.pdf, which is not part of a project mgtui writes"):
+        with pytest.raises(MgtuiError, match="thesis.pdf, which is not part of a check project mgtui wrote"):
             write_project(check_files(flange_profile), home, replace=replace)
     assert sorted(p.name for p in home.iterdir()) == ["thesis.pdf"]
     own = tmp_path / "own"                                             # a user's files with mgtui's names

@@ -27,7 +27,7 @@ from mgtui.escaping import html_text, plot_text  # noqa: E402
 from mgtui.procedures.moved_board import METHODS as TEST_METHODS  # noqa: E402
 from mgtui.report import session_report  # noqa: E402
 from mgtui.storage.atomic import write_folder  # noqa: E402
-from mgtui.storage.outputs import check_output, only_files  # noqa: E402
+from mgtui.storage.outputs import check_output, written_by_mgtui  # noqa: E402
 from mgtui.storage.records import TRAIN, BoardLanding, Repeat  # noqa: E402
 from mgtui.storage.session import Journal, current_points  # noqa: E402
 
@@ -147,15 +147,8 @@ def _report_file(name: str) -> bool:
 
 
 def _replaceable(folder: Path) -> str | None:
-    """What keeps `folder` from being replaced whole (None: it holds an mgtui report and nothing else)."""
-    foreign = only_files(_report_file, "an mgtui report")(folder)
-    if foreign is not None:
-        return foreign
-    try:
-        mine = GENERATOR in (folder / "index.html").read_text(encoding="utf-8", errors="replace")
-    except OSError:
-        mine = False
-    return None if mine else "it is not a report mgtui wrote (no index.html of mgtui's)"
+    """What keeps `folder` from being replaced whole (None: an mgtui report and nothing else)."""
+    return written_by_mgtui(_report_file, "a report mgtui wrote", "index.html", GENERATOR)(folder)
 
 
 def write_html_report(session: Journal, folder: str | Path, replace: bool = False) -> Path:

@@ -22,7 +22,7 @@ from mgtui.errors import MgtuiError
 from mgtui.escaping import lua_comment, lua_string, terminal
 from mgtui.runtime import Profile
 from mgtui.storage.atomic import write_folder
-from mgtui.storage.outputs import check_output, only_files
+from mgtui.storage.outputs import check_output, written_by_mgtui
 
 PRJ = {"cpus": ["src0.lua"], "global": "global.lua", "teach_point": "point.json"}
 CRC_FILES = ("global.lua", "point.json", "prj.json", "src0.lua")
@@ -233,15 +233,9 @@ PROJECT_FILES = frozenset({*CRC_FILES, "point.json.lua", "fileCRCCode.json"})
 
 
 def _replaceable(folder: Path) -> str | None:
-    """What keeps `folder` from being replaced whole (None: it is an mgtui check project and nothing else)."""
-    foreign = only_files(PROJECT_FILES.__contains__, "a project mgtui writes")(folder)
-    if foreign is not None:
-        return foreign
-    try:
-        mine = CHECK_MARK in (folder / "global.lua").read_text(encoding="utf-8", errors="replace")
-    except OSError:
-        mine = False
-    return None if mine else "it is not a check project mgtui wrote (its global.lua has no mgtui check)"
+    """What keeps `folder` from being replaced whole (None: an mgtui check project and nothing else)."""
+    return written_by_mgtui(PROJECT_FILES.__contains__, "a check project mgtui wrote", "global.lua",
+                            CHECK_MARK)(folder)
 
 
 def write_project(files: dict[str, bytes], folder: str | Path, replace: bool = False,

@@ -82,11 +82,17 @@ def _inside(path: Path, folder: Path) -> bool:
     return True
 
 
-def only_files(allowed: Callable[[str], bool], what: str) -> Callable[[Path], str | None]:
-    """An `owned` check: the folder may hold only plain files whose names `allowed` accepts."""
+def written_by_mgtui(allowed: Callable[[str], bool], what: str, marker_file: str,
+                     marker: str) -> Callable[[Path], str | None]:
+    """An `owned` check: the folder holds only plain files whose names `allowed` accepts, and its
+    `marker_file` holds `marker` (what mgtui writes into it), so a user's files of the same names stay."""
     def foreign(folder: Path) -> str | None:
         for entry in sorted(folder.iterdir()):
             if entry.is_symlink() or not entry.is_file() or not allowed(entry.name):
-                return f"it holds {terminal(entry.name)!s}, which is not part of {what}"
-        return None
+                return f"it holds {terminal(entry.name)}, which is not part of {what}"
+        try:
+            mine = marker in (folder / marker_file).read_text(encoding="utf-8", errors="replace")
+        except OSError:
+            mine = False
+        return None if mine else f"it is not {what} (its {marker_file} is not mgtui's)"
     return foreign

@@ -124,7 +124,7 @@ def write_atomic(path: str | Path, data: bytes, check: Callable[[Path], object] 
                 raise
         else:
             raise FileExistsError(errno.EEXIST, "no free temporary name beside the output", str(path))
-    except (FileExistsError, PermissionError, OSError) as exc:
+    except OSError as exc:
         raise _cannot_write(path, exc) from None
     try:
         if check is not None:

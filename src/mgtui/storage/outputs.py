@@ -10,22 +10,40 @@ deletes a home directory.
 from __future__ import annotations
 
 import os
+import stat
 from pathlib import Path
 from typing import Callable, Iterable
 
 from mgtui.errors import MgtuiError, OutputExists
-from mgtui.escaping import terminal
+from mgtui.escaping import one_line
 from mgtui.storage.session import JOURNAL, LOCK, MANIFEST
-
-SESSION_FILES = (MANIFEST, JOURNAL, LOCK)
 
 
 def _session_of(path: Path) -> Path | None:
-    """The session folder `path` is in (at any depth) or is, if any."""
-    for folder in (path, *Path(os.path.abspath(path)).parents):
-        if any(os.path.lexists(folder / name) for name in (MANIFEST, JOURNAL)):
+    """The session folder `path` is (it holds a manifest or a journal) or is in at any depth (a folder
+    holding both), if any, as written and with every link resolved."""
+    real = Path(os.path.realpath(path))
+    for candidate in dict.fromkeys((path, real)):
+        if any(os.path.lexists(candidate / name) for name in (MANIFEST, JOURNAL, LOCK)):
+            return candidate
+    for folder in dict.fromkeys((*Path(os.path.abspath(path)).parents, *real.parents)):
+        if all(os.path.lexists(folder / name) for name in (MANIFEST, JOURNAL)):
             return folder
     return None
+
+
+def _not_a_file(path: Path) -> str | None:
+    """What stands at `path` (or where its link leads) if it is neither a plain file nor a folder:
+    a device, a pipe or a socket, which writing would replace with a file."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:
+        return None
+    if stat.S_ISREG(mode) or stat.S_ISDIR(mode):
+        return None
+    if stat.S_ISCHR(mode) or stat.S_ISBLK(mode):
+        return "a device"
+    return "a pipe" if stat.S_ISFIFO(mode) else "a socket" if stat.S_ISSOCK(mode) else "a special file"
 
 
 def _same(a: Path, b: Path) -> bool:
@@ -41,20 +59,24 @@ def check_output(path: str | Path, inputs: Iterable[str | Path] = (), replace: b
     `folder`: the output is a folder; `owned(existing)` names what in an existing folder is not the
     writer's own (None when all of it is)."""
     path = Path(path)
-    shown = terminal(str(path))
+    shown = one_line(path)
     session = _session_of(path)
     if session is not None:
-        part = "is a session" if session == path else f"is in the session {terminal(str(session))}"
+        part = "is a session" if session == path else f"is in the session {one_line(session)}"
         raise MgtuiError(f"{shown}: the output {part}; writing there would damage its record",
                          "give an output outside every session folder (nothing was written)")
     for given in inputs:
         given = Path(given)
         if os.path.lexists(path) and (_same(path, given) or (given.is_dir() and _inside(path, given))
                                       or (folder and _inside(given, path))):
-            raise MgtuiError(f"{shown}: the output is or holds this command's input {terminal(str(given))}",
+            raise MgtuiError(f"{shown}: the output is or holds this command's input {one_line(given)}",
                              "give another output (nothing was written)")
     if not os.path.lexists(path):
         return path
+    special = _not_a_file(path)
+    if special is not None:
+        raise MgtuiError(f"{shown}: {special} is in the way, not a file", "give the name of a file to write "
+                         "(nothing was written)")
     is_dir = path.is_dir() and not path.is_symlink()
     if folder and path.is_symlink():
         raise MgtuiError(f"{shown}: a link is in the way, not a folder", "give the folder itself, or a new name")
@@ -89,7 +111,7 @@ def written_by_mgtui(allowed: Callable[[str], bool], what: str, marker_file: str
     def foreign(folder: Path) -> str | None:
         for entry in sorted(folder.iterdir()):
             if entry.is_symlink() or not entry.is_file() or not allowed(entry.name):
-                return f"it holds {terminal(entry.name)}, which is not part of {what}"
+                return f"it holds {one_line(entry.name)}, which is not part of {what}"
         try:
             mine = marker in (folder / marker_file).read_text(encoding="utf-8", errors="replace")
         except OSError:

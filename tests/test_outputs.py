@@ -451,3 +451,59 @@ def test_the_cli_gives_sigterm_back_and_reads_csv_and_options_strictly(outputs_c
     with pytest.raises(SystemExit):
         main(["fit", str(s), "-o", str(tmp_path / "x.toml"), "--plane", "1_0"])
     assert "'1_0' is not a whole number" in capsys.readouterr().err
+
+
+def test_links_devices_and_user_files_named_like_outputs_are_never_written_over(outputs_case, tmp_path, capsys):
+    s, profile, _ = outputs_case
+    (s / "sub").mkdir()
+    (tmp_path / "to-sub").symlink_to(s / "sub")                        # a link into a session is still the session
+    assert main(["fit", str(s), "-o", str(tmp_path / "to-sub" / "p.toml")]) == 1
+    assert "is in the session" in capsys.readouterr().err and not any((s / "sub").iterdir())
+    os.mkfifo(tmp_path / "fifo")
+    for out, what in (("/dev/null", "a device"), (str(tmp_path / "fifo"), "a pipe")):
+        assert main(["apply", str(profile), _inside(profile, 20), "-o", out, "--replace"]) == 1
+        assert f"{what} is in the way" in capsys.readouterr().err
+    assert Path("/dev/null").is_char_device() and (tmp_path / "fifo").is_fifo()
+    report = tmp_path / "rep"
+    assert main(["report", str(s), "--html", str(report)]) == 0
+    (report / "moved-5.png").write_bytes(b"a user's picture")          # a report's kind of name, not written by it
+    assert main(["report", str(s), "--html", str(report), "--replace"]) == 1
+    assert "moved-5.png, which is not part of the report" in capsys.readouterr().err
+    assert (report / "moved-5.png").read_bytes() == b"a user's picture"
+    (report / "moved-5.png").unlink()
+    assert main(["report", str(s), "--html", str(report), "--replace"]) == 0
+
+
+def test_into_never_changes_its_own_input_nor_copies_a_pipe_at_any_depth(tmp_path, flange_profile):
+    from mgtui.deploy.merge import merge_into
+
+    project = tmp_path / "prj"
+    write_project(project_files(flange_profile), project)
+    given = project / "global.lua"
+    before = given.read_bytes()
+    with pytest.raises(MgtuiError, match="this command's input"):
+        merge_into(flange_profile, 0, project, (given,))
+    assert given.read_bytes() == before
+    (project / "sub").mkdir()
+    os.mkfifo(project / "sub" / "pipe")
+    with pytest.raises(MgtuiError, match="holds sub/pipe, which is not a file"):
+        merge_into(flange_profile, 0, project)
+    assert given.read_bytes() == before
+
+
+def test_a_refused_rename_is_a_named_error_and_leaves_the_output(tmp_path, monkeypatch):
+    out = tmp_path / "p.toml"
+    write_atomic(out, b"old")
+    write_folder(tmp_path / "r", {"index.html": b"old"})
+
+    def refused(*args, **kwargs):
+        raise PermissionError(1, "Operation not permitted")
+    monkeypatch.setattr(atomic.os, "replace", refused)
+    monkeypatch.setattr(atomic.os, "rename", refused)
+    monkeypatch.setattr(atomic, "_rename", refused)
+    with pytest.raises(MgtuiError, match=r"p.toml: cannot be written \(Operation not permitted\)"):
+        write_atomic(out, b"new")
+    with pytest.raises(MgtuiError, match=r"r: cannot be written \(Operation not permitted\)"):
+        write_folder(tmp_path / "r", {"index.html": b"new"}, replace=True)
+    assert out.read_bytes() == b"old" and (tmp_path / "r" / "index.html").read_bytes() == b"old"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["p.toml", "r"]

@@ -140,15 +140,23 @@ def pictures(session: Journal) -> tuple[list[tuple[str, str, bytes]], list[str]]
 GENERATOR = '<meta name="generator" content="mgtui report">'
 """In every index.html mgtui writes: a folder is replaced only when its index.html has it."""
 
+_LISTED = re.compile(r'<meta name="mgtui-files" content="([^"]*)">')
+"""In index.html, the names of the files written with it: only those are ever deleted by --replace."""
 
-def _report_file(name: str) -> bool:
-    return name == "index.html" or re.fullmatch(r"gathered|moved-\d+(-after|-histogram)?", name.removesuffix(".png")) \
-        is not None and name.endswith(".png")
+
+def _listed_files(folder: Path) -> set[str]:
+    """The files `folder`'s index.html says its report wrote (none if it names none)."""
+    try:
+        found = _LISTED.search((folder / "index.html").read_text(encoding="utf-8", errors="replace"))
+    except OSError:
+        return set()
+    return {"index.html", *found.group(1).split()} if found else set()
 
 
 def _replaceable(folder: Path) -> str | None:
-    """What keeps `folder` from being replaced whole (None: an mgtui report and nothing else)."""
-    return written_by_mgtui(_report_file, "a report mgtui wrote", "index.html", GENERATOR)(folder)
+    """What keeps `folder` from being replaced whole (None: an mgtui report and only its files)."""
+    return written_by_mgtui(_listed_files(folder).__contains__, "the report mgtui wrote there", "index.html",
+                            GENERATOR)(folder)
 
 
 def write_html_report(session: Journal, folder: str | Path, replace: bool = False) -> Path:
@@ -165,7 +173,8 @@ def write_html_report(session: Journal, folder: str | Path, replace: bool = Fals
         parts.append(f"<figure><img alt=\"{html_text(caption)}\" src=\"data:image/png;base64,{data}\">"
                      f"<figcaption>{html_text(caption)} ({html_text(name)})</figcaption></figure>")
     parts.append("<h2>Tables</h2><pre>" + html_text(session_report(session)) + "</pre>")
-    page = ("<!doctype html><html><head><meta charset=\"utf-8\">" + GENERATOR + "<title>mgtui report "
+    listed = f'<meta name="mgtui-files" content="{" ".join(name for name, _, _ in figures)}">'
+    page = ("<!doctype html><html><head><meta charset=\"utf-8\">" + GENERATOR + listed + "<title>mgtui report "
             f"{html_text(session.name)}</title><style>body{{font-family:sans-serif;max-width:1200px;margin:auto}}"
             "img{max-width:100%}figure{margin:1.5em 0}pre{background:#f4f4f4;padding:1em;overflow:auto}</style>"
             "</head><body>" + "\n".join(parts) + "</body></html>\n")

@@ -60,7 +60,7 @@ def cmd_export_lua(args) -> int:
     if args.into is not None:
         from mgtui.deploy.merge import merge_into, merge_summary
 
-        merged = merge_into(profile, args.tool_index, args.into)
+        merged = merge_into(profile, args.tool_index, args.into, (args.profile,))
         print(one_line(merge_summary(merged, f"{profile.name} ({profile.method}) for {tool}")))
         return 0
     files = check_files(profile, args.tool_index) if args.check else project_files(profile, args.tool_index)

@@ -12,10 +12,11 @@ is refused, and so is anything that would not leave a project DobotStudio Pro ca
 from __future__ import annotations
 
 import json
+import os
 import re
 import zlib
 from pathlib import Path
-from typing import NamedTuple
+from typing import Iterable, NamedTuple
 
 from mgtui.deploy.lua_module import BEGIN, DSP_HEADER, END, module_block
 from mgtui.deploy.lua_source import defines_mgtui, ends_with_return, scan
@@ -128,8 +129,9 @@ def block_tool(global_file: Path) -> str | None:
         return None
 
 
-def merge_into(profile: Profile, tool_index: int, folder: str | Path) -> Merged:
-    """Write the mgtui block for `profile` into the project in `folder` (see the module's docstring)."""
+def merge_into(profile: Profile, tool_index: int, folder: str | Path, inputs: Iterable[str | Path] = ()) -> Merged:
+    """Write the mgtui block for `profile` into the project in `folder` (see the module's docstring);
+    refused when one of the command's `inputs` is a file the merge would change."""
     folder = _folder(Path(folder))
     target, programs = _global_file(folder, _read_json(folder / "prj.json"))
     text = target.read_bytes() if target.exists() else DSP_HEADER.encode("utf-8")
@@ -175,10 +177,19 @@ def merge_into(profile: Profile, tool_index: int, folder: str | Path) -> Merged:
                               "give the whole project folder")
         crc_doc = {**crc_doc, "fileName": names, "crcCode": codes}
     changes = {target.name: merged}
+    _check_not_inputs([target, crc_path], inputs)
     if crc_doc is not None:
         changes[crc_path.name] = json.dumps(crc_doc, separators=(",", ":"), allow_nan=False).encode("utf-8")
     update_folder(folder, changes)                  # both files or neither: a kill never leaves a mixed project
     return Merged(target, where is not None, tuple(crc_doc["fileName"]) if crc_doc else (), previous)
+
+
+def _check_not_inputs(changed: list[Path], inputs: Iterable[str | Path]) -> None:
+    for given in inputs:
+        for path in changed:
+            if path.exists() and os.path.exists(given) and os.path.samefile(path, given):
+                raise _refuse(f"{path}: the merge would change it, and it is this command's input {given}",
+                              "keep the profile outside the project folder, then merge again")
 
 
 def merge_summary(merged: Merged, what: str) -> str:

@@ -129,8 +129,11 @@ def write_atomic(path: str | Path, data: bytes, check: Callable[[Path], object] 
     try:
         if check is not None:
             check(tmp)
-        _put(tmp, path, replace)
-        _fsync_dir(path.parent)
+        try:
+            _put(tmp, path, replace)
+            _fsync_dir(path.parent)
+        except OSError as exc:
+            raise _cannot_write(path, exc) from None
     finally:
         _forget(tmp)
         _remove(tmp)
@@ -170,9 +173,9 @@ def _build_folder(target: Path, files: dict[str, bytes], base: Path | None = Non
     try:
         target.parent.mkdir(parents=True, exist_ok=True)
         if base is not None:
-            odd = [p.name for p in base.iterdir() if not (p.is_symlink() or p.is_file() or p.is_dir())]
-            if odd:
-                raise MgtuiError(f"{one_line(base)}: holds {one_line(odd[0])}, which is not a file, a folder or a "
+            odd = _special_entry(base)
+            if odd is not None:
+                raise MgtuiError(f"{one_line(base)}: holds {one_line(odd)}, which is not a file, a folder or a "
                                  "link (a pipe, a socket or a device)", "take it out of the project folder")
             shutil.copytree(base, tmp, symlinks=True)
         else:
@@ -191,6 +194,17 @@ def _build_folder(target: Path, files: dict[str, bytes], base: Path | None = Non
             raise _cannot_write(target, exc if isinstance(exc, OSError) else OSError(str(exc))) from None
         raise
     return tmp
+
+
+def _special_entry(base: Path) -> str | None:
+    """The path (relative to `base`) of the first entry at any depth that a copy cannot take: a pipe,
+    a socket or a device (links are copied as links, never followed)."""
+    for root, dirs, names in os.walk(base):
+        for name in sorted(dirs + names):
+            entry = Path(root) / name
+            if not (entry.is_symlink() or entry.is_file() or entry.is_dir()):
+                return str(entry.relative_to(base))
+    return None
 
 
 def _replace_in(f: Path, data: bytes) -> None:
@@ -256,7 +270,10 @@ def write_folder(folder: str | Path, files: dict[str, bytes], replace: bool = Fa
     """Make `folder` hold exactly `files` (name → bytes), built beside it and swapped in whole. With
     `replace` whatever is at `folder` goes (the caller has checked it may: storage.outputs)."""
     folder = Path(folder)
-    _swap_in(_build_folder(folder, files), folder, replace)
+    try:
+        _swap_in(_build_folder(folder, files), folder, replace)
+    except OSError as exc:
+        raise _cannot_write(folder, exc) from None
     return folder
 
 
@@ -264,5 +281,8 @@ def update_folder(folder: str | Path, changes: dict[str, bytes]) -> Path:
     """Change (or add) `changes` in the existing `folder` as one transaction: a copy of it with the
     changes is swapped in, so a kill leaves every file old or every file new."""
     folder = Path(os.path.realpath(folder))            # through a link: the folder it points to
-    _swap_in(_build_folder(folder, changes, base=folder), folder, replace=True)
+    try:
+        _swap_in(_build_folder(folder, changes, base=folder), folder, replace=True)
+    except OSError as exc:
+        raise _cannot_write(folder, exc) from None
     return folder

@@ -316,7 +316,7 @@ project; i merge; r report; c/s copy; tab to the fields, Enter or Esc back to th
     def _merge(self, folder: Path, index: int, tool: Tool) -> None:
         """Job work: the mgtui block into the project in `folder`."""
         profile = load_profile(self.bench.profile_path).with_tool(tool)
-        merged = merge_into(profile, index, folder)
+        merged = merge_into(profile, index, folder, (self.bench.profile_path,))
         self._look_at_folders()
         self.post_message(JobDone(merge_summary(merged, f"{profile.name} for {tool_words(index, tool)}")))
 

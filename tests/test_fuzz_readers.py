@@ -395,9 +395,11 @@ def test_deep_nesting_and_huge_integers_are_named_errors(tmp_path, reader, small
 
     deep_toml, deep_json = "x = " + "[" * 5000 + "]" * 5000 + "\n", "[" * 100000 + "]" * 100000
     huge_toml, huge_json = f"x = {10**400}\n", f"[{{\"coordinate\": [{10**400}, 0, 0, 0]}}]"
+    twice_toml, twice_json = "x = 1\nx = 2\n", '[{"coordinate": [1, 0, 0, 0], "coordinate": [2, 0, 0, 0]}]'
     session, _ = small_session
     session.close()
-    for text in ((deep_toml, huge_toml) if reader in ("profile", "station", "manifest") else (deep_json, huge_json)):
+    for text in ((deep_toml, huge_toml, twice_toml) if reader in ("profile", "station", "manifest")
+                 else (deep_json, huge_json, twice_json)):
         if reader == "profile":
             (tmp_path / "p.toml").write_text(text)
             read = lambda: load_profile(tmp_path / "p.toml")  # noqa: E731
@@ -412,9 +414,10 @@ def test_deep_nesting_and_huge_integers_are_named_errors(tmp_path, reader, small
             read = lambda: Session.read(session.path)  # noqa: E731
         else:
             (session.path / JOURNAL).write_text(text.replace("[", "{\"a\":[", 1) + "\n" if text is deep_json
+                                               else '{"type":"start","seq":1,"seq":2}\n' if text is twice_json
                                                else '{"type":"start","seq":' + str(10**400) + '}\n' + "\n")
             read = lambda: Session.read(session.path)  # noqa: E731
-        with pytest.raises(FileFormatError, match="nested deeper|integer|too large|whole number|not valid"):
+        with pytest.raises(FileFormatError, match="nested deeper|integer|too large|whole number|not valid|twice"):
             read()
 
 

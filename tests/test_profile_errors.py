@@ -72,6 +72,7 @@ def test_tampered_value_is_caught_by_the_checksum(tmp_path, doc):
     (lambda d: d["statistics"]["fit"].__setitem__("seconds", [1]), "statistics.fit.seconds", "finite number"),
     (lambda d: d["statistics"]["fit"].__setitem__("a[b", {"c.d": "x"}), "statistics.fit.a[b.c.d", "finite number"),
     (lambda d: d["profile"].__setitem__("max_correction_mm", -2.0), "profile.max_correction_mm", "positive"),
+    (lambda d: d["profile"].__setitem__("max_correction_mm", 1e20), "profile.max_correction_mm", "guards nothing"),
     (lambda d: d["profile"].__setitem__("name", 7), "profile.name", "expected str"),
 ])
 def test_malformed_fields_are_named(tmp_path, doc, mutate, field, match):

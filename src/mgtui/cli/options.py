@@ -79,8 +79,8 @@ def integer(text: str) -> int:
     """An argument type: a whole number of either sign, written plainly."""
     try:
         return parse_integer(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def whole(low: int, high: int | None = None):
@@ -90,8 +90,8 @@ def whole(low: int, high: int | None = None):
     def parse(text: str) -> int:
         try:
             value = parse_integer(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
         if value < low or (high is not None and value > high):
             raise argparse.ArgumentTypeError(f"{value} is out of range: {span}")
         return value

@@ -48,5 +48,7 @@ def parse_integer(text: str) -> int:
     """A whole number written plainly, at most 18 digits (not `1_000`, `1.0`, `٣`)."""
     t = text.strip()
     if not _INTEGER.fullmatch(t):
-        raise ValueError(f"{t!r} is not a whole number")
+        if re.fullmatch(r"[+-]?\d+", t, re.ASCII):
+            raise ValueError(f"{t[:24]}{'…' if len(t) > 24 else ''} is out of range (more than 18 digits)")
+        raise ValueError(f"{t!r:.40} is not a whole number")
     return int(t)

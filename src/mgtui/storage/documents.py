@@ -49,13 +49,23 @@ def _no_constant(name: str):
 def parse_json(text: str, path: str | Path, field: str = "(file)"):
     """`text` as JSON, bounded (see the module's docstring)."""
     try:
-        doc = json.loads(text, parse_constant=_no_constant)
+        doc = json.loads(text, parse_constant=_no_constant, object_pairs_hook=_no_duplicate_keys)
     except RecursionError:
         raise FileFormatError(path, field, f"nested deeper than {MAX_DEPTH} levels") from None
     except ValueError as exc:                        # JSONDecodeError, NaN, an integer of over 4300 digits
         why = "an integer of over 4300 digits" if "int_max_str_digits" in str(exc) else str(exc)
         raise FileFormatError(path, field, f"not valid JSON: {why}") from None
     check_plain(doc, path, field)
+    return doc
+
+
+def _no_duplicate_keys(pairs: list[tuple[str, object]]) -> dict:
+    """A JSON object, refused when a key comes twice (which value was meant cannot be told)."""
+    doc: dict = {}
+    for key, value in pairs:
+        if key in doc:
+            raise ValueError(f"the key {key!r:.60} comes twice in one object")
+        doc[key] = value
     return doc
 
 

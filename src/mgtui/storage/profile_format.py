@@ -18,6 +18,10 @@ FORMAT = "mgtui-profile"
 SCHEMA = 1
 
 
+MAX_CORRECTION_BOUND_MM = 100.0
+"""The largest correction bound a profile may record: an MG400 misses by millimetres, not decimetres."""
+
+
 def checksum(doc: dict) -> str:
     """sha256 over the canonical JSON of everything except profile.checksum."""
     body = {k: v for k, v in doc.items()}
@@ -51,8 +55,10 @@ def read_profile(path: str | Path) -> tuple[dict, object]:
         raise FileFormatError(path, "profile.method", f"unknown method {method!r} (this mgtui knows {', '.join(KINDS)})")
     f.get("profile.name", str)
     f.get("profile.created", str)
-    if f.has("profile.max_correction_mm"):
-        f.positive("profile.max_correction_mm")
+    if f.has("profile.max_correction_mm") and f.positive("profile.max_correction_mm") > MAX_CORRECTION_BOUND_MM:
+        raise FileFormatError(path, "profile.max_correction_mm", f"{f.number('profile.max_correction_mm'):g} mm is "
+                              f"over {MAX_CORRECTION_BOUND_MM:g} mm, a bound that guards nothing",
+                              "re-export the profile with `mgtui fit`; never edit a profile by hand")
     _check_meta(f)
     kind = f.get("model.kind", str)
     if kind not in KINDS:

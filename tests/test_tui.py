@@ -177,9 +177,9 @@ async def test_the_event_loop_never_waits_long_while_a_gathering_runs(tmp_path):
             gaps.append(now - last[0])
             last[0] = now
 
-        await pilot.press("g")                               # (the key press itself is the pilot's, not the app's)
+        timer = app.set_interval(0.01, tick)                 # ticking from before the key that starts it
         last[0] = time.perf_counter()
-        timer = app.set_interval(0.01, tick)
+        await pilot.press("g")
         await settle(app, pilot)
         timer.stop()
         assert len(app.bench.session.records(Point)) == 72

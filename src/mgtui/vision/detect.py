@@ -64,7 +64,13 @@ SECTOR_OUTLIER_PX) is left out."""
 MAX_LEFT_OUT = 1 / 6
 """Leaving out more of the rim than this (60°) is a rim defect, not a measurement."""
 CONSENSUS_TRIES = 80
-"""Samples of 7 sectors tried for the ellipse most sectors agree with."""
+"""Samples of sectors (two more than the rim's terms) tried for the rim most sectors agree with."""
+RIM_WAVES, RIM_WAVES_SECTORS, RIM_WAVE_MAX = 4, 30, 0.005
+"""A rim cut into this many sectors or more is fitted with its 3- and 4-fold waves too, each up to
+RIM_WAVE_MAX of the radius: a real dot of a hundred pixels or more is an ellipse only to a few
+tenths of a pixel (the paper's bow, the print, the lens: waves of 0.2 % of the radius at most on
+the photographs in data/real-dots), smoothly all round, while a defect departs from it over a
+few sectors. The waves do not move the centre (only the 1-fold term does)."""
 MAX_POLYGON = 0.015
 """A 3-, 4- or 6-fold wave in the rim larger than this fraction of the radius: not a dot."""
 
@@ -96,6 +102,26 @@ class _Blob(NamedTuple):
     touches_border: bool
     roundness: float
     """Minor over major axis of the coarse blob."""
+    label: int
+    """Its number in the blobs' map."""
+
+
+class _BlobMap(NamedTuple):
+    """Where the blobs are: each pixel of the downsampled copy labelled with its blob's number."""
+
+    labels: np.ndarray
+    scale: int
+    """Full-frame pixels per pixel of `labels`, each way."""
+    counted: np.ndarray
+    """Per number, whether that blob is one (not a speck under 12 pixels of the copy)."""
+
+    def others(self, own: int, v0: int, v1: int, u0: int, u1: int) -> np.ndarray:
+        """In the full frame's window [v0:v1, u0:u1], the pixels on a blob other than `own`."""
+        h, w = self.labels.shape
+        rows = np.minimum(np.arange(v0, v1) // self.scale, h - 1)
+        cols = np.minimum(np.arange(u0, u1) // self.scale, w - 1)
+        lab = self.labels[np.ix_(rows, cols)]
+        return self.counted[lab] & (lab != own)
 
 
 class _Frame(NamedTuple):
@@ -129,9 +155,9 @@ def _prepare(img: np.ndarray, gamma: float) -> _Frame | Detection:
     return _Frame(img, full, gamma)
 
 
-def _coarse(frame: _Frame, r_max_px: float) -> tuple[list[_Blob], str]:
-    """Dark blobs against the local background on a downsampled copy (to within a few pixels),
-    or why there can be none."""
+def _coarse(frame: _Frame, r_max_px: float) -> tuple[list[_Blob], _BlobMap | None, str]:
+    """Dark blobs against the local background on a downsampled copy (to within a few pixels) and
+    their map, or why there can be none."""
     img = frame.grey
     H, W = img.shape
     s = max(1, min(H, W) // 400)
@@ -140,7 +166,7 @@ def _coarse(frame: _Frame, r_max_px: float) -> tuple[list[_Blob], str]:
     small = small.astype(np.float32) / np.float32(frame.full)
     lo, hi = float(small.min()), float(small.max())
     if hi - lo < BLANK_RANGE:
-        return [], f"the frame is blank (every level near {lo:.2f} of full scale)"
+        return [], None, f"the frame is blank (every level near {lo:.2f} of full scale)"
     # a closing wider than any dot (in range or not) takes the dots out and leaves the light on
     # the board (and anything larger than a dot, which is then no darker than its surroundings);
     # the light is smooth, so it is found on a copy four times coarser still
@@ -153,24 +179,24 @@ def _coarse(frame: _Frame, r_max_px: float) -> tuple[list[_Blob], str]:
     mask = (darkness > BLOB_DARKNESS).astype(np.uint8)
     n, labels, stats, cents = cv2.connectedComponentsWithStats(mask, connectivity=8)
     blobs = []
-    for j in range(1, n):
+    counted = stats[:, cv2.CC_STAT_AREA] >= 12
+    counted[0] = False
+    for j in np.flatnonzero(counted):
         x, y, w, h, area = stats[j]
-        if area < 12:
-            continue
         border = x == 0 or y == 0 or x + w >= small.shape[1] or y + h >= small.shape[0]
         m = cv2.moments((labels[y:y + h, x:x + w] == j).astype(np.uint8), binaryImage=True)
         ev = np.linalg.eigvalsh(np.array([[m["mu20"], m["mu11"]], [m["mu11"], m["mu02"]]]))
         roundness = float(np.sqrt(max(ev[0], 0.0) / ev[1])) if ev[1] > 0 else 0.0
         blobs.append(_Blob(float(cents[j][0] * s + (s - 1) / 2), float(cents[j][1] * s + (s - 1) / 2),
-                           float(np.sqrt(area / np.pi) * s), bool(border), roundness))
-    return blobs, ""
+                           float(np.sqrt(area / np.pi) * s), bool(border), roundness, int(j)))
+    return blobs, _BlobMap(labels, s, counted), ""
 
 
-def _measure(frame: _Frame, blob: _Blob, others: list[_Blob], radius_range_px: tuple[float, float],
+def _measure(frame: _Frame, blob: _Blob, blob_map: _BlobMap, radius_range_px: tuple[float, float],
              beyond_px: float | None = None) -> Detection:
-    """Refine one blob to sub-pixel centre and radius, or say why not. Pixels nearer the rim of
-    one of the `others` (a neighbouring dot, a speck) than this one's count as bare board, and so
-    do pixels at full scale. `beyond_px`: how far the band reaches either
+    """Refine one blob to sub-pixel centre and radius, or say why not. Pixels nearer another blob
+    of the map (a neighbouring dot, a speck, the board's edge) than this one's rim count as bare
+    board, and so do pixels at full scale. `beyond_px`: how far the band reaches either
     side of the rim (by default 0.05 r + 8 px, widened once for a blur that needs more)."""
     if blob.touches_border:
         return Detection(CUT, detail=f"blob at ({blob.u:.0f}, {blob.v:.0f}) px touches the border")
@@ -195,7 +221,7 @@ def _measure(frame: _Frame, blob: _Blob, others: list[_Blob], radius_range_px: t
     ys = (np.arange(v0, v1) - v).astype(np.float32)
     uu, vv = np.meshgrid(xs, ys)
     d = np.hypot(uu, vv)
-    near = _neighbours(uu, vv, d - r, blob, others, half)
+    near = _neighbours(blob_map.others(blob.label, v0, v1, u0, u1), d - r, blob_map.scale)
     fit = d > r + band + 2
     if near is not None:
         fit &= ~near.covered
@@ -239,7 +265,7 @@ def _measure(frame: _Frame, blob: _Blob, others: list[_Blob], radius_range_px: t
     # passes is narrowed to the blur and follows that ellipse
     cu, cv, r, blur, shape = _moments(uu, vv, q, (0.0, 0.0), r, band, contrast, core_sums, np.eye(2), passes=1)
     if 2.0 * blur + 1.0 > beyond and beyond_px is None and room > beyond:   # a wider band for this blur
-        return _measure(frame, blob, others, radius_range_px, 3.0 * blur + 3.0)
+        return _measure(frame, blob, blob_map, radius_range_px, 3.0 * blur + 3.0)
     if 2.0 * blur + 1.0 > beyond:
         return Detection(CUT, detail=f"dot at ({u + cu:.0f}, {v + cv:.0f}) px: its rim is {room + 2:.0f} px from "
                          f"the border, too close for its blur (σ {blur:.1f} px or more)")
@@ -283,7 +309,7 @@ class _Neighbours(NamedTuple):
     covered: np.ndarray
     """The window's pixels on another blob or just around it: not board to fit the light to."""
     gap_px: float
-    """From this rim to the nearest other one, by the coarse radii."""
+    """From this rim (the coarse one) to the nearest pixel of another blob."""
 
 
 def _overexposed(roi, d, r: float, band: float, fit, clipped, uu, vv, xs, ys) -> np.ndarray | Detection | None:
@@ -305,21 +331,14 @@ def _overexposed(roi, d, r: float, band: float, fit, clipped, uu, vv, xs, ys) ->
     return np.minimum(roi * np.float32(brightest) / light, 1.0)
 
 
-def _neighbours(uu: np.ndarray, vv: np.ndarray, off_rim: np.ndarray, blob: _Blob, others: list[_Blob],
-                half: int) -> _Neighbours | None:
-    """What other blobs (neighbouring dots, specks) reach into the window (`off_rim`: each pixel's
-    distance beyond this rim), or None when none does."""
-    nearer = covered = None
-    gap = np.inf
-    for o in others:
-        du, dv = o.u - blob.u, o.v - blob.v
-        if max(abs(du), abs(dv)) - 1.1 * o.r - 4 > half:
-            continue
-        beyond_theirs = np.hypot(uu - np.float32(du), vv - np.float32(dv)) - np.float32(o.r)
-        theirs, on = beyond_theirs < off_rim, beyond_theirs < 0.1 * o.r + 4
-        nearer, covered = (theirs, on) if nearer is None else (nearer | theirs, covered | on)
-        gap = min(gap, float(np.hypot(du, dv)) - blob.r - o.r)
-    return None if nearer is None else _Neighbours(nearer, covered, gap)
+def _neighbours(others: np.ndarray, off_rim: np.ndarray, scale: int) -> _Neighbours | None:
+    """What other blobs (neighbouring dots, specks, the board's edge) reach into the window:
+    `others` their pixels there, `off_rim` each pixel's distance beyond this rim; None when none
+    does. Distances are to the blobs' own pixels, whatever their shape."""
+    if not others.any():
+        return None
+    to_other = cv2.distanceTransform((~others).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    return _Neighbours(to_other < off_rim, to_other < RING_SLACK_PX + scale, float(off_rim[others].min()))
 
 
 def _to_circle(du: np.ndarray, dv: np.ndarray, shape: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -412,8 +431,9 @@ class _RimFit(NamedTuple):
 def _rim(du: np.ndarray, dv: np.ndarray, q: np.ndarray, r: float, band: float, contrast: float,
          shape: np.ndarray) -> _RimFit:
     """Each sector's radius (from the dark area of its part of the rim band, once `shape` has made
-    the dot's ellipse a circle), a shifted ellipse through the sectors that agree (a consensus of
-    samples, so a wide defect cannot bend the fit towards itself), and the rim's polygonal waves."""
+    the dot's ellipse a circle), a shifted ellipse (with small 3- and 4-fold waves, on a large dot)
+    through the sectors that agree (a consensus of samples, so a wide defect cannot bend the fit
+    towards itself), and the rim's polygonal waves."""
     n = 2 * int(np.clip(round(np.pi * r / SECTOR_ARC_PX), 6, 18))            # even: sector n/2 starts at 0°
     x, y = _to_circle(du, dv, shape)
     d = np.hypot(x, y)
@@ -426,29 +446,20 @@ def _rim(du: np.ndarray, dv: np.ndarray, q: np.ndarray, r: float, band: float, c
     frac = np.bincount(k, weights=w, minlength=n) / np.maximum(counts, 1)
     radii = np.sqrt(np.maximum(rho0 ** 2 + frac * (rho1 ** 2 - rho0 ** 2), 0.0))
     angles = -np.pi + (np.arange(n) + 0.5) * 2 * np.pi / n
-    M = np.column_stack([np.ones(n), np.cos(angles), np.sin(angles), np.cos(2 * angles), np.sin(2 * angles)])
+    M = np.column_stack([np.ones(n), *(f(k * angles) for k in range(1, RIM_WAVES + 1) for f in (np.cos, np.sin))])
     second = radii - 0.5 * (np.roll(radii, 1) + np.roll(radii, -1))          # the sectors' own scatter
     tol = max(SECTOR_OUTLIER_SIGMA * 1.4826 * float(np.median(np.abs(second))) / np.sqrt(1.5), SECTOR_OUTLIER_PX)
     usable = np.flatnonzero(counts > 0)
     if len(usable) < 7:                                           # the band missed the rim: nothing agrees
         return _RimFit(np.zeros(n, dtype=bool), (0.0, 0.0), r, shape, 0.0, 0)
-    rng = np.random.default_rng(0)                                # the same answer for the same frame
-    kept = np.zeros(n, dtype=bool)
-    for _ in range(CONSENSUS_TRIES):
-        pick = rng.choice(usable, size=7, replace=False)
-        coef, *_ = np.linalg.lstsq(M[pick], radii[pick], rcond=None)
-        agree = (np.abs(radii - M @ coef) <= tol) & (counts > 0)
-        if agree.sum() > kept.sum():
-            kept = agree
-            if kept.sum() == len(usable):
-                break
-    for _ in range(2):                                            # settle on the sectors that agree
-        coef, *_ = np.linalg.lstsq(M[kept], radii[kept], rcond=None)
-        err = radii - M @ coef
-        kept = (np.abs(err) <= tol) & (counts > 0)
-    R, a1, b1, a2, b2 = (float(c) for c in coef)
+    fit = _consensus(M, radii, usable, tol) if n >= RIM_WAVES_SECTORS else None
+    if fit is None:                                               # few sectors, or waves no rim has: an ellipse
+        fit = _consensus(M[:, :5], radii, usable, tol, waves=False)
+    coef, kept = fit
+    R, a1, b1, a2, b2 = (float(c) for c in coef[:5])
     wave = min(np.hypot(a2, b2), 0.5 * R)
-    full, *_ = np.linalg.lstsq(M[usable], radii[usable], rcond=None)  # every sector: the shape as a whole
+    M = M[:, :5]                                                  # the shape as a whole: an ellipse, then its waves
+    full, *_ = np.linalg.lstsq(M[usable], radii[usable], rcond=None)
     rest = radii[usable] - M[usable] @ full
     polygon, fold = 0.0, 0
     for f in (3, 4, 6):
@@ -464,6 +475,36 @@ def _rim(du: np.ndarray, dv: np.ndarray, q: np.ndarray, r: float, band: float, c
     new_shape = turn @ np.diag([np.sqrt(ratio), 1.0 / np.sqrt(ratio)]) @ turn.T @ shape
     shift = np.linalg.solve(shape, [a1, b1])
     return _RimFit(np.roll(kept, -(n // 2)), (float(shift[0]), float(shift[1])), R, new_shape, polygon, fold)
+
+
+def _consensus(M: np.ndarray, radii: np.ndarray, usable: np.ndarray, tol: float,
+               waves: bool = True) -> tuple[np.ndarray, np.ndarray] | None:
+    """The rim's terms (the columns of `M`) through the sectors most of them agree with, and which
+    sectors those are: samples of two more sectors than terms, then settled on the agreeing ones.
+    With the 3- and 4-fold `waves`, a fit whose waves pass RIM_WAVE_MAX is none (None at the end)."""
+    def plausible(coef: np.ndarray) -> bool:
+        return not waves or max(np.hypot(coef[5], coef[6]), np.hypot(coef[7], coef[8])) <= RIM_WAVE_MAX * coef[0]
+
+    n = len(radii)
+    usable_mask = np.zeros(n, dtype=bool)
+    usable_mask[usable] = True
+    sample = M.shape[1] + 2
+    rng = np.random.default_rng(0)                                # the same answer for the same frame
+    kept = np.zeros(n, dtype=bool)
+    for _ in range(CONSENSUS_TRIES):
+        pick = rng.choice(usable, size=min(sample, len(usable)), replace=False)
+        coef, *_ = np.linalg.lstsq(M[pick], radii[pick], rcond=None)
+        agree = (np.abs(radii - M @ coef) <= tol) & usable_mask
+        if agree.sum() > kept.sum() and plausible(coef):
+            kept = agree
+            if kept.sum() == len(usable):
+                break
+    if waves and kept.sum() < sample:
+        return None
+    for _ in range(2):                                            # settle on the sectors that agree
+        coef, *_ = np.linalg.lstsq(M[kept], radii[kept], rcond=None)
+        kept = (np.abs(radii - M @ coef) <= tol) & usable_mask
+    return (coef, kept) if plausible(coef) else None
 
 
 def _light_grid(coef: np.ndarray, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
@@ -496,8 +537,7 @@ def detect_nearest(img: np.ndarray, radius_range_px: tuple[float, float], gamma:
     frame = _prepare(img, gamma)
     if isinstance(frame, Detection):
         return frame
-    blobs, blank = _coarse(frame, radius_range_px[1])
-    specks = [b for b in blobs if b.r < 0.5 * radius_range_px[0]]
+    blobs, blob_map, blank = _coarse(frame, radius_range_px[1])
     blobs = [b for b in blobs if b.r >= 0.5 * radius_range_px[0]]
     if not blobs:
         return Detection(NO_DOT, detail=blank or "no dark blob of dot size in the image")
@@ -508,7 +548,7 @@ def detect_nearest(img: np.ndarray, radius_range_px: tuple[float, float], gamma:
         d1, d2 = (np.hypot(b.u - cu, b.v - cv) for b in blobs[:2])
         if d2 - d1 < 0.5 * blobs[0].r:
             return Detection(AMBIGUOUS, detail=f"two dots {d1:.0f} and {d2:.0f} px from the centre")
-    return _measure(frame, blobs[0], blobs[1:] + specks, radius_range_px)
+    return _measure(frame, blobs[0], blob_map, radius_range_px)
 
 
 def detect_all(img: np.ndarray, radius_range_px: tuple[float, float], gamma: float = 1.0) -> list[Detection]:
@@ -516,6 +556,5 @@ def detect_all(img: np.ndarray, radius_range_px: tuple[float, float], gamma: flo
     frame = _prepare(img, gamma)
     if isinstance(frame, Detection):
         return []
-    blobs, _ = _coarse(frame, radius_range_px[1])
-    return [_measure(frame, b, blobs[:k] + blobs[k + 1:], radius_range_px)
-            for k, b in enumerate(blobs) if b.r >= 0.5 * radius_range_px[0]]
+    blobs, blob_map, _ = _coarse(frame, radius_range_px[1])
+    return [_measure(frame, b, blob_map, radius_range_px) for b in blobs if b.r >= 0.5 * radius_range_px[0]]

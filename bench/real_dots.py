@@ -1,0 +1,195 @@
+"""Dot measurement on real photographs with hand labels (data/real-dots/, see its README).
+
+    python bench/real_dots.py --json [--repeats 3]
+
+Every labelled dot is cut out as the README says: a square crop three dot diameters wide, centred
+on the label (shifted by −0.5 px to pixel centres on whole numbers) with a random offset of up to
+OFFSET_PX, in grey, and given to `detect_nearest` with the radius range 0.6–1.6 × the label's
+radius √(ab); next to it the plain OpenCV baseline on the same crop (Otsu's threshold, fitEllipse
+on the contour nearest the crop's middle). Per set: measured, refused by verdict, wrong dot (more
+than half a radius from the label), the median and p90 disagreement with the labels, the radius
+against the label's; the same for the near-round dots (axis ratio ≥ 0.85, r ≥ 20 px) that must
+be measured. The labels are hand work (0.3–1 px): read the disagreement beside the baseline's.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import NamedTuple
+
+import cv2
+import numpy as np
+
+from mgtui.vision.detect import detect_nearest
+
+DATA = Path(__file__).resolve().parent.parent / "data" / "real-dots"
+SETS = ("circle_regular_large", "circle_regular_fisheye", "ellipse_cardboard", "ellipse_outdoors")
+OFFSET_PX = 3.0
+"""The crop's centre is this far (at most, each way) from the label's."""
+NEAR_ROUND, LEAST_RADIUS_PX = 0.85, 20.0
+"""Which dots must be measured: label axis ratio and radius."""
+
+
+class Label(NamedTuple):
+    image: Path
+    u_px: float
+    v_px: float
+    """The centre with pixel centres on whole numbers (the label's less 0.5 px)."""
+    a_px: float
+    b_px: float
+    phi_rad: float
+
+    @property
+    def radius_px(self) -> float:
+        return float(np.sqrt(self.a_px * self.b_px))
+
+    @property
+    def axis_ratio(self) -> float:
+        return min(self.a_px, self.b_px) / max(self.a_px, self.b_px)
+
+    @property
+    def must_measure(self) -> bool:
+        return self.axis_ratio >= NEAR_ROUND and self.radius_px >= LEAST_RADIUS_PX
+
+
+def labels(folder: Path) -> list[Label]:
+    """Every hand-fitted ellipse in `folder`: NAME_ellipse.txt beside NAME.jpg, else NAME.txt (a
+    photograph with neither has no labels)."""
+    out = []
+    for image in sorted(folder.glob("*.jpg")):
+        text = image.with_name(image.stem + "_ellipse.txt")
+        text = text if text.exists() else image.with_suffix(".txt")
+        if not text.exists():
+            continue
+        for line in text.read_text().splitlines():
+            if line.strip() and not line.lstrip().startswith("#"):
+                x, y, a, b, phi = (float(v) for v in line.split()[:5])
+                out.append(Label(image, x - 0.5, y - 0.5, a, b, phi))
+    return out
+
+
+class Crop(NamedTuple):
+    grey: np.ndarray
+    u_px: float
+    v_px: float
+    """The label's centre in the crop."""
+
+
+def crop(grey: np.ndarray, label: Label, rng: np.random.Generator) -> Crop:
+    """Three diameters wide around the label, offset at random by up to OFFSET_PX; cut by the photo's edges."""
+    half = 3.0 * label.radius_px
+    cu, cv = np.array([label.u_px, label.v_px]) + rng.uniform(-OFFSET_PX, OFFSET_PX, 2)
+    u0, v0 = max(int(round(cu - half)), 0), max(int(round(cv - half)), 0)
+    u1, v1 = min(int(round(cu + half)) + 1, grey.shape[1]), min(int(round(cv + half)) + 1, grey.shape[0])
+    return Crop(np.ascontiguousarray(grey[v0:v1, u0:u1]), label.u_px - u0, label.v_px - v0)
+
+
+def opencv_baseline(grey: np.ndarray) -> tuple[float, float, float] | None:
+    """Otsu's threshold, fitEllipse on the contour nearest the crop's middle: centre and √(ab)."""
+    _, mask = cv2.threshold(grey, 0, 255, cv2.THRESH_BINARY_INV + cv2.THRESH_OTSU)
+    contours = [c for c in cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0] if len(c) >= 5]
+    if not contours:
+        return None
+    middle = np.array([(grey.shape[1] - 1) / 2, (grey.shape[0] - 1) / 2])
+    pick = min(contours, key=lambda c: float(np.hypot(*(c.reshape(-1, 2).mean(axis=0) - middle))))
+    (u, v), (w, h), _ = cv2.fitEllipse(pick)
+    return float(u), float(v), float(np.sqrt(w * h) / 2)
+
+
+class Outcome(NamedTuple):
+    label: Label
+    verdict: str
+    detail: str
+    err_px: float | None
+    """The detector's centre from the label's (None unless measured)."""
+    radius_err_px: float | None
+    baseline_err_px: float | None
+
+    @property
+    def wrong(self) -> bool:
+        return self.err_px is not None and self.err_px > 0.5 * self.label.radius_px
+
+
+def measure(label: Label, grey: np.ndarray, rng: np.random.Generator) -> Outcome:
+    c = crop(grey, label, rng)
+    r = label.radius_px
+    det = detect_nearest(c.grey, (0.6 * r, 1.6 * r))
+    base = opencv_baseline(c.grey)
+    base_err = None if base is None else float(np.hypot(base[0] - c.u_px, base[1] - c.v_px))
+    if not det.ok:
+        return Outcome(label, det.verdict, det.detail, None, None, base_err)
+    return Outcome(label, det.verdict, det.detail, float(np.hypot(det.dot.u_px - c.u_px, det.dot.v_px - c.v_px)),
+                   det.dot.radius_px - r, base_err)
+
+
+def run_set(name: str, repeats: int = 1, seed: int = 0) -> list[Outcome]:
+    """Every label of one set, each cut `repeats` times with its own random offset."""
+    rng = np.random.default_rng(seed)
+    out = []
+    greys: dict[Path, np.ndarray] = {}
+    for label in labels(DATA / name):
+        if label.image not in greys:
+            greys[label.image] = cv2.imread(str(label.image), cv2.IMREAD_GRAYSCALE)
+        out.extend(measure(label, greys[label.image], rng) for _ in range(repeats))
+    return out
+
+
+def _median_p90(values: list[float]) -> dict:
+    if not values:
+        return {"median": None, "p90": None}
+    v = np.array(values)
+    return {"median": round(float(np.median(v)), 3), "p90": round(float(np.percentile(v, 90)), 3)}
+
+
+def summary(outcomes: list[Outcome]) -> dict:
+    """The figures for one set of crops."""
+    ok = [o for o in outcomes if o.err_px is not None and not o.wrong]
+    refused: dict[str, int] = {}
+    for o in outcomes:
+        if o.err_px is None:
+            refused[o.verdict] = refused.get(o.verdict, 0) + 1
+    both = [o for o in ok if o.baseline_err_px is not None]
+    return {"crops": len(outcomes), "measured": len(ok), "refused": dict(sorted(refused.items())),
+            "wrong_dot": sum(o.wrong for o in outcomes),
+            "centre_vs_label_px": _median_p90([o.err_px for o in ok]),
+            "radius_vs_label_px": _median_p90([o.radius_err_px for o in ok]),
+            "baseline_found": sum(o.baseline_err_px is not None for o in outcomes),
+            "baseline_centre_vs_label_px": _median_p90([o.baseline_err_px for o in outcomes
+                                                        if o.baseline_err_px is not None]),
+            "same_crops_px": {"detector": _median_p90([o.err_px for o in both]),
+                              "baseline": _median_p90([o.baseline_err_px for o in both])}}
+
+
+def figures(repeats: int = 1, seed: int = 0) -> dict:
+    """Per set: every dot, and the near-round ones that must be measured."""
+    out = {}
+    for name in SETS:
+        outcomes = run_set(name, repeats, seed)
+        must = [o for o in outcomes if o.label.must_measure]
+        out[name] = {"all": summary(outcomes), "near_round": summary(must) if must else None}
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--repeats", type=int, default=3, help="crops per label, each with its own offset")
+    ap.add_argument("--refusals", action="store_true", help="list every refused near-round dot with its detail")
+    args = ap.parse_args()
+    result = figures(args.repeats)
+    if args.refusals:
+        for name in SETS:
+            for o in run_set(name, args.repeats):
+                if o.label.must_measure and (o.err_px is None or o.wrong):
+                    print(f"{name} {o.label.image.name} ({o.label.u_px:.0f}, {o.label.v_px:.0f}) r "
+                          f"{o.label.radius_px:.0f}: {o.verdict} {'(wrong dot)' if o.wrong else ''} {o.detail}",
+                          file=sys.stderr)
+    print(json.dumps(result, indent=None if args.json else 2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -375,8 +375,9 @@ TERM_CHILD = """
 import signal, sys, time
 from pathlib import Path
 import mgtui.storage.atomic as atomic
-from mgtui.cli import _terminate
-signal.signal(signal.SIGTERM, _terminate)
+from mgtui.cli import STOPPING, _terminate
+for sig in STOPPING:
+    signal.signal(sig, _terminate)
 kind, target = sys.argv[1], Path(sys.argv[2])
 def slow(*a):
     print("writing", flush=True)
@@ -389,15 +390,16 @@ else:
 """
 
 
-@pytest.mark.parametrize("kind", ["file", "folder"])
-def test_sigterm_mid_write_removes_the_temporary(tmp_path, kind):
+@pytest.mark.parametrize("kind, sig", [("file", signal.SIGTERM), ("folder", signal.SIGTERM), ("file", signal.SIGHUP),
+                                       ("folder", signal.SIGQUIT)])
+def test_a_stopping_signal_mid_write_removes_the_temporary(tmp_path, kind, sig):
     target = tmp_path / ("out.toml" if kind == "file" else "report")
     child = subprocess.Popen([sys.executable, "-c", TERM_CHILD, kind, str(target)], stdout=subprocess.PIPE,
                              stderr=subprocess.DEVNULL,
                              env={**os.environ, "PYTHONPATH": str(Path(__file__).parents[1] / "src")})
     assert child.stdout.readline().strip() == b"writing"
     assert any(p.name.startswith(f".{target.name}.") for p in tmp_path.iterdir())
-    child.send_signal(signal.SIGTERM)
+    child.send_signal(sig)
     child.wait(timeout=10)
     assert list(tmp_path.iterdir()) == []
 
@@ -442,8 +444,8 @@ def test_into_follows_a_link_to_the_project_and_names_a_pipe_in_it(tmp_path, fla
 
 def test_the_cli_gives_sigterm_back_and_reads_csv_and_options_strictly(outputs_case, tmp_path, capsys):
     s, profile, _ = outputs_case
-    before = signal.getsignal(signal.SIGTERM)
-    assert main(["report", str(s)]) == 0 and signal.getsignal(signal.SIGTERM) is before
+    before = [signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGHUP)]
+    assert main(["report", str(s)]) == 0 and [signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGHUP)] == before
     big = tmp_path / "big.csv"
     big.write_text("x,y,z\n" + "1" * 200_000 + ",0,0\n")
     assert main(["apply", str(profile), "--csv", str(big)]) == 1
@@ -507,3 +509,67 @@ def test_a_refused_rename_is_a_named_error_and_leaves_the_output(tmp_path, monke
         write_folder(tmp_path / "r", {"index.html": b"new"}, replace=True)
     assert out.read_bytes() == b"old" and (tmp_path / "r" / "index.html").read_bytes() == b"old"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["p.toml", "r"]
+
+
+def test_no_project_merge_and_no_new_session_inside_a_session(outputs_case, tmp_path, flange_profile, capsys):
+    from mgtui.deploy.merge import merge_into
+
+    s, profile, _ = outputs_case
+    inside = s / "sub" / "prj"
+    write_project(project_files(flange_profile), tmp_path / "prj")
+    shutil.copytree(tmp_path / "prj", inside)
+    (tmp_path / "to-sub").symlink_to(s / "sub")
+    for folder in (inside, tmp_path / "to-sub" / "prj"):
+        with pytest.raises(MgtuiError, match="in the session"):
+            merge_into(flange_profile, 0, folder)
+    shutil.copytree(s, tmp_path / "prj" / "sess")                      # a session inside the project
+    with pytest.raises(MgtuiError, match="holds the session"):
+        merge_into(flange_profile, 0, tmp_path / "prj")
+    assert main(["gather", "--sim", "--session", str(s / "sub" / "nested"), "--cols", "3", "--rows", "2"]) == 1
+    assert "inside the session" in capsys.readouterr().err and not (s / "sub" / "nested").exists()
+
+
+def test_a_link_at_a_file_output_is_refused_and_a_station_file_is_updated_through_its_link(outputs_case, tmp_path,
+                                                                                        capsys):
+    from mgtui.station import keep_camera_tcp, load_station
+
+    s, profile, _ = outputs_case
+    (tmp_path / "victim.csv").write_text("keep")
+    (tmp_path / "out.csv").symlink_to(tmp_path / "victim.csv")
+    assert main(["points", str(s), "-o", str(tmp_path / "out.csv"), "--replace"]) == 1
+    assert "a link is in the way" in capsys.readouterr().err
+    assert (tmp_path / "out.csv").is_symlink() and (tmp_path / "victim.csv").read_text() == "keep"
+    (tmp_path / "real.toml").write_text("[camera]\n")
+    (tmp_path / "station.toml").symlink_to(tmp_path / "real.toml")
+    keep_camera_tcp(tmp_path / "station.toml", Tool(1.0, 2.0, 3.0))
+    assert (tmp_path / "station.toml").is_symlink() and load_station(tmp_path / "real.toml").camera.tcp_mm == (1, 2, 3)
+    with pytest.raises(MgtuiError, match="is in the session"):
+        keep_camera_tcp(s / "station.toml", Tool(1.0, 2.0, 3.0))
+
+
+@pytest.mark.parametrize("special", ["fifo", "device"])
+def test_a_pipe_or_device_given_to_read_is_refused_unread(outputs_case, tmp_path, special, capsys):
+    s, profile, _ = outputs_case
+    if special == "fifo":
+        os.mkfifo(tmp_path / "in")
+        given, what = str(tmp_path / "in"), "is a pipe"
+    else:
+        given, what = "/dev/zero", "is a device"
+    for argv in (["apply", given, "400,-150,-20"], ["apply", str(profile), "--csv", given],
+                 ["fit", given, "-o", str(tmp_path / "z.toml")]):
+        assert main(argv) == 1, argv                                   # (a pipe read would wait for ever)
+        assert what in capsys.readouterr().err
+
+
+def test_a_folder_holding_an_immutable_file_is_not_replaced(tmp_path, flange_profile):
+    chk = tmp_path / "chk"
+    write_project(check_files(flange_profile), chk)
+    fixed = chk / "global.lua"
+    if subprocess.run(["chattr", "+i", str(fixed)], capture_output=True).returncode != 0:
+        pytest.skip("chattr +i is not available here (not root, or no such marks on this file system)")
+    try:
+        with pytest.raises(MgtuiError, match="global.lua: cannot be written \\(marked immutable"):
+            write_project(check_files(flange_profile), chk, replace=True)
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["chk"]
+    finally:
+        subprocess.run(["chattr", "-i", str(fixed)])

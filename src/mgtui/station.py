@@ -7,6 +7,7 @@ documents every key.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
@@ -19,7 +20,8 @@ from mgtui.core.plate import PlateSpec
 from mgtui.devices.safety import Envelope
 from mgtui.errors import FileFormatError, MgtuiError
 from mgtui.storage.atomic import write_text_atomic
-from mgtui.storage.documents import load_toml
+from mgtui.storage.outputs import check_output
+from mgtui.storage.documents import load_toml, read_text
 from mgtui.storage.manifest import ComparatorSettings, GatherSettings
 
 DEFAULT_PATH = Path("mgtui.toml")
@@ -282,10 +284,11 @@ def _rule_ok(rule: str, value) -> bool:
 
 
 def keep_camera_tcp(path: str | Path, tool: Tool) -> None:
-    """Write `[camera] tcp_mm` into the station file at `path`, leaving every other line as it is."""
-    path = Path(path)
+    """Write `[camera] tcp_mm` into the station file at `path` (through a link, the file it points
+    to), leaving every other line as it is."""
+    path = _station_output(path)
     value = f"tcp_mm = [{tool.x_mm!r}, {tool.y_mm!r}, {tool.z_mm!r}]"
-    old = path.read_text(encoding="utf-8") if path.exists() else ""
+    old = read_text(path) if path.exists() else ""
     lines = old.splitlines()
     section = None
     where = None
@@ -329,4 +332,10 @@ def keep_station(station: Station, path: str | Path) -> Path:
 
     doc = {name: {f.name: plain(getattr(getattr(station, name), f.name)) for f in fields(cls)}
            for name, cls in SECTIONS.items()}
-    return write_text_atomic(path, tomli_w.dumps(doc), load_station)
+    return write_text_atomic(_station_output(path), tomli_w.dumps(doc), load_station)
+
+
+def _station_output(path: str | Path) -> Path:
+    """Where a station file at `path` is updated: the file itself (through a link), never in a
+    session nor over a device (storage.outputs)."""
+    return check_output(os.path.realpath(path), replace=True)

@@ -28,7 +28,16 @@ EXIT_CANCELLED = 130
 
 
 class Terminated(BaseException):
-    """SIGTERM arrived: unwinds like Ctrl-C, so every `finally` (robot stopped, temporaries removed) runs."""
+    """A stopping signal arrived: unwinds like Ctrl-C, so every `finally` (robot stopped, temporaries
+    removed) runs."""
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+STOPPING = (signal.SIGTERM, signal.SIGHUP, signal.SIGQUIT)
+"""Stop the command as Ctrl-C does: kill's default, a closed terminal or SSH link, Ctrl-\\."""
 
 
 class TerminalText:
@@ -49,7 +58,7 @@ def _terminate(signum, frame) -> None:
     from mgtui.storage.atomic import remove_temporaries
 
     remove_temporaries()
-    raise Terminated()
+    raise Terminated(signum)
 
 
 class Parser(argparse.ArgumentParser):
@@ -114,19 +123,19 @@ def main(argv: list[str] | None = None) -> int:
 def _run(argv: list[str] | None) -> int:
     args = build_parser().parse_args(argv)
     handling = args.run is not app.run_app and threading.current_thread() is threading.main_thread()
-    before = signal.signal(signal.SIGTERM, _terminate) if handling else None  # the app handles its own
+    before = {sig: signal.signal(sig, _terminate) for sig in STOPPING} if handling else {}  # the app has its own
     try:
         return args.run(args)
-    except Terminated:
-        print("mgtui: stopped (SIGTERM) — everything recorded is kept, nothing half-written is left",
-              file=sys.stderr)
-        return 128 + signal.SIGTERM
+    except Terminated as stop:
+        print(f"mgtui: stopped ({signal.Signals(stop.signum).name}) — everything recorded is kept, nothing "
+              "half-written is left", file=sys.stderr)
+        return 128 + stop.signum
     except Cancelled as exc:
         print(f"mgtui: {one_line(exc)}", file=sys.stderr)
         return EXIT_CANCELLED
     except KeyboardInterrupt:
-        print("mgtui: interrupted — everything recorded is in the session; run the same command to resume",
-              file=sys.stderr)
+        print("mgtui: interrupted — everything recorded is kept and nothing half-written is left (a gathering "
+              "resumes when the same command is run again)", file=sys.stderr)
         return EXIT_CANCELLED
     except BrokenPipeError:          # the reader (e.g. `| head`) has gone: nothing left to tell it
         sys.stdout = None
@@ -138,5 +147,5 @@ def _run(argv: list[str] | None) -> int:
         print(f"mgtui: internal error (please report it): {type(exc).__name__}: {one_line(exc)}", file=sys.stderr)
         return EXIT_FAILURE
     finally:
-        if handling:
-            signal.signal(signal.SIGTERM, before)
+        for sig, handler in before.items():
+            signal.signal(sig, handler)

@@ -23,7 +23,8 @@ from mgtui.deploy.lua_source import defines_mgtui, ends_with_return, scan
 from mgtui.errors import FileFormatError, MgtuiError
 from mgtui.runtime import Profile
 from mgtui.storage.atomic import update_folder
-from mgtui.storage.documents import load_json
+from mgtui.storage.documents import load_json, read_bytes
+from mgtui.storage.session import session_holding
 
 NOT_GLOBAL = ("prj.json", "fileCRCCode.json", "scratch.xml", "point.json", "point.json.lua")
 """Project files that are never the global module."""
@@ -60,6 +61,10 @@ def _file_name(source: Path, name: object, field: str) -> Path:
 
 
 def _folder(folder: Path) -> Path:
+    session = session_holding(folder)
+    if session is not None:
+        raise _refuse(f"{folder}: {'a session' if session == folder else f'in the session {session}'}, not a project "
+                      "folder to change", "give the project folder (outside every session)")
     if not folder.exists():
         raise _refuse(f"{folder}: no such folder", "give the folder that holds the project's prj.json")
     if not folder.is_dir():
@@ -68,6 +73,11 @@ def _folder(folder: Path) -> Path:
         raise _refuse(f"{folder}: no prj.json here, so not a DobotStudio Pro project folder",
                       "give the folder that holds the project's prj.json (the folder you imported, or one "
                       "DobotStudio Pro exported)")
+    for root, dirs, _ in os.walk(folder):
+        held = next((Path(root) / d for d in dirs if session_holding(Path(root) / d) is not None), None)
+        if held is not None:
+            raise _refuse(f"{folder}: holds the session {held}, which changing the project would disturb",
+                          "move the session out of the project folder, then merge again")
     return folder
 
 
@@ -124,8 +134,8 @@ def _tool_of(text: bytes) -> str | None:
 def block_tool(global_file: Path) -> str | None:
     """The tool the mgtui block in `global_file` is set for ("tool 1 (40, -10, -30 mm)"), if it has one."""
     try:
-        return _tool_of(global_file.read_bytes())
-    except OSError:
+        return _tool_of(read_bytes(global_file))
+    except (OSError, FileFormatError):
         return None
 
 
@@ -134,7 +144,7 @@ def merge_into(profile: Profile, tool_index: int, folder: str | Path, inputs: It
     refused when one of the command's `inputs` is a file the merge would change."""
     folder = _folder(Path(folder))
     target, programs = _global_file(folder, _read_json(folder / "prj.json"))
-    text = target.read_bytes() if target.exists() else DSP_HEADER.encode("utf-8")
+    text = read_bytes(target) if target.exists() else DSP_HEADER.encode("utf-8")
     if text.startswith((b"\xff\xfe", b"\xfe\xff")) or b"\0" in text:
         raise _refuse(f"{target}: not UTF-8 text (UTF-16, or NUL bytes in it)", "save it as UTF-8 in DobotStudio Pro")
     newline = b"\r\n" if b"\r\n" in text else b"\n"
@@ -156,7 +166,7 @@ def merge_into(profile: Profile, tool_index: int, folder: str | Path, inputs: It
         if path == target:
             _check_no_other_mgtui(path, text, where)
         elif path.is_file():
-            _check_no_other_mgtui(path, path.read_bytes(), None)
+            _check_no_other_mgtui(path, read_bytes(path), None)
     crc_path = folder / "fileCRCCode.json"
     crc_doc = None
     if crc_path.exists():
@@ -171,7 +181,7 @@ def merge_into(profile: Profile, tool_index: int, folder: str | Path, inputs: It
             if f == target:
                 codes.append(zlib.crc32(merged))
             elif f.is_file():
-                codes.append(zlib.crc32(f.read_bytes()))
+                codes.append(zlib.crc32(read_bytes(f)))
             else:
                 raise _refuse(f"{crc_path}: lists {name}, which is not a file in {folder}",
                               "give the whole project folder")

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import ctypes
 import errno
+import fcntl
 import os
 import secrets
 import shutil
@@ -207,6 +208,40 @@ def _special_entry(base: Path) -> str | None:
     return None
 
 
+_FS_IOC_GETFLAGS, _FS_IMMUTABLE_FL, _FS_APPEND_FL = 0x80086601, 0x10, 0x20
+
+
+def _fixed_entry(base: Path) -> str | None:
+    """The path (relative to `base`, "." for itself) of the first entry at any depth marked immutable
+    or append-only (chattr +i, +a), which a swap would move but never delete; None where there is
+    none or the file system keeps no such marks."""
+    for root, dirs, names in os.walk(base):
+        for name in (".", *sorted(dirs + names)) if root == str(base) else sorted(dirs + names):
+            entry = Path(root) / name
+            if entry.is_symlink() or not (entry.is_file() or entry.is_dir()):
+                continue
+            try:
+                fd = os.open(entry, os.O_RDONLY | os.O_NONBLOCK | os.O_NOFOLLOW)
+            except OSError:
+                continue
+            try:
+                flags = int.from_bytes(fcntl.ioctl(fd, _FS_IOC_GETFLAGS, bytes(8))[:4], "little")
+            except OSError:
+                flags = 0
+            finally:
+                os.close(fd)
+            if flags & (_FS_IMMUTABLE_FL | _FS_APPEND_FL):
+                return os.path.normpath(entry.relative_to(base))
+    return None
+
+
+def _check_not_fixed(folder: Path) -> None:
+    fixed = _fixed_entry(folder) if folder.is_dir() and not folder.is_symlink() else None
+    if fixed is not None:
+        raise MgtuiError(f"{one_line(folder / fixed)}: cannot be written (marked immutable or append-only)",
+                         f"clear the mark (chattr -i -a) or give another output; {one_line(folder)} is unchanged")
+
+
 def _replace_in(f: Path, data: bytes) -> None:
     """Write over `f` inside a temporary folder only this process writes (a link in the copy is replaced)."""
     f.unlink()
@@ -270,6 +305,8 @@ def write_folder(folder: str | Path, files: dict[str, bytes], replace: bool = Fa
     """Make `folder` hold exactly `files` (name → bytes), built beside it and swapped in whole. With
     `replace` whatever is at `folder` goes (the caller has checked it may: storage.outputs)."""
     folder = Path(folder)
+    if replace:
+        _check_not_fixed(folder)
     try:
         _swap_in(_build_folder(folder, files), folder, replace)
     except OSError as exc:
@@ -281,6 +318,7 @@ def update_folder(folder: str | Path, changes: dict[str, bytes]) -> Path:
     """Change (or add) `changes` in the existing `folder` as one transaction: a copy of it with the
     changes is swapped in, so a kill leaves every file old or every file new."""
     folder = Path(os.path.realpath(folder))            # through a link: the folder it points to
+    _check_not_fixed(folder)
     try:
         _swap_in(_build_folder(folder, changes, base=folder), folder, replace=True)
     except OSError as exc:

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import codecs
 import json
+import os
+import stat
 from pathlib import Path
 
 import tomllib
@@ -21,11 +23,12 @@ MAX_DEPTH = 16
 """Deepest nesting of lists and tables any mgtui file has (a profile's weights are 6 deep)."""
 
 
-def read_text(path: str | Path) -> str:
-    """The text of `path`: UTF-8, or UTF-16 with a byte-order mark."""
+def read_bytes(path: str | Path) -> bytes:
+    """The bytes of the plain file `path` (a pipe, a device or a socket is refused unread: reading
+    one could wait for ever or never end)."""
     path = Path(path)
     try:
-        raw = path.read_bytes()
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)
     except FileNotFoundError:
         raise FileFormatError(path, "(file)", "not found", "check the path") from None
     except IsADirectoryError:
@@ -33,6 +36,26 @@ def read_text(path: str | Path) -> str:
     except OSError as exc:
         raise FileFormatError(path, "(file)", f"cannot be read: {exc.strerror}", "check the path and its "
                               "permissions") from None
+    try:
+        mode = os.fstat(fd).st_mode
+        if stat.S_ISDIR(mode):
+            raise FileFormatError(path, "(file)", "is a folder, not a file", "give the file's path")
+        if not stat.S_ISREG(mode):
+            kind = "a pipe" if stat.S_ISFIFO(mode) else "a socket" if stat.S_ISSOCK(mode) else "a device"
+            raise FileFormatError(path, "(file)", f"is {kind}, not a file", "give the path of a plain file")
+        with os.fdopen(fd, "rb", closefd=False) as f:
+            return f.read()
+    except OSError as exc:
+        raise FileFormatError(path, "(file)", f"cannot be read: {exc.strerror}", "check the path and its "
+                              "permissions") from None
+    finally:
+        os.close(fd)
+
+
+def read_text(path: str | Path) -> str:
+    """The text of the plain file `path`: UTF-8, or UTF-16 with a byte-order mark."""
+    path = Path(path)
+    raw = read_bytes(path)
     try:
         if raw.startswith((codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE)):
             return raw.decode("utf-16")

@@ -16,20 +16,7 @@ from typing import Callable, Iterable
 
 from mgtui.errors import MgtuiError, OutputExists
 from mgtui.escaping import one_line
-from mgtui.storage.session import JOURNAL, LOCK, MANIFEST
-
-
-def _session_of(path: Path) -> Path | None:
-    """The session folder `path` is (it holds a manifest or a journal) or is in at any depth (a folder
-    holding both), if any, as written and with every link resolved."""
-    real = Path(os.path.realpath(path))
-    for candidate in dict.fromkeys((path, real)):
-        if any(os.path.lexists(candidate / name) for name in (MANIFEST, JOURNAL, LOCK)):
-            return candidate
-    for folder in dict.fromkeys((*Path(os.path.abspath(path)).parents, *real.parents)):
-        if all(os.path.lexists(folder / name) for name in (MANIFEST, JOURNAL)):
-            return folder
-    return None
+from mgtui.storage.session import session_holding
 
 
 def _not_a_file(path: Path) -> str | None:
@@ -60,7 +47,7 @@ def check_output(path: str | Path, inputs: Iterable[str | Path] = (), replace: b
     writer's own (None when all of it is)."""
     path = Path(path)
     shown = one_line(path)
-    session = _session_of(path)
+    session = session_holding(path)
     if session is not None:
         part = "is a session" if session == path else f"is in the session {one_line(session)}"
         raise MgtuiError(f"{shown}: the output {part}; writing there would damage its record",
@@ -78,8 +65,9 @@ def check_output(path: str | Path, inputs: Iterable[str | Path] = (), replace: b
         raise MgtuiError(f"{shown}: {special} is in the way, not a file", "give the name of a file to write "
                          "(nothing was written)")
     is_dir = path.is_dir() and not path.is_symlink()
-    if folder and path.is_symlink():
-        raise MgtuiError(f"{shown}: a link is in the way, not a folder", "give the folder itself, or a new name")
+    if path.is_symlink():                       # replacing it would replace the link, not what it points to
+        raise MgtuiError(f"{shown}: a link is in the way, not a {'folder' if folder else 'file'}",
+                         f"give the {'folder' if folder else 'file'} itself, or a new name (nothing was written)")
     if folder and not is_dir:
         raise MgtuiError(f"{shown}: a file is in the way, not a folder", "give a folder (a new one is made)")
     if not folder and is_dir:

@@ -27,9 +27,9 @@ import tomli_w
 
 from mgtui.core.dataset import GatheredPoints
 from mgtui.errors import FileFormatError, MgtuiError
-from mgtui.escaping import terminal
+from mgtui.escaping import one_line, terminal
 from mgtui.storage.atomic import write_atomic
-from mgtui.storage.documents import load_toml, parse_json
+from mgtui.storage.documents import load_toml, parse_json, read_bytes
 from mgtui.storage.manifest import Manifest
 from mgtui.storage.records import TRAIN, Discard, Point, Record, from_json
 
@@ -92,6 +92,10 @@ class Session:
     @classmethod
     def create(cls, path: str | Path, manifest: Manifest) -> "Session":
         path = Path(path)
+        outer = session_holding(path.parent)
+        if outer is not None:
+            raise MgtuiError(f"{one_line(path)}: inside the session {one_line(outer)}, whose record it would mix "
+                             "with", "give a session folder outside every other session")
         try:
             path.mkdir(parents=True, exist_ok=True)
         except (FileExistsError, NotADirectoryError):
@@ -258,16 +262,27 @@ def _try_lock(fd: int) -> bool:
     return True
 
 
+def session_holding(path: str | Path) -> Path | None:
+    """The session folder `path` is (it holds a manifest, a journal or a lock) or is in at any
+    depth (a folder holding both a manifest and a journal), if any, as written and with every link
+    resolved."""
+    path = Path(path)
+    real = Path(os.path.realpath(path))
+    for candidate in dict.fromkeys((path, real)):
+        if any(os.path.lexists(candidate / name) for name in (MANIFEST, JOURNAL, LOCK)):
+            return candidate
+    for folder in dict.fromkeys((*Path(os.path.abspath(path)).parents, *real.parents)):
+        if all(os.path.lexists(folder / name) for name in (MANIFEST, JOURNAL)):
+            return folder
+    return None
+
+
 def _read_journal(path: Path, repair: bool) -> list[Record]:
     """Parse the journal; a torn final line (the write a kill interrupted) is left out, and cut
     off the file when `repair` (the writer's opening)."""
     if not path.exists():
         raise FileFormatError(path, "(file)", "journal missing", "the session directory is incomplete")
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise FileFormatError(path, "(file)", f"cannot be read ({exc.strerror})",
-                              "check the session folder's permissions") from None
+    data = read_bytes(path)
     lines = data.split(b"\n")
     records: list[Record] = []
     good_bytes = 0

@@ -3,8 +3,8 @@
 One screen per step (tui/steps.py) over one workbench (the cell, the sessions, the profile);
 the step bar shows where you are, what is done and what is next; `[` and `]` move between
 steps, F1 explains the one on screen, ctrl+q quits (the caller closes the bench: the robot is
-left stopped and every link released). SIGTERM quits the same way, with exit status 143, after
-removing any output half-written.
+left stopped and every link released). SIGTERM and SIGHUP (a closed terminal) quit the same way,
+with exit status 128 + the signal's number, after removing any output half-written.
 
 Once the screens are up, the cyclic garbage collector is told to leave them alone (gc.freeze):
 its full passes over the app's long-lived objects stalled the event loop for ~0.1 s mid-run.
@@ -45,7 +45,8 @@ class MgtuiApp(App):
         self.first_step = step
 
     def on_mount(self) -> None:
-        asyncio.get_running_loop().add_signal_handler(signal.SIGTERM, self._terminated)
+        for sig in (signal.SIGTERM, signal.SIGHUP):        # kill's default; a closed terminal or SSH link
+            asyncio.get_running_loop().add_signal_handler(sig, self._terminated, sig)
         for s in STEPS:
             self.install_screen(s.screen(), name=s.name)
         self.push_screen(self.first_step)
@@ -53,7 +54,8 @@ class MgtuiApp(App):
         self.call_after_refresh(gc.freeze)
 
     def on_unmount(self) -> None:
-        asyncio.get_running_loop().remove_signal_handler(signal.SIGTERM)
+        for sig in (signal.SIGTERM, signal.SIGHUP):
+            asyncio.get_running_loop().remove_signal_handler(sig)
         gc.unfreeze()
 
     def _open_bench(self) -> None:
@@ -84,8 +86,8 @@ class MgtuiApp(App):
             self.get_screen(name).stop()
         self.exit()
 
-    def _terminated(self) -> None:
+    def _terminated(self, sig: int) -> None:
         remove_temporaries()
         for name in NAMES:
             self.get_screen(name).stop()
-        self.exit(return_code=128 + signal.SIGTERM)
+        self.exit(return_code=128 + sig)

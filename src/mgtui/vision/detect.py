@@ -38,6 +38,9 @@ RIM_DEFECT = "rim defect"
 MIN_CONTRAST = 0.3
 BLOB_DARKNESS = 0.15
 """A candidate is this much darker than the local background (half the least contrast measured)."""
+SHADE_SPLIT = 0.5
+"""A blob too long to be one dot is cut again at this fraction of its own darkness: a dot joined to
+a shadow's edge or a smear is far darker than they are (dots run together stay one blob)."""
 BLANK_RANGE = 0.02
 """A frame whose levels span less than this fraction of full scale shows nothing."""
 REFINEMENTS = 2
@@ -61,6 +64,11 @@ SECTOR_OUTLIER_PX = 0.25
 SECTOR_OUTLIER_SIGMA = 4.0
 """A sector off the fitted ellipse by more than this many of the sectors' own scatter (and
 SECTOR_OUTLIER_PX) is left out."""
+LIGHT_CHECK_PX, LIGHT_TOLERANCE = 3.0, 0.1
+"""Each sector's board just beyond the band (this wide) must be within this fraction of the light
+fitted around the dot, unless it is as dark as half the dot (then it is a mark, judged by the
+rim's shape); where it is not (a shadow's edge, a glare: 25 % and more on the photographs, where a
+clean dot's board is within 6 % of the fitted light) the sector is left out."""
 MAX_LEFT_OUT = 1 / 6
 """Leaving out more of the rim than this (60°) is a rim defect, not a measurement."""
 CONSENSUS_TRIES = 80
@@ -104,6 +112,8 @@ class _Blob(NamedTuple):
     """Minor over major axis of the coarse blob."""
     label: int
     """Its number in the blobs' map."""
+    step_px: int
+    """The coarse copy's pixel: how far off the centre and radius may be."""
 
 
 class _BlobMap(NamedTuple):
@@ -176,20 +186,41 @@ def _coarse(frame: _Frame, r_max_px: float) -> tuple[list[_Blob], _BlobMap | Non
     closed = cv2.morphologyEx(coarse, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_RECT, (k, k)))
     background = cv2.resize(closed, (w, h), interpolation=cv2.INTER_LINEAR)
     darkness = 1.0 - small / np.maximum(background, np.float32(1e-3))
-    mask = (darkness > BLOB_DARKNESS).astype(np.uint8)
-    n, labels, stats, cents = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    labels, stats, cents, roundness = _components(darkness > BLOB_DARKNESS)
+    shaded = [j for j in range(1, len(stats)) if roundness[j] < MIN_ROUNDNESS - 0.1]
+    if shaded:                            # a dot in a shadow's edge, or one joined to a shadow: split them
+        mask = labels > 0
+        for j in shaded:
+            x, y, w, h, _ = stats[j]
+            own = labels[y:y + h, x:x + w] == j
+            level = SHADE_SPLIT * float(np.percentile(darkness[y:y + h, x:x + w][own], 90))
+            if level > BLOB_DARKNESS:
+                mask[y:y + h, x:x + w][own] = darkness[y:y + h, x:x + w][own] > level
+        labels, stats, cents, roundness = _components(mask)
     blobs = []
     counted = stats[:, cv2.CC_STAT_AREA] >= 12
     counted[0] = False
     for j in np.flatnonzero(counted):
         x, y, w, h, area = stats[j]
         border = x == 0 or y == 0 or x + w >= small.shape[1] or y + h >= small.shape[0]
+        dark = darkness[y:y + h, x:x + w][labels[y:y + h, x:x + w] == j]
+        half_dark = int((dark > 0.5 * float(np.percentile(dark, 90))).sum())   # its rim: where it is half dark
+        blobs.append(_Blob(float(cents[j][0] * s + (s - 1) / 2), float(cents[j][1] * s + (s - 1) / 2),
+                           float(np.sqrt(half_dark / np.pi) * s), bool(border), float(roundness[j]), int(j), s))
+    return blobs, _BlobMap(labels, s, counted), ""
+
+
+def _components(mask: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The 8-connected parts of `mask`: labels, stats, centroids and each part's roundness (minor
+    over major axis of its second moments; 0 for the background's label 0)."""
+    n, labels, stats, cents = cv2.connectedComponentsWithStats(mask.astype(np.uint8), connectivity=8)
+    roundness = np.zeros(n)
+    for j in range(1, n):
+        x, y, w, h, _ = stats[j]
         m = cv2.moments((labels[y:y + h, x:x + w] == j).astype(np.uint8), binaryImage=True)
         ev = np.linalg.eigvalsh(np.array([[m["mu20"], m["mu11"]], [m["mu11"], m["mu02"]]]))
-        roundness = float(np.sqrt(max(ev[0], 0.0) / ev[1])) if ev[1] > 0 else 0.0
-        blobs.append(_Blob(float(cents[j][0] * s + (s - 1) / 2), float(cents[j][1] * s + (s - 1) / 2),
-                           float(np.sqrt(area / np.pi) * s), bool(border), roundness, int(j)))
-    return blobs, _BlobMap(labels, s, counted), ""
+        roundness[j] = float(np.sqrt(max(ev[0], 0.0) / ev[1])) if ev[1] > 0 else 0.0
+    return labels, stats, cents, roundness
 
 
 def _measure(frame: _Frame, blob: _Blob, blob_map: _BlobMap, radius_range_px: tuple[float, float],
@@ -205,13 +236,13 @@ def _measure(frame: _Frame, blob: _Blob, blob_map: _BlobMap, radius_range_px: tu
                          f"below {MIN_ROUNDNESS} (an elongated mark, or dots run together)")
     H, W = frame.grey.shape
     u, v, r = blob.u, blob.v, blob.r
-    dev = r * (1.0 - blob.roundness) / (1.0 + blob.roundness) + 0.01 * r
-    """How far an elliptical rim may stray from the circle of the blob's area."""
-    room = min(u, v, W - 1 - u, H - 1 - v) - r - dev - 2    # beyond the rim's furthest reach, to the nearest border
+    dev = r * (1.0 - blob.roundness) / (1.0 + blob.roundness) + blob.step_px
+    """How far an elliptical rim may stray from the circle of the blob's half-dark area."""
+    room = min(u, v, W - 1 - u, H - 1 - v) - r - dev - 1    # beyond the rim's furthest reach, to the nearest border
     beyond = min(0.05 * r + 8.0 if beyond_px is None else beyond_px, room)
-    if beyond < MIN_BAND_PX:
-        return Detection(CUT, detail=f"dot at ({u:.0f}, {v:.0f}) px: its rim is {max(room + 2, 0):.0f} px from the "
-                         f"border, under the {MIN_BAND_PX + 2:g} px its measuring band needs")
+    if beyond < (1.0 if beyond_px is None else MIN_BAND_PX):      # a first look may be narrower: see below
+        return Detection(CUT, detail=f"dot at ({u:.0f}, {v:.0f}) px: its rim is {max(room + 1, 0):.0f} px from the "
+                         f"border, under the {MIN_BAND_PX + 1:g} px its measuring band needs")
     band = beyond + dev
     half = int(np.ceil(r + band + 0.1 * r + 10))
     u0, v0 = max(int(u) - half, 0), max(int(v) - half, 0)
@@ -264,12 +295,15 @@ def _measure(frame: _Frame, blob: _Blob, blob_map: _BlobMap, radius_range_px: tu
     # a first pass with the wide band finds the blur and the dot's ellipse; the band of the later
     # passes is narrowed to the blur and follows that ellipse
     cu, cv, r, blur, shape = _moments(uu, vv, q, (0.0, 0.0), r, band, contrast, core_sums, np.eye(2), passes=1)
-    if 2.0 * blur + 1.0 > beyond and beyond_px is None and room > beyond:   # a wider band for this blur
-        return _measure(frame, blob, blob_map, radius_range_px, 3.0 * blur + 3.0)
+    if beyond_px is None and (2.0 * blur + 1.0 > beyond or beyond < MIN_BAND_PX):   # wide enough, once more
+        sv = np.linalg.svd(shape, compute_uv=False)              # from the ellipse now known, not the blob's guess
+        known = blob._replace(u=u + cu, v=v + cv, r=r, roundness=float(sv[1] / sv[0]), step_px=0)
+        return _measure(frame, known, blob_map, radius_range_px, 3.0 * blur + 3.0)
     if 2.0 * blur + 1.0 > beyond:
-        return Detection(CUT, detail=f"dot at ({u + cu:.0f}, {v + cv:.0f}) px: its rim is {room + 2:.0f} px from "
+        return Detection(CUT, detail=f"dot at ({u + cu:.0f}, {v + cv:.0f}) px: its rim is {room + 1:.0f} px from "
                          f"the border, too close for its blur (σ {blur:.1f} px or more)")
-    gap = np.inf if near is None else near.gap_px + 2.0 * (blob.r - r)      # both coarse radii are as much too large
+    # from this rim as measured to the other's, whose blob reaches about one blur σ beyond its rim
+    gap = np.inf if near is None else near.gap_px + (blob.r - r) + blur
     if gap < NEIGHBOUR_GAP_SIGMAS * blur + 1.0:
         return Detection(RIM_DEFECT, detail=f"dot at ({u + cu:.0f}, {v + cv:.0f}) px: its rim is {gap:.0f} px "
                          f"from another dark blob's, too close for its blur (σ {blur:.1f} px): the two run together")
@@ -286,12 +320,20 @@ def _measure(frame: _Frame, blob: _Blob, blob_map: _BlobMap, radius_range_px: tu
             break
     where = f"dot at ({u + cu:.0f}, {v + cv:.0f}) px"
     if rim_fit.polygon > MAX_POLYGON:
+        shade = (f"; or a shadow bends it: the board beside the rim at {rim_fit.describe(rim_fit.unlit)} is more than "
+                 f"{100 * LIGHT_TOLERANCE:g} % off the light around the dot" if rim_fit.unlit.any() else "")
         return Detection(NOT_ROUND, detail=f"{where}: its rim has a {rim_fit.fold}-fold wave of "
-                         f"{100 * rim_fit.polygon:.1f} % of the radius (a polygon or a cross, not a dot)")
+                         f"{100 * rim_fit.polygon:.1f} % of the radius (a polygon or a cross, not a dot){shade}")
     left_out = int((~rim_fit.kept).sum())
-    if left_out > MAX_LEFT_OUT * len(rim_fit.kept):
-        return Detection(RIM_DEFECT, detail=f"{where}: the rim is off its ellipse at {rim_fit.describe()} "
-                         f"({left_out} of {len(rim_fit.kept)} sectors): glare, dust or a damaged print")
+    n = len(rim_fit.kept)
+    if left_out > MAX_LEFT_OUT * n:
+        unlit, off = rim_fit.unlit, ~rim_fit.kept & ~rim_fit.unlit
+        shade = (f"the board beside the rim at {rim_fit.describe(unlit)} ({unlit.sum()} of {n} sectors) is more than "
+                 f"{100 * LIGHT_TOLERANCE:g} % off the light around the dot (a shadow or a glare's edge across it)")
+        shape = (f"the rim is off its ellipse at {rim_fit.describe(off)} ({off.sum()} of {n} sectors): glare, dust or "
+                 "a damaged print")
+        return Detection(RIM_DEFECT, detail=f"{where}: " + "; ".join(
+            part for part, there in ((shade, unlit.any()), (shape, off.any())) if there))
     if not left_out:             # a whole rim: the moments' centre and radius
         cu, cv, r = moments
     dot = Dot(u + cu, v + cv, r, contrast, rim_fit.axis_ratio)
@@ -396,7 +438,9 @@ def _light(x: np.ndarray, y: np.ndarray, level: np.ndarray, xs: np.ndarray, ys: 
 
 class _RimFit(NamedTuple):
     kept: np.ndarray
-    """Per sector (the first from 0° on), whether it is on the fitted ellipse."""
+    """Per sector (the first from 0° on), whether it is on the fitted ellipse (and lit)."""
+    unlit: np.ndarray
+    """Per sector, whether the board beside it is off the light (LIGHT_TOLERANCE): left out."""
     shift_px: tuple[float, float]
     """The kept rim's centre from the centre the sectors were cut around."""
     radius_px: float
@@ -411,9 +455,9 @@ class _RimFit(NamedTuple):
         s = np.linalg.svd(self.shape, compute_uv=False)
         return float(s[1] / s[0])
 
-    def describe(self) -> str:
-        """Where the left-out sectors are: angles from +u towards +v, runs joined."""
-        out = np.flatnonzero(~self.kept)
+    def describe(self, sectors: np.ndarray | None = None) -> str:
+        """Where `sectors` (by default the left-out ones) are: angles from +u towards +v, runs joined."""
+        out = np.flatnonzero(~self.kept if sectors is None else sectors)
         if len(out) == len(self.kept):
             return "all round"
         step = 360.0 / len(self.kept)
@@ -437,33 +481,41 @@ def _rim(du: np.ndarray, dv: np.ndarray, q: np.ndarray, r: float, band: float, c
     n = 2 * int(np.clip(round(np.pi * r / SECTOR_ARC_PX), 6, 18))            # even: sector n/2 starts at 0°
     x, y = _to_circle(du, dv, shape)
     d = np.hypot(x, y)
+    sector = (((np.arctan2(y, x) + np.pi) / (2 * np.pi)) * n).astype(np.intp) % n
     rho0, rho1 = max(r - band - 1.0, 1.0), r + band
+
+    def level(where: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Per sector: the mean of q over `where`, and how many pixels that is."""
+        counts = np.bincount(sector[where], minlength=n)
+        return np.bincount(sector[where], weights=q[where], minlength=n) / np.maximum(counts, 1), counts
+
+    board, n_board = level((d > rho1) & (d <= rho1 + LIGHT_CHECK_PX))
+    unlit = (n_board > 0) & (np.abs(board - 1.0) > LIGHT_TOLERANCE) & (board > 1.0 - 0.5 * contrast)
     sel = (d >= rho0) & (d <= rho1)
     w = np.where(d[sel] < r - band, 1.0, (1.0 - q[sel]) / contrast)
-    theta = np.arctan2(y[sel], x[sel])
-    k = (((theta + np.pi) / (2 * np.pi)) * n).astype(np.intp) % n
-    counts = np.bincount(k, minlength=n)
-    frac = np.bincount(k, weights=w, minlength=n) / np.maximum(counts, 1)
+    counts = np.bincount(sector[sel], minlength=n)
+    frac = np.bincount(sector[sel], weights=w, minlength=n) / np.maximum(counts, 1)
     radii = np.sqrt(np.maximum(rho0 ** 2 + frac * (rho1 ** 2 - rho0 ** 2), 0.0))
     angles = -np.pi + (np.arange(n) + 0.5) * 2 * np.pi / n
     M = np.column_stack([np.ones(n), *(f(k * angles) for k in range(1, RIM_WAVES + 1) for f in (np.cos, np.sin))])
     second = radii - 0.5 * (np.roll(radii, 1) + np.roll(radii, -1))          # the sectors' own scatter
     tol = max(SECTOR_OUTLIER_SIGMA * 1.4826 * float(np.median(np.abs(second))) / np.sqrt(1.5), SECTOR_OUTLIER_PX)
-    usable = np.flatnonzero(counts > 0)
-    if len(usable) < 7:                                           # the band missed the rim: nothing agrees
-        return _RimFit(np.zeros(n, dtype=bool), (0.0, 0.0), r, shape, 0.0, 0)
+    usable = np.flatnonzero((counts > 0) & ~unlit)
+    if len(usable) < 7:                                  # the band missed the rim, or the light is unknown
+        return _RimFit(np.zeros(n, dtype=bool), np.roll(unlit, -(n // 2)), (0.0, 0.0), r, shape, 0.0, 0)
     fit = _consensus(M, radii, usable, tol) if n >= RIM_WAVES_SECTORS else None
     if fit is None:                                               # few sectors, or waves no rim has: an ellipse
         fit = _consensus(M[:, :5], radii, usable, tol, waves=False)
     coef, kept = fit
     R, a1, b1, a2, b2 = (float(c) for c in coef[:5])
     wave = min(np.hypot(a2, b2), 0.5 * R)
-    M = M[:, :5]                                                  # the shape as a whole: an ellipse, then its waves
-    full, *_ = np.linalg.lstsq(M[usable], radii[usable], rcond=None)
-    rest = radii[usable] - M[usable] @ full
+    M = M[:, :5]                                     # the shape as a whole (lit or not): an ellipse, then its waves
+    measured = np.flatnonzero(counts > 0)
+    full, *_ = np.linalg.lstsq(M[measured], radii[measured], rcond=None)
+    rest = radii[measured] - M[measured] @ full
     polygon, fold = 0.0, 0
     for f in (3, 4, 6):
-        H = np.column_stack([np.cos(f * angles), np.sin(f * angles)])[usable]
+        H = np.column_stack([np.cos(f * angles), np.sin(f * angles)])[measured]
         amp = float(np.hypot(*np.linalg.lstsq(H, rest, rcond=None)[0])) / R
         if amp > polygon:
             polygon, fold = amp, f
@@ -474,7 +526,8 @@ def _rim(du: np.ndarray, dv: np.ndarray, q: np.ndarray, r: float, band: float, c
     turn = np.array([[c, -s], [s, c]])
     new_shape = turn @ np.diag([np.sqrt(ratio), 1.0 / np.sqrt(ratio)]) @ turn.T @ shape
     shift = np.linalg.solve(shape, [a1, b1])
-    return _RimFit(np.roll(kept, -(n // 2)), (float(shift[0]), float(shift[1])), R, new_shape, polygon, fold)
+    return _RimFit(np.roll(kept, -(n // 2)), np.roll(unlit, -(n // 2)), (float(shift[0]), float(shift[1])), R,
+                   new_shape, polygon, fold)
 
 
 def _consensus(M: np.ndarray, radii: np.ndarray, usable: np.ndarray, tol: float,

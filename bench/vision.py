@@ -12,11 +12,13 @@ and on the grid (5 flange places × 3 orientations, the dots tied by the board's
 angle of the board frame taught with the camera on two dots 375 mm apart). Tilt: the orientation check from the
 pattern of four dots, against random mount tilts (procedures/orientation.py), and its scatter
 run to run on an untouched camera at 1, 2 and 4 × binning against what each run reports.
-Conditions: shop-floor frames (glare, dust, bites, gradients, vignetting, clutter, a dot by the
-border, JPEG, paper texture, a slanted board, heavy defocus, an overexposed board, marks that
-are no dot, blank and broken frames), each measured / refused / wrong with the centre and
-radius errors (`conditions`). Photographs: crops of photograph-like circle-grid frames, as a
-hand label would cut them (`photographs`). Both beside OpenCV's Otsu + fitEllipse.
+Near the border: whole dots with their rim 8–30 px inside the frame. Real photographs: every
+labelled dot of data/real-dots (real_dots.py). Conditions: shop-floor frames (glare, dust,
+bites, gradients, vignetting, clutter, a dot by the border, JPEG, paper texture, a slanted
+board, heavy defocus, an overexposed board, marks that are no dot, blank and broken frames),
+each measured / refused / wrong with the centre and radius errors (`conditions`). Photographs:
+crops of photograph-like circle-grid frames, as a hand label would cut them (`photographs`).
+Both beside OpenCV's Otsu + fitEllipse.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import real_dots
 
 from mgtui.core.camera import CameraModel, Mount
 from mgtui.core.frames import rot2
@@ -123,6 +126,8 @@ def main() -> int:
         "quality": quality,
         "conditions": conditions(cam, rng),
         "photographs": {"pitch 4 r": photographs(rng), "pitch 2.5 r (gaps of 0.5 r)": photographs(rng, 4, 2.5)},
+        "near_the_border": near_the_border(cam, rng),
+        "real_photographs": real_dots.figures(repeats=3),
         "printed_board_z_err_mm_mean": printed,
         **tcp_over_robots(),
         **tilt_figures(rng),
@@ -395,6 +400,30 @@ def photographs(rng, frames: int = 6, pitch_over_radius: float = 4.0) -> dict:
             "fit_ellipse_centre_err_px_median": round(float(np.median(f)), 4),
             "fit_ellipse_centre_err_px_p95": round(float(np.percentile(f, 95)), 4),
             "fit_ellipse_found": len(f)}
+
+
+def near_the_border(cam: CameraModel, rng, dots: int = 40) -> dict:
+    """Whole dots with their rim 8–30 px inside a random side of the frame (blur σ 1–2.5 px at
+    focus, the camera 97–103 mm up): how many are measured, and how well."""
+    cx, cy = (cam.width_px - 1) / 2, (cam.height_px - 1) / 2
+    errs, refused = [], {}
+    for _ in range(dots):
+        z = float(rng.uniform(97.0, 103.0))
+        r_px, gap = DOT_RADIUS_MM * cam.f_px / z, float(rng.uniform(8.0, 30.0))
+        along = float(rng.uniform(-0.3, 0.3))
+        u, v = [(r_px + gap, cy * (1 + along)), (cam.width_px - 1 - r_px - gap, cy * (1 + along)),
+                (cx * (1 + along), r_px + gap), (cx * (1 + along), cam.height_px - 1 - r_px - gap)][rng.integers(4)]
+        centre = np.array([(u - cx) * z / cam.f_px, (v - cy) * z / cam.f_px, z])
+        img, truth = render(cam, [Dot(0, 0, centre, DOT_RADIUS_MM)], NORMAL,
+                            Look(blur_px=float(rng.uniform(1.0, 2.5)), noise=float(rng.uniform(0.01, 0.03))), rng)
+        det = detect_nearest(img, RADIUS_RANGE_PX)
+        if det.ok:
+            errs.append(float(np.hypot(det.dot.u_px - truth[0].centre_px[0], det.dot.v_px - truth[0].centre_px[1])))
+        else:
+            refused[det.verdict] = refused.get(det.verdict, 0) + 1
+    return {"dots": dots, "measured": len(errs), "refused": refused,
+            "centre_err_px_mean": round(float(np.mean(errs)), 4) if errs else None,
+            "centre_err_px_max": round(float(np.max(errs)), 4) if errs else None}
 
 
 def _tally(frames: int, verdicts: list[str], wrong: int, errs: list[float], radii: list[float]) -> dict:

@@ -152,9 +152,14 @@ def test_uneven_light_and_clutter_do_not_hide_the_centred_dot(look, marks):
     assert nearest_error(det, truth) < 0.03
 
 
-def test_a_whole_dot_near_the_border_is_measured():
-    dot = [Dot(0, 0, np.array([(R_PX + 20 - CX) * 100.0 / CAM.f_px, 0.0, 100.0]), 3.0)]   # rim 20 px from the edge
-    img, truth = frame(dot, seed=8)
+@pytest.mark.parametrize("gap_px, side, blur_px", [(20, "left", 1.2), (8, "left", 2.5), (8, "bottom", 1.0),
+                                                    (8, "right", 1.8)])
+def test_a_whole_dot_near_the_border_is_measured(gap_px, side, blur_px):
+    """The rim `gap_px` inside the frame: its band (2 σ + 1 px) fits, so it is measured."""
+    x_px = {"left": R_PX + gap_px - CX, "right": CX - R_PX - gap_px, "bottom": 0.0}[side]
+    y_px = CY - R_PX - gap_px if side == "bottom" else 0.0
+    dot = [Dot(0, 0, np.array([x_px * 100.0 / CAM.f_px, y_px * 100.0 / CAM.f_px, 100.0]), 3.0)]
+    img, truth = frame(dot, Look(blur_px=blur_px), seed=8)
     det = D.detect_nearest(img, RANGE)
     assert det.ok and nearest_error(det, truth) < 0.03, det
 

@@ -1,0 +1,46 @@
+"""The detector on real photographs (data/real-dots): the suite's quick share of bench/real_dots.py."""
+
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "bench"))
+import real_dots as R  # noqa: E402
+
+from mgtui.vision.detect import detect_nearest  # noqa: E402
+
+
+@pytest.mark.parametrize("name", ["circle_regular_large", "ellipse_cardboard"])
+def test_every_near_round_real_dot_is_measured_near_its_label(name):
+    outcomes = [o for o in R.run_set(name) if o.label.must_measure]
+    assert len(outcomes) >= 17
+    refused = [(o.label.image.name, round(o.label.u_px), o.verdict, o.detail) for o in outcomes if o.err_px is None]
+    assert not refused and not any(o.wrong for o in outcomes)
+    mine = np.median([o.err_px for o in outcomes])
+    baseline = np.median([o.baseline_err_px for o in outcomes])
+    assert mine < baseline + 0.05, (mine, baseline)            # the labels are hand work, good to 0.3–1 px
+
+
+def _crop_at(name: str, image: str, u_px: float, v_px: float) -> tuple[R.Crop, R.Label]:
+    label = min((lab for lab in R.labels(R.DATA / name) if lab.image.name == image),
+                key=lambda lab: abs(lab.u_px - u_px) + abs(lab.v_px - v_px))
+    grey = cv2.imread(str(label.image), cv2.IMREAD_GRAYSCALE)
+    return R.crop(grey, label, np.random.default_rng(0)), label
+
+
+@pytest.mark.parametrize("where", [(164, 157), (168, 197)])
+def test_a_dot_with_a_shadow_across_it_is_refused_not_measured_off(where):
+    """Two fisheye dots half in a shadow's edge: measured, they came out 1.1–1.8 px off their labels."""
+    crop, label = _crop_at("circle_regular_fisheye", "image00.jpg" if where[1] == 157 else "image01.jpg", *where)
+    det = detect_nearest(crop.grey, (0.6 * label.radius_px, 1.6 * label.radius_px))
+    assert not det.ok and "light around the dot" in det.detail, det
+
+
+def test_a_clipboard_edge_in_the_crop_is_not_taken_for_a_blob_over_the_dot():
+    """The clipboard's L-shaped edge: a circle of its area at its centroid lay over the dot."""
+    crop, label = _crop_at("circle_regular_large", "image01.jpg", 828, 1197)
+    det = detect_nearest(crop.grey, (0.6 * label.radius_px, 1.6 * label.radius_px))
+    assert det.ok and np.hypot(det.dot.u_px - crop.u_px, det.dot.v_px - crop.v_px) < 2.0, det

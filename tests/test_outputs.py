@@ -573,3 +573,26 @@ def test_a_folder_holding_an_immutable_file_is_not_replaced(tmp_path, flange_pro
         assert sorted(p.name for p in tmp_path.iterdir()) == ["chk"]
     finally:
         subprocess.run(["chattr", "-i", str(fixed)])
+
+
+def test_long_names_trailing_slashes_and_huge_positions_are_named_and_leave_nothing(outputs_case, tmp_path, capsys):
+    s, profile, _ = outputs_case
+    long = "a" * 300
+    for argv in (["fit", str(s), "-o", str(tmp_path / "n1" / "n2" / f"{long}.toml")],
+                 ["report", str(s), "--html", str(tmp_path / "r1" / "r2" / long)]):
+        assert main(argv) == 1
+        assert "longer than the file system allows, 255 bytes" in capsys.readouterr().err
+    assert not (tmp_path / "n1").exists() and not (tmp_path / "r1").exists()     # no empty folders left made
+    with pytest.raises(SystemExit):
+        main(["fit", str(s), "-o", f"{tmp_path}/x/"])
+    assert "names a folder" in capsys.readouterr().err and not (tmp_path / "x").exists()
+    for argv in (["apply", str(profile), "1e308,0,-20"], ["apply", str(profile), "0,0,0", "--translated", "0,-1e12,0"],
+                 ["gather", "--sim", "--session", str(tmp_path / "g"), "--planes", "0,1e308"]):
+        with pytest.raises(SystemExit):
+            main(argv)
+        assert "is out of range: a position or angle within ±10000" in capsys.readouterr().err
+    huge = tmp_path / "huge.csv"
+    huge.write_text("x,y,z\n1e308,0,-20\n")
+    assert main(["apply", str(profile), "--csv", str(huge)]) == 1
+    assert "huge.csv: line 2" in (err := capsys.readouterr().err) and "out of range" in err and len(err) < 400
+    assert not (tmp_path / "g").exists()

@@ -170,7 +170,6 @@ def test_one_point_or_a_duplicate_is_named_not_a_traceback(tmp_path):
 
 @pytest.mark.parametrize("dz, match", [
     (500.0, r"line 59: commanded z is \+49\d\.\d+ mm from desired z; no arm misses by over 50 mm"),
-    (1e308, r"line 59: commanded z is \+1e\+308 mm from desired z"),
     (1.0, r"1 point\(s\) do not fit the smooth error around them .*line 59: correction \(.*\) mm, 0\.9\d\d mm from what its neighbours give"),
 ])
 def test_a_point_far_from_its_neighbours_is_refused_naming_its_line(tmp_path, full_profile, dz, match):
@@ -184,6 +183,27 @@ def test_a_point_far_from_its_neighbours_is_refused_naming_its_line(tmp_path, fu
     with pytest.raises(MgtuiError, match=match):
         export_profile(tmp_path / "p.csv", profile_path, replace=True)
     assert profile_path.read_bytes() == good                       # the profile there is untouched
+
+
+def test_a_position_beyond_any_arm_is_refused_by_the_writer_and_the_reader(tmp_path, full_profile):
+    session_dir, profile_path, _, _ = full_profile
+    with Session.read(session_dir) as session:
+        pts = gathered_points(session)
+    commanded = pts.commanded_mm.copy()
+    commanded[57, 2] = 1e308
+    with pytest.raises(FileFormatError, match=r"p\.csv: rows: as written, it would not read back: line 59: "
+                                              r"commanded_z: 1e\+308 is out of range"):
+        write_points_csv(tmp_path / "p.csv", pts._replace(commanded_mm=commanded))
+    assert list(tmp_path.iterdir()) == []
+    write_points_csv(tmp_path / "p.csv", pts)
+    lines = (tmp_path / "p.csv").read_text().splitlines()
+    header = lines[0].split(",")
+    row = lines[58].split(",")
+    row[header.index("commanded_z")] = "-1e12"
+    lines[58] = ",".join(row)
+    (tmp_path / "p.csv").write_text("\n".join(lines) + "\n")
+    with pytest.raises(FileFormatError, match=r"line 59: commanded_z: -1e12 is out of range: a position or angle"):
+        export_profile(tmp_path / "p.csv", tmp_path / "q.toml")
 
 
 def test_a_gathering_with_a_misread_dot_names_the_dot(small_session):

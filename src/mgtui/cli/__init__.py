@@ -19,6 +19,7 @@ from pathlib import Path
 from mgtui.cli import app, camera, comparator, data, deploy, devices, gathering, options
 from mgtui.errors import Cancelled, MgtuiError
 from mgtui.escaping import one_line, terminal
+from mgtui.storage.atomic import os_error_text
 
 STEP_NAMES = ("station", "jog", "orient", "tcp", "frame", "gather", "repeatability", "fit", "test", "comparator",
               "export", "verify")
@@ -140,8 +141,11 @@ def _run(argv: list[str] | None) -> int:
     except BrokenPipeError:          # the reader (e.g. `| head`) has gone: nothing left to tell it
         sys.stdout = None
         return EXIT_FAILURE
-    except (MgtuiError, OSError) as exc:
+    except MgtuiError as exc:
         print(f"mgtui: error: {one_line(exc)}", file=sys.stderr)
+        return EXIT_FAILURE
+    except OSError as exc:
+        print(f"mgtui: error: {one_line(os_error_text(exc))}", file=sys.stderr)
         return EXIT_FAILURE
     except Exception as exc:  # noqa: BLE001 — no traceback reaches a technician
         print(f"mgtui: internal error (please report it): {type(exc).__name__}: {one_line(exc)}", file=sys.stderr)

@@ -22,7 +22,7 @@ def register(sub) -> None:
     f.add_argument("source", type=Path, help="a session directory or a points CSV")
     f.add_argument("--method", choices=[*KINDS, AUTO], default="bilinear", metavar="METHOD",
                    help="one of the methods below (default bilinear)")
-    f.add_argument("-o", "--output", type=Path, required=True, help="profile file to write (.toml)")
+    f.add_argument("-o", "--output", type=options.output_file, required=True, help="profile file to write (.toml)")
     options.add_replace(f)
     _source_options(f)
     f.add_argument("--height-band", type=options.finite(at_least=0), default=None,
@@ -52,7 +52,7 @@ def register(sub) -> None:
     a.add_argument("--tool", type=options.tool, metavar="X,Y,Z",
                    help="the TCP offset of the tool the points are for, if not the one the profile was gathered "
                         "with (with --points-json: the tool of every point whose tool index is not 0)")
-    a.add_argument("-o", "--output", type=Path,
+    a.add_argument("-o", "--output", type=options.output_file,
                    help="write the desired,command CSV to this file (whole, or not at all) instead of stdout")
     options.add_replace(a)
     a.set_defaults(run=cmd_apply)
@@ -79,7 +79,8 @@ def register(sub) -> None:
                      help="slot,layer,row,col,x,y,z,r rows, 1-based, slot as PalletCreate numbers it (the default)")
     how.add_argument("--lua", action="store_const", const="lua", dest="format",
                      help="a Lua table: slots[m] = {x, y, z, r}, m as PalletCreate numbers the slots")
-    pl.add_argument("-o", "--output", type=Path, help="write to this file (whole or not at all) instead of stdout")
+    pl.add_argument("-o", "--output", type=options.output_file,
+                    help="write to this file (whole or not at all) instead of stdout")
     options.add_replace(pl)
     pl.set_defaults(run=cmd_pallet, format="csv")
 
@@ -92,7 +93,7 @@ def register(sub) -> None:
 
     p = sub.add_parser("points", help="export a session's points as CSV")
     p.add_argument("session", type=Path)
-    p.add_argument("-o", "--output", type=Path, required=True, help="the CSV to write")
+    p.add_argument("-o", "--output", type=options.output_file, required=True, help="the CSV to write")
     options.add_replace(p)
     p.set_defaults(run=cmd_points)
 

@@ -25,7 +25,7 @@ def register(sub) -> None:
     g.add_argument("--pitch", type=options.finite(above=0), default=None, help="dot pitch in mm (default: the station's board, 15)")
     g.add_argument("--threshold", type=options.finite(above=0), default=0.02, help="re-centre until under this, mm")
     g.add_argument("--max-moves", type=options.whole(1), default=6, help="landings per dot at most")
-    g.add_argument("--planes", type=options.floats, default=(0.0,), metavar="DZ,DZ,...",
+    g.add_argument("--planes", type=options.heights, default=(0.0,), metavar="DZ,DZ,...",
                    help="heights above the taught plane to gather at, mm (e.g. 0,10,20; default 0)")
     g.add_argument("--redo", type=options.dot, action="append", metavar="COL,ROW",
                    help="gather this dot again (every plane), e.g. one `fit` refused as an outlier; repeat for more")

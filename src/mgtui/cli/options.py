@@ -7,15 +7,15 @@ from pathlib import Path
 
 from mgtui.cell import Cell, Mg400, Person, Simulator, open_cell
 from mgtui.core.kinematics import Tool, check_tool_offsets
-from mgtui.core.numbers import parse_integer, parse_number
+from mgtui.core.numbers import parse_integer, parse_number, parse_position
 from mgtui.devices.sim import SimFaults
 from mgtui.errors import MgtuiError
 from mgtui.escaping import file_name
 from mgtui.station import BOARD, Station, load_station
 
 
-def _numbers(text: str, parse=parse_number) -> tuple:
-    """Comma-separated numbers, strictly (core.numbers); ValueError naming the first bad one."""
+def _numbers(text: str, parse=parse_position) -> tuple:
+    """Comma-separated positions or angles, strictly (core.numbers); ValueError naming the first bad one."""
     return tuple(parse(v) for v in text.split(","))
 
 
@@ -123,11 +123,11 @@ def fault(text: str) -> tuple[str, int]:
     return kind, int(n)
 
 
-def floats(text: str) -> tuple[float, ...]:
+def heights(text: str) -> tuple[float, ...]:
     try:
         return _numbers(text)
     except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of numbers ({exc})") from None
+        raise argparse.ArgumentTypeError(f"{text!r} is not a comma-separated list of heights in mm ({exc})") from None
 
 
 def add_cell(p: argparse.ArgumentParser, sim_help: str = "use the built-in simulator",
@@ -149,6 +149,14 @@ def plain_name(what: str):
         except MgtuiError as exc:
             raise argparse.ArgumentTypeError(exc.what) from None
     return parse
+
+
+def output_file(text: str) -> Path:
+    """An argument type: the path of a file to write; `out/` names a folder, so it is refused, not
+    written as the file `out`."""
+    if text.endswith(("/", "/.", "/..")) or text in ("", ".", ".."):
+        raise argparse.ArgumentTypeError(f"{text!r} names a folder: give the name of the file to write in it")
+    return Path(text)
 
 
 def add_replace(p: argparse.ArgumentParser, what: str = "write over the output if it exists (else refused)") -> None:

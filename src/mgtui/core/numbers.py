@@ -44,6 +44,23 @@ def parse_number(text: str) -> float:
     raise ValueError(f"{t!r:.40} is not a finite number")
 
 
+POSITION_LIMIT = 10_000.0
+"""No coordinate of a point for a bench-top arm (mm), a joint or an angle (degrees) is larger."""
+
+
+def is_position(v: object) -> bool:
+    """A finite number within ±POSITION_LIMIT: a coordinate in mm or an angle in degrees."""
+    return is_finite_number(v) and abs(v) <= POSITION_LIMIT
+
+
+def parse_position(text: str) -> float:
+    """parse_number, and within ±POSITION_LIMIT (a 1e308 mm point is a typing error, not a position)."""
+    v = parse_number(text)
+    if abs(v) > POSITION_LIMIT:
+        raise ValueError(f"{text.strip()[:24]} is out of range: a position or angle within ±{POSITION_LIMIT:.0f}")
+    return v
+
+
 def parse_integer(text: str) -> int:
     """A whole number written plainly, at most 18 digits (not `1_000`, `1.0`, `٣`)."""
     t = text.strip()

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from mgtui.core import kinematics as kin
-from mgtui.core.numbers import is_finite_number, is_whole_number
+from mgtui.core.numbers import POSITION_LIMIT, is_position, is_whole_number
 from mgtui.errors import FileFormatError, MgtuiError, OutsideMappedArea
 from mgtui.escaping import one_line
 from mgtui.runtime import Profile
@@ -29,11 +29,13 @@ def read_points_json(path: Path) -> list[dict]:
     for n, p in enumerate(doc):
         where = f"[{n}] ({one_line(p.get('name', '?'))[:40]})" if isinstance(p, dict) else f"[{n}]"
         c = p.get("coordinate") if isinstance(p, dict) else None
-        if not isinstance(c, list) or len(c) < 4 or not all(is_finite_number(v) for v in c[:4]):
-            raise FileFormatError(path, f"{where}.coordinate", "expected [x, y, z, r, …] in mm and degrees")
+        if not isinstance(c, list) or len(c) < 4 or not all(is_position(v) for v in c[:4]):
+            raise FileFormatError(path, f"{where}.coordinate",
+                                  f"expected [x, y, z, r, …] in mm and degrees, each within ±{POSITION_LIMIT:.0f}")
         joint = p.get("joint", [0.0] * 6)
-        if not isinstance(joint, list) or not 4 <= len(joint) <= 6 or not all(is_finite_number(v) for v in joint):
-            raise FileFormatError(path, f"{where}.joint", "expected [j1, j2, j3, j4, …] in degrees (4 to 6 numbers)")
+        if not isinstance(joint, list) or not 4 <= len(joint) <= 6 or not all(is_position(v) for v in joint):
+            raise FileFormatError(path, f"{where}.joint",
+                                  f"expected [j1, j2, j3, j4, …] in degrees (4 to 6, each within ±{POSITION_LIMIT:.0f})")
         if not is_whole_number(p.get("tool", 0)) or not 0 <= p.get("tool", 0) <= 9:
             raise FileFormatError(path, f"{where}.tool", f"expected a tool index 0-9, found {p.get('tool')!r:.40}")
         if type(p.get("user", 0)) is not int or p.get("user", 0) != 0:

@@ -25,7 +25,7 @@ import threading
 from pathlib import Path
 from typing import Callable
 
-from mgtui.errors import MgtuiError, OutputExists
+from mgtui.errors import FileFormatError, MgtuiError, OutputExists
 from mgtui.escaping import one_line
 
 _live: set[Path] = set()
@@ -97,9 +97,21 @@ def _fsync_dir(folder: Path) -> None:
 
 
 def _cannot_write(path: Path, exc: OSError) -> MgtuiError:
+    if exc.errno == errno.ENAMETOOLONG:
+        return MgtuiError(f"{one_line(path)}: cannot be written ({NAME_TOO_LONG})",
+                          "give a shorter name (nothing was written)")
     return MgtuiError(f"{one_line(path)}: cannot be written ({exc.strerror or exc})",
                       f"check that you may write in {one_line(path.parent)} and that the disk is not full; the "
                       "output there (if any) is unchanged")
+
+
+NAME_TOO_LONG = "a name in this path is longer than the file system allows, 255 bytes"
+
+
+def os_error_text(exc: OSError) -> str:
+    """What an OSError no reader or writer named says, in words: the path and what is wrong with it."""
+    what = NAME_TOO_LONG if exc.errno == errno.ENAMETOOLONG else (exc.strerror or str(exc))
+    return f"{exc.filename}: {what}" if exc.filename else what
 
 
 def write_atomic(path: str | Path, data: bytes, check: Callable[[Path], object] | None = None,
@@ -110,8 +122,17 @@ def write_atomic(path: str | Path, data: bytes, check: Callable[[Path], object] 
     path = Path(path)
     if path.is_dir() and not path.is_symlink():
         raise MgtuiError(f"{one_line(path)}: a folder is in the way, not a file", "give a file name")
+    made = _make_parents(path)
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
+        _write_file(path, data, check, replace)
+    except BaseException:
+        _remove_empty(made)
+        raise
+    return path
+
+
+def _write_file(path: Path, data: bytes, check: Callable[[Path], object] | None, replace: bool) -> None:
+    try:
         for _ in range(8):
             tmp = _register(_temporary_name(path))
             try:
@@ -129,7 +150,11 @@ def write_atomic(path: str | Path, data: bytes, check: Callable[[Path], object] 
         raise _cannot_write(path, exc) from None
     try:
         if check is not None:
-            check(tmp)
+            try:
+                check(tmp)
+            except FileFormatError as exc:              # named after the output, not its temporary
+                raise FileFormatError(path, exc.field, f"as written, it would not read back: {exc.problem}",
+                                      "nothing was written; report this") from None
         try:
             _put(tmp, path, replace)
             _fsync_dir(path.parent)
@@ -138,7 +163,29 @@ def write_atomic(path: str | Path, data: bytes, check: Callable[[Path], object] 
     finally:
         _forget(tmp)
         _remove(tmp)
-    return path
+
+
+def _make_parents(target: Path) -> list[Path]:
+    """Make the missing folders above `target`; the ones made, deepest first (for _remove_empty)."""
+    made, p = [], target.parent
+    while not os.path.lexists(p) and p != p.parent:
+        made.append(p)
+        p = p.parent
+    try:
+        target.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        _remove_empty(made)
+        raise _cannot_write(target, exc) from None
+    return made
+
+
+def _remove_empty(made: list[Path]) -> None:
+    """Take away folders a failed write made (deepest first), as long as they are still empty."""
+    for folder in made:
+        try:
+            folder.rmdir()
+        except OSError:
+            return
 
 
 def _put(tmp: Path, path: Path, replace: bool) -> None:
@@ -172,7 +219,6 @@ def _build_folder(target: Path, files: dict[str, bytes], base: Path | None = Non
             raise ValueError(f"{name!r} is not a plain file name")
     tmp = _register(_temporary_name(target))
     try:
-        target.parent.mkdir(parents=True, exist_ok=True)
         if base is not None:
             odd = _special_entry(base)
             if odd is not None:
@@ -307,10 +353,15 @@ def write_folder(folder: str | Path, files: dict[str, bytes], replace: bool = Fa
     folder = Path(folder)
     if replace:
         _check_not_fixed(folder)
+    made = _make_parents(folder)
     try:
         _swap_in(_build_folder(folder, files), folder, replace)
     except OSError as exc:
+        _remove_empty(made)
         raise _cannot_write(folder, exc) from None
+    except BaseException:
+        _remove_empty(made)
+        raise
     return folder
 
 

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from mgtui.core.dataset import GatheredPoints
-from mgtui.core.numbers import parse_integer, parse_number
+from mgtui.core.numbers import parse_integer, parse_position
 from mgtui.errors import FileFormatError
 from mgtui.storage.atomic import write_text_atomic
 from mgtui.storage.documents import read_text
@@ -70,9 +70,9 @@ def read_points_csv(path: str | Path) -> GatheredPoints:
             problems.append(f"line {line_no}: {len(row)} fields, expected {len(header)}")
             continue
         try:
-            rows.append([_cell(row[col[c]], c, parse_number) for c in REQUIRED])
+            rows.append([_cell(row[col[c]], c, parse_position) for c in REQUIRED])
             if has_joints:
-                joints.append([_cell(row[col[j]], j, parse_number) for j in JOINTS])
+                joints.append([_cell(row[col[j]], j, parse_position) for j in JOINTS])
             if PLANE in col:
                 planes.append(_cell(row[col[PLANE]], PLANE, parse_integer))
             lines.append(line_no)
@@ -149,7 +149,7 @@ def read_xyz_csv(path: str | Path) -> list[tuple[int, str, tuple[float, float, f
         if len(row) != len(col):
             raise FileFormatError(path, f"line {n}", f"{len(row)} fields where {len(col)} ({columns}) were due")
         try:
-            xyz = tuple(parse_number(row[col[a]]) for a in "xyz")
+            xyz = tuple(parse_position(row[col[a]]) for a in "xyz")
         except ValueError as exc:
             raise FileFormatError(path, f"line {n}", f"expected {columns} in mm: {exc}", "a first line of "
                                   "column names names x, y, z and optionally name, and nothing else") from None

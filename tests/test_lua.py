@@ -410,9 +410,10 @@ def test_into_refuses_what_would_break_the_project_and_keeps_a_lookalike_block_i
 
 def test_a_tool_offset_no_arm_has_is_refused(full_profile, tmp_path, capsys):
     _, path, camera, _ = full_profile
-    for offsets in ("1e308,0,0", "600,0,0"):
+    for offsets, said in (("1e308,0,0", "out of range: a position or angle within ±10000"),
+                          ("600,0,0", "beyond ±500 mm or not finite")):
         with pytest.raises(SystemExit):
             main(["export-lua", str(path), "-o", str(tmp_path / "x"), "--tool-index", "3", "--tool", offsets])
-        assert "beyond ±500 mm or not finite" in capsys.readouterr().err
+        assert said in capsys.readouterr().err
     with pytest.raises(MgtuiError, match="beyond ±500 mm"):
         module_block(camera.with_tool(Tool(0.0, 0.0, 1e9)), 3)

@@ -76,6 +76,24 @@ async def test_every_step_opens_at_80_by_24_and_from_every_other_and_the_app_qui
         app.bench.close()
 
 
+async def test_a_crash_ends_the_app_with_status_1_and_names_the_report_to_attach(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    app = app_on(tmp_path)
+    with pytest.raises(ZeroDivisionError):
+        async with app.run_test(size=(80, 24)) as pilot:
+            await settle(app, pilot)
+            app.call_later(lambda: 1 / 0)                   # a bug in any handler
+            await pilot.pause()
+    app.bench.close()
+    assert app.return_code == 1
+    [report] = tmp_path.glob("mgtui-crash-*.txt")
+    assert "ZeroDivisionError" in report.read_text() and "Traceback" in report.read_text()
+    said = " ".join(capsys.readouterr().err.split())             # as printed on leaving, wrapped
+    assert said.startswith("mgtui: internal error (please report it): ZeroDivisionError: division by zero.")
+    assert "The full report is in" in said and "attach it" in said and "Traceback" not in said
+    assert report.name in said.replace(" ", "")
+
+
 def test_the_cli_offers_the_apps_steps_and_every_help_fits_its_dialog():
     from mgtui.cli import STEP_NAMES
 

@@ -15,14 +15,19 @@ from __future__ import annotations
 import asyncio
 import gc
 import signal
+import time
+import traceback
 from pathlib import Path
 
+from rich.text import Text
 from textual.app import App
 from textual.binding import Binding
 
 from mgtui.cell import Target
 from mgtui.station import Station
-from mgtui.storage.atomic import remove_temporaries
+from mgtui.errors import MgtuiError
+from mgtui.escaping import one_line
+from mgtui.storage.atomic import remove_temporaries, write_text_atomic
 from mgtui.storage.manifest import GatherSettings
 from mgtui.tui.bench import Workbench
 from mgtui.tui.person import TuiPerson
@@ -85,6 +90,24 @@ class MgtuiApp(App):
         for name in NAMES:
             self.get_screen(name).stop()
         self.exit()
+
+    def _handle_exception(self, error: Exception) -> None:
+        """An exception no screen handled: the app ends with status 1 and a short message naming the
+        file that holds the full traceback (not a screenful of locals on the technician's terminal)."""
+        first = self._exception is None
+        super()._handle_exception(error)                 # sets the status, stops the app, queues Textual's traceback
+        if not first:
+            return
+        name = Path(f"mgtui-crash-{time.strftime('%Y%m%d-%H%M%S')}.txt")
+        said = f"mgtui: internal error (please report it): {type(error).__name__}: {one_line(error)[:200]}"
+        try:
+            write_text_atomic(name, f"{said}\n\n{''.join(traceback.format_exception(error))}", replace=False)
+        except (MgtuiError, OSError):
+            self._exit_renderables.insert(0, Text(f"{said}. The report could not be written; the traceback "
+                                                  "follows. Everything recorded is kept."))
+            return
+        self._exit_renderables[:] = [Text(f"{said}. The full report is in {name.resolve()}: attach it. "
+                                          "Everything recorded is kept.")]
 
     def _terminated(self, sig: int) -> None:
         remove_temporaries()

@@ -24,9 +24,9 @@ from textual.app import App
 from textual.binding import Binding
 
 from mgtui.cell import Target
-from mgtui.station import Station
 from mgtui.errors import MgtuiError
 from mgtui.escaping import one_line
+from mgtui.station import Station
 from mgtui.storage.atomic import remove_temporaries, write_text_atomic
 from mgtui.storage.manifest import GatherSettings
 from mgtui.tui.bench import Workbench

@@ -31,10 +31,17 @@ def _crop_at(name: str, image: str, u_px: float, v_px: float) -> tuple[R.Crop, R
     return R.crop(grey, label, np.random.default_rng(0)), label
 
 
-@pytest.mark.parametrize("where", [(164, 157), (168, 197)])
-def test_a_dot_with_a_shadow_across_it_is_refused_not_measured_off(where):
-    """Two fisheye dots half in a shadow's edge: measured, they came out 1.1–1.8 px off their labels."""
-    crop, label = _crop_at("circle_regular_fisheye", "image00.jpg" if where[1] == 157 else "image01.jpg", *where)
+def test_a_dot_half_in_a_shadow_is_measured_against_the_light_of_each_sector():
+    """A fisheye dot half in a shadow (30 % darker): refused until each rim sector was measured
+    against its own light; measured against the fitted light alone, it came out 1.8 px off."""
+    crop, label = _crop_at("circle_regular_fisheye", "image01.jpg", 168, 197)
+    det = detect_nearest(crop.grey, (0.6 * label.radius_px, 1.6 * label.radius_px))
+    assert det.ok and "in shade or glare" in det.detail, det
+    assert np.hypot(det.dot.u_px - crop.u_px, det.dot.v_px - crop.v_px) < 1.0      # OpenCV: 0.37 px
+
+
+def test_a_small_dot_whose_rim_a_shadow_bends_is_refused_naming_the_shadow():
+    crop, label = _crop_at("circle_regular_fisheye", "image00.jpg", 164, 157)
     det = detect_nearest(crop.grey, (0.6 * label.radius_px, 1.6 * label.radius_px))
     assert not det.ok and "light around the dot" in det.detail, det
 

@@ -1,5 +1,7 @@
 """Rendering and detection: sub-pixel accuracy on synthetic frames, and verdicts instead of numbers."""
 
+import math
+
 import cv2
 import numpy as np
 import pytest
@@ -131,6 +133,21 @@ def test_a_local_rim_defect_is_left_out_and_the_dot_measured_within_5_hundredths
     assert det.ok, det
     assert nearest_error(det, truth) < 0.05
     assert ("rim sectors left out" in det.detail) == left_out or not left_out
+
+
+@pytest.mark.parametrize("edge, depth, penumbra_px", [(0.0, 0.3, 2.0), (-0.5, 0.3, 8.0), (0.9, 0.3, 2.0),
+                                                     (0.5, 0.15, 2.0)])
+def test_a_shadow_across_the_dot_is_measured_against_each_sectors_light(edge, depth, penumbra_px):
+    """A shadow (the arm's, a bracket's) over one corner of the view, its edge `edge` radii from the
+    dot's centre: it dims board and ink alike (the frame times a soft step)."""
+    img, truth = render(CAM, CENTRED, NORMAL, Look(blur_px=1.5, noise=0.02), np.random.default_rng(5))
+    (cu, cv), r = truth[0].centre_px, truth[0].radius_px
+    uu, vv = np.meshgrid(np.arange(img.shape[1]), np.arange(img.shape[0]))
+    erf = np.vectorize(math.erf)
+    step = [0.5 * (1 + erf(z / np.sqrt(2) / penumbra_px)) for z in (cu + edge * r - uu, vv - cv + 0.9 * r)]
+    det = D.detect_nearest(img / 255.0 * (1.0 - depth * step[0] * step[1]), RANGE)
+    assert det.ok and ("in shade or glare" in det.detail or depth < 0.2), det     # a light shade: the fit takes it
+    assert nearest_error(det, truth) < 0.2                                  # clean: 0.006 px; the light is guessed
 
 
 def test_a_rim_damaged_over_a_wide_arc_is_a_rim_defect_that_says_where():

@@ -13,7 +13,8 @@ as exactly as a round dot's.
 What is not a clean dot is refused or measured without it: candidates are found against the
 local background (a morphological closing), so gradients, vignetting and dark clutter do not
 hide a dot; pixels nearer a neighbouring blob than this dot count as bare board; the rim is then
-cut into sectors, each with its own radius, and fitted by a shifted ellipse. Sectors off that
+cut into sectors, each with its own radius (a sector in shade against its own light), and fitted
+by a shifted ellipse. Sectors off that
 fit (glare, dust, a bite) are left out and the centre taken from the rest; too many of them is a
 "rim defect", and a rim with a 3-, 4- or 6-fold shape (a square, a cross, a hexagon) is "not
 round". A board overexposed to full scale by the rim is clipped evenly (see `_overexposed`).
@@ -67,8 +68,10 @@ SECTOR_OUTLIER_PX) is left out."""
 LIGHT_CHECK_PX, LIGHT_TOLERANCE = 3.0, 0.1
 """Each sector's board just beyond the band (this wide) must be within this fraction of the light
 fitted around the dot, unless it is as dark as half the dot (then it is a mark, judged by the
-rim's shape); where it is not (a shadow's edge, a glare: 25 % and more on the photographs, where a
-clean dot's board is within 6 % of the fitted light) the sector is left out."""
+rim's shape). Where it is not (a shadow, a glare: 25 % and more on the photographs, where a clean
+dot's board is within 6 % of the fitted light), the sector is measured against its own light: the
+board just beyond it and the ink just inside it (a shadow dims both alike), and the centre comes
+from the rim's fit, not the moments (which the fitted light misleads there)."""
 MAX_LEFT_OUT = 1 / 6
 """Leaving out more of the rim than this (60°) is a rim defect, not a measurement."""
 CONSENSUS_TRIES = 80
@@ -310,10 +313,10 @@ def _measure(frame: _Frame, blob: _Blob, blob_map: _BlobMap, radius_range_px: tu
     band = min(beyond, max(BAND_SIGMAS * blur + BAND_PAD_PX, MIN_BAND_PX))
     cu, cv, r, _, _ = _moments(uu, vv, q, (cu, cv), r, band, contrast, core_sums, shape, passes=REFINEMENTS)
     moments = cu, cv, r
-    for _ in range(3):           # with sectors left out, cut the rim again around the centre of the rest
+    for _ in range(3):           # with sectors left out or shaded, cut the rim again around the rim's centre
         rim_fit = _rim(uu - np.float32(cu), vv - np.float32(cv), q, r, band, contrast, shape)
         shape = rim_fit.shape
-        if rim_fit.kept.all() or np.hypot(*rim_fit.shift_px) > RING_SLACK_PX:
+        if (rim_fit.kept.all() and not rim_fit.unlit.any()) or np.hypot(*rim_fit.shift_px) > RING_SLACK_PX:
             break
         cu, cv, r = cu + rim_fit.shift_px[0], cv + rim_fit.shift_px[1], rim_fit.radius_px
         if np.hypot(*rim_fit.shift_px) < 0.005:
@@ -327,17 +330,20 @@ def _measure(frame: _Frame, blob: _Blob, blob_map: _BlobMap, radius_range_px: tu
     left_out = int((~rim_fit.kept).sum())
     n = len(rim_fit.kept)
     if left_out > MAX_LEFT_OUT * n:
-        unlit, off = rim_fit.unlit, ~rim_fit.kept & ~rim_fit.unlit
+        unlit, off = rim_fit.unlit & ~rim_fit.kept, ~rim_fit.kept & ~rim_fit.unlit
         shade = (f"the board beside the rim at {rim_fit.describe(unlit)} ({unlit.sum()} of {n} sectors) is more than "
                  f"{100 * LIGHT_TOLERANCE:g} % off the light around the dot (a shadow or a glare's edge across it)")
         shape = (f"the rim is off its ellipse at {rim_fit.describe(off)} ({off.sum()} of {n} sectors): glare, dust or "
                  "a damaged print")
         return Detection(RIM_DEFECT, detail=f"{where}: " + "; ".join(
             part for part, there in ((shade, unlit.any()), (shape, off.any())) if there))
-    if not left_out:             # a whole rim: the moments' centre and radius
+    if not left_out and not rim_fit.unlit.any():     # a whole, evenly lit rim: the moments' centre and radius
         cu, cv, r = moments
     dot = Dot(u + cu, v + cv, r, contrast, rim_fit.axis_ratio)
-    note = f"{left_out} of {len(rim_fit.kept)} rim sectors left out (at {rim_fit.describe()})" if left_out else ""
+    notes = [f"{left_out} of {n} rim sectors left out (at {rim_fit.describe()})" if left_out else "",
+             f"{rim_fit.unlit.sum()} of {n} in shade or glare (at {rim_fit.describe(rim_fit.unlit)}), measured "
+             "against their own light" if rim_fit.unlit.any() else ""]
+    note = "; ".join(part for part in notes if part)
     if rim_fit.axis_ratio < MIN_ROUNDNESS:
         return Detection(NOT_ROUND, dot, f"axis ratio {rim_fit.axis_ratio:.2f} below {MIN_ROUNDNESS}")
     if not radius_range_px[0] <= r <= radius_range_px[1]:
@@ -440,7 +446,7 @@ class _RimFit(NamedTuple):
     kept: np.ndarray
     """Per sector (the first from 0° on), whether it is on the fitted ellipse (and lit)."""
     unlit: np.ndarray
-    """Per sector, whether the board beside it is off the light (LIGHT_TOLERANCE): left out."""
+    """Per sector, whether the board beside it is off the light (LIGHT_TOLERANCE): measured against its own."""
     shift_px: tuple[float, float]
     """The kept rim's centre from the centre the sectors were cut around."""
     radius_px: float
@@ -491,8 +497,11 @@ def _rim(du: np.ndarray, dv: np.ndarray, q: np.ndarray, r: float, band: float, c
 
     board, n_board = level((d > rho1) & (d <= rho1 + LIGHT_CHECK_PX))
     unlit = (n_board > 0) & (np.abs(board - 1.0) > LIGHT_TOLERANCE) & (board > 1.0 - 0.5 * contrast)
+    ink, n_ink = level((d < rho0) & (d >= rho0 - LIGHT_CHECK_PX))
     sel = (d >= rho0) & (d <= rho1)
-    w = np.where(d[sel] < r - band, 1.0, (1.0 - q[sel]) / contrast)
+    light = np.where(unlit, board, 1.0)[sector[sel]]
+    dark = np.where(unlit & (n_ink > 0), ink, 1.0 - contrast)[sector[sel]]
+    w = np.where(d[sel] < r - band, 1.0, np.clip((light - q[sel]) / np.maximum(light - dark, 1e-3), -0.5, 1.5))
     counts = np.bincount(sector[sel], minlength=n)
     frac = np.bincount(sector[sel], weights=w, minlength=n) / np.maximum(counts, 1)
     radii = np.sqrt(np.maximum(rho0 ** 2 + frac * (rho1 ** 2 - rho0 ** 2), 0.0))
@@ -500,7 +509,7 @@ def _rim(du: np.ndarray, dv: np.ndarray, q: np.ndarray, r: float, band: float, c
     M = np.column_stack([np.ones(n), *(f(k * angles) for k in range(1, RIM_WAVES + 1) for f in (np.cos, np.sin))])
     second = radii - 0.5 * (np.roll(radii, 1) + np.roll(radii, -1))          # the sectors' own scatter
     tol = max(SECTOR_OUTLIER_SIGMA * 1.4826 * float(np.median(np.abs(second))) / np.sqrt(1.5), SECTOR_OUTLIER_PX)
-    usable = np.flatnonzero((counts > 0) & ~unlit)
+    usable = np.flatnonzero(counts > 0)
     if len(usable) < 7:                                  # the band missed the rim, or the light is unknown
         return _RimFit(np.zeros(n, dtype=bool), np.roll(unlit, -(n // 2)), (0.0, 0.0), r, shape, 0.0, 0)
     fit = _consensus(M, radii, usable, tol) if n >= RIM_WAVES_SECTORS else None

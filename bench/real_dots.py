@@ -107,6 +107,8 @@ class Outcome(NamedTuple):
     """The detector's centre from the label's (None unless measured)."""
     radius_err_px: float | None
     baseline_err_px: float | None
+    to_baseline_px: float | None
+    """The detector's centre from the baseline's (None unless both measured)."""
 
     @property
     def wrong(self) -> bool:
@@ -120,9 +122,10 @@ def measure(label: Label, grey: np.ndarray, rng: np.random.Generator) -> Outcome
     base = opencv_baseline(c.grey)
     base_err = None if base is None else float(np.hypot(base[0] - c.u_px, base[1] - c.v_px))
     if not det.ok:
-        return Outcome(label, det.verdict, det.detail, None, None, base_err)
+        return Outcome(label, det.verdict, det.detail, None, None, base_err, None)
+    between = None if base is None else float(np.hypot(det.dot.u_px - base[0], det.dot.v_px - base[1]))
     return Outcome(label, det.verdict, det.detail, float(np.hypot(det.dot.u_px - c.u_px, det.dot.v_px - c.v_px)),
-                   det.dot.radius_px - r, base_err)
+                   det.dot.radius_px - r, base_err, between)
 
 
 def run_set(name: str, repeats: int = 1, seed: int = 0) -> list[Outcome]:
@@ -144,6 +147,21 @@ def _median_p90(values: list[float]) -> dict:
     return {"median": round(float(np.median(v)), 3), "p90": round(float(np.percentile(v, 90)), 3)}
 
 
+def _paired(both: list[Outcome], seed: int = 0) -> dict:
+    """The detector's disagreement with the labels less the baseline's, per dot (its crops averaged):
+    the median over dots and its 90 % interval (bootstrap over dots; below 0: the detector nearer)."""
+    per_dot: dict[tuple, list[float]] = {}
+    for o in both:
+        per_dot.setdefault((o.label.image, o.label.u_px, o.label.v_px), []).append(o.err_px - o.baseline_err_px)
+    d = np.array([np.mean(v) for v in per_dot.values()])
+    if len(d) == 0:
+        return {"dots": 0, "median": None, "interval_90": None}
+    rng = np.random.default_rng(seed)
+    boot = np.median(rng.choice(d, size=(2000, len(d))), axis=1)
+    return {"dots": len(d), "median": round(float(np.median(d)), 3),
+            "interval_90": [round(float(q), 3) for q in np.percentile(boot, [5, 95])]}
+
+
 def summary(outcomes: list[Outcome]) -> dict:
     """The figures for one set of crops."""
     ok = [o for o in outcomes if o.err_px is not None and not o.wrong]
@@ -160,7 +178,9 @@ def summary(outcomes: list[Outcome]) -> dict:
             "baseline_centre_vs_label_px": _median_p90([o.baseline_err_px for o in outcomes
                                                         if o.baseline_err_px is not None]),
             "same_crops_px": {"detector": _median_p90([o.err_px for o in both]),
-                              "baseline": _median_p90([o.baseline_err_px for o in both])}}
+                              "baseline": _median_p90([o.baseline_err_px for o in both]),
+                              "detector_less_baseline": _paired(both),
+                              "detector_to_baseline": _median_p90([o.to_baseline_px for o in both])}}
 
 
 def figures(repeats: int = 1, seed: int = 0) -> dict:

@@ -14,19 +14,29 @@ from typing import NamedTuple
 from mgtui.cell import BOARD, PLATE, Cell, Target, open_cell
 from mgtui.devices.protocols import RobotState
 from mgtui.errors import MgtuiError
+from mgtui.procedures import verdicts
 from mgtui.procedures.comparator import comparator_complete
 from mgtui.procedures.job import Job, ProgressFn, no_progress
 from mgtui.station import Station, load_station
 from mgtui.storage.manifest import GatherSettings
-from mgtui.storage.records import TRAIN, BoardLanding, Frame, Orientation, Reading, Repeat, TcpMeasured
+from mgtui.storage.records import TRAIN, BoardLanding, Reading, Repeat, TcpMeasured
 from mgtui.storage.session import JOURNAL, MANIFEST, Journal, Session, current_points
 from mgtui.tui.person import TuiPerson
 
 
 class StepState(NamedTuple):
-    done: bool
-    note: str = ""
-    """A short word on where it stands ("120/286", "adjust", …)."""
+    mark: str = ""
+    """The step's verdict mark (✓, ⚠ or ✗), or "" while it has none."""
+
+    @property
+    def done(self) -> bool:
+        """Ended with a verdict to go on from (✓, or ⚠ with its reservation)."""
+        return self.mark in (verdicts.PASS, verdicts.WARN)
+
+
+STEP_VERDICTS = {"orient": verdicts.orient, "tcp": verdicts.tcp, "frame": verdicts.frame, "gather": verdicts.gather,
+                 "repeatability": verdicts.repeatability, "test": verdicts.last_moved_board}
+"""The steps whose verdict the gathering session holds."""
 
 
 class SessionInfo(NamedTuple):
@@ -165,24 +175,25 @@ class Workbench:
 
     # --- on the event loop (memory only) --------------------------------------------------------
     def status(self) -> dict[str, StepState]:
+        """Every step's mark, from what the sessions hold (the same after a restart)."""
         s, c = self.session, self.comparator_session
-        out = {"station": StepState(self.cell is not None and s is not None), "jog": StepState(False)}
+        out = {"station": StepState(verdicts.PASS if self.cell is not None and s is not None else "")}
         if s is None or s.manifest.gather is None:
             return out
-        g = s.manifest.gather
-        orient = s.records(Orientation)
-        out["orient"] = StepState(bool(orient) and orient[-1].ok, "adjust" if orient and not orient[-1].ok else "")
-        out["tcp"] = StepState(bool(s.records(TcpMeasured)))
-        out["frame"] = StepState(bool(s.records(Frame, phase=TRAIN)))
-        points = len(current_points(s, TRAIN))
-        out["gather"] = StepState(points == g.total_points, f"{points}/{g.total_points}" if points else "")
-        repeats = len(s.records(Repeat, phase=TRAIN, pass_no=1))
-        out["repeatability"] = StepState(points > 0 and repeats == points, f"{repeats}/{points}" if repeats else "")
-        out["fit"] = StepState(self.profile_path is not None)
-        out["test"] = StepState(bool(s.records(BoardLanding)))
-        out["comparator"] = StepState(c is not None and comparator_complete(c))
-        out["export"] = out["verify"] = StepState(False)
+        for step in STEP_VERDICTS:
+            v = self.verdict(step)
+            out[step] = StepState(v.mark if v is not None else "")
+        out["fit"] = StepState(verdicts.PASS if self.profile_path is not None else "")
+        out["comparator"] = StepState(verdicts.PASS if c is not None and comparator_complete(c) else "")
         return out
+
+    def verdict(self, step: str) -> verdicts.Verdict | None:
+        """The verdict of `step` as the gathering session holds it (None: not run, or not one it holds)."""
+        s = self.session
+        judge = STEP_VERDICTS.get(step)
+        if judge is None or s is None or s.manifest.gather is None:
+            return None
+        return judge(s)
 
     def summary(self) -> str:
         if self.session is None:

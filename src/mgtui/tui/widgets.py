@@ -12,9 +12,11 @@ from textual.widgets import RichLog, Static
 
 from mgtui.devices.protocols import DotMeasurement
 from mgtui.escaping import terminal
+from mgtui.procedures import verdicts
 
 UNTICKED = ("jog", "export", "verify")
 """Steps used whenever needed, never "done": the bar does not point at them as next."""
+MARK_STYLES = {verdicts.PASS: "green", verdicts.WARN: "yellow", verdicts.FAIL: "red"}
 
 
 class PlainText(Static):
@@ -48,23 +50,21 @@ class StepBar(Static):
     DEFAULT_CSS = "StepBar { height: 1; background: $panel; }"
 
     def show(self, steps: list[tuple[str, str]], current: str, state: dict) -> None:
-        """`steps`: (name, label) in order; `state`: name → StepState."""
+        """`steps`: (name, label) in order; `state`: name → StepState (its verdict mark)."""
         todo = [n for n, _ in steps if n not in UNTICKED and not getattr(state.get(n), "done", False)]
         following = next((n for n in todo if n != current), None)
         line = Text()
         for k, (name, label) in enumerate(steps):
-            s = state.get(name)
-            done = getattr(s, "done", False)
-            text = label + ("✓" if done else "")
+            mark = getattr(state.get(name), "mark", "")
             if name == current:
                 style = "bold reverse"
             elif name == following:
                 style = "bold underline"
-            elif done:
-                style = "green"
+            elif mark:
+                style = MARK_STYLES[mark]
             else:
                 style = "dim" if name in UNTICKED else ""
-            line.append(text, style=style)
+            line.append(label + mark, style=style)
             if k < len(steps) - 1:
                 line.append(" ")
         self.update(line)

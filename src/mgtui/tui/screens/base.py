@@ -12,6 +12,7 @@ import threading
 import traceback
 from typing import Callable
 
+from rich.text import Text
 from textual import on
 from textual.app import ComposeResult
 from textual.binding import Binding
@@ -26,7 +27,7 @@ from mgtui.procedures.job import Progress
 from mgtui.report import format_eta
 from mgtui.tui.dialogs import ConfirmDialog, ErrorDialog, HelpDialog
 from mgtui.tui.messages import JobDone, LogLine, Question, Refresh, WorkProgress
-from mgtui.tui.widgets import PlainLog, PlainText, StepBar
+from mgtui.tui.widgets import MARK_STYLES, PlainLog, PlainText, StepBar
 
 
 class StepScreen(Screen):
@@ -40,6 +41,7 @@ class StepScreen(Screen):
     """One line under the facts: what to press now (the footer lists every key too)."""
     DEFAULT_CSS = """
     StepScreen #facts { height: auto; max-height: 6; padding: 0 1; }
+    StepScreen #verdict { height: auto; max-height: 3; padding: 0 1; display: none; }
     StepScreen #keys { height: 1; padding: 0 1; color: $text-muted; }
     StepScreen #progress-row { height: 1; padding: 0 1; display: none; }
     StepScreen.busy #progress-row { display: block; }
@@ -75,6 +77,7 @@ class StepScreen(Screen):
     def compose(self) -> ComposeResult:
         yield StepBar(id="steps")
         yield PlainText(id="facts")
+        yield PlainText(id="verdict")
         yield Label(self.KEYS, id="keys", markup=False)
         yield from self.compose_body()
         with Horizontal(id="progress-row"):
@@ -101,6 +104,13 @@ class StepScreen(Screen):
     def refresh_view(self) -> None:
         self.query_one(StepBar).show(self.app.step_labels(), self.STEP, self.bench.status())
         self.query_one("#facts", Static).update(self.facts())
+        verdict = self.bench.verdict(self.STEP)
+        shown = self.query_one("#verdict", Static)
+        shown.display = verdict is not None
+        if verdict is not None:
+            line = Text(terminal(verdict.text()))
+            line.stylize(MARK_STYLES[verdict.mark], 0, 1)
+            shown.update(line)
         self.update_body()
         self.app.refresh_bindings()
 

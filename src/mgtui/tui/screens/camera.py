@@ -43,14 +43,8 @@ Keys: o run the check; F1 this help; [ ] steps."""
             return "no check yet — o runs one"
         o = checks[-1]
         scatter = f" ±{o.scatter_deg:.3f}°" if o.scatter_deg is not None else ""
-        if not o.ok:
-            verdict = "adjust the mount (the log says how), then o again"
-        elif orientation.resolves(o.threshold_deg, o.scatter_deg):
-            verdict = f"square (threshold {o.threshold_deg:g}°)"
-        else:
-            verdict = f"square as far as the check tells (it scatters over half the {o.threshold_deg:g}° limit)"
         return (f"tilt   about x {o.tilt_x_deg:+.3f}°, about y {o.tilt_y_deg:+.3f}°{scatter} ({o.method})\n"
-                f"       {verdict}\nchecks {len(checks)} in this session")
+                f"checks {len(checks)} in this session")
 
     def action_check(self) -> None:
         def work():

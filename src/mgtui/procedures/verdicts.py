@@ -1,0 +1,155 @@
+"""Each step's verdict, from what the session holds: ✓ / ⚠ / ✗, the figure, the threshold it is held
+against and where that threshold comes from, and what to do next (in the manner of OpenPnP's
+Issues & Solutions, ../shared/reference/guided-setup.md).
+
+Verdicts are read from the journal only, so the app's step bar and its screens say the same after a
+restart as before it, and `report` can print them.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple
+
+import numpy as np
+
+from mgtui.core.stats import error_table, rp_mm
+from mgtui.procedures import orientation
+from mgtui.storage.records import TRAIN, BoardLanding, Frame, Orientation, Repeat, TcpMeasured
+from mgtui.storage.session import Journal, current_points
+
+PASS, WARN, FAIL = "✓", "⚠", "✗"
+
+MG400_REPEATABILITY_MM = 0.05
+"""The MG400 datasheet's repeatability, ±0.05 mm (an ISO 9283 RP-type figure)."""
+SPEC = "MG400 datasheet"
+REPEATABILITY_WARN_FACTOR = 3.0
+"""Up to this many times the datasheet is a warning, not a failure: the thesis's MG400, measured with
+a camera as here, showed 0.066 mm mean misses (RP about 0.11 mm)."""
+MOVED_BOARD_RATIO_PASS, MOVED_BOARD_RATIO_WARN = 2.0, 3.0
+MOVED_BOARD_SOURCE = "published calibrations reach 1.5–1.9×, the thesis 1.7–2.3× (reference/calibration-anchors.md)"
+
+
+class Verdict(NamedTuple):
+    mark: str
+    """PASS, WARN or FAIL."""
+    figure: str
+    threshold: str
+    source: str
+    todo: str
+
+    def text(self) -> str:
+        """One paragraph: mark and figure, the threshold and its source, what to do next."""
+        return f"{self.mark} {self.figure} — {self.threshold} ({self.source}). {self.todo}"
+
+
+def orient(session: Journal) -> Verdict | None:
+    checks = session.records(Orientation)
+    if not checks:
+        return None
+    o = checks[-1]
+    worst = max(abs(o.tilt_x_deg), abs(o.tilt_y_deg))
+    figure = f"tilt {worst:.3f}° at most (x {o.tilt_x_deg:+.3f}°, y {o.tilt_y_deg:+.3f}°)"
+    scatter = f", the check's own scatter ±{o.scatter_deg:.3f}°" if o.scatter_deg is not None else ""
+    threshold = f"at most {o.threshold_deg:g}°{scatter}"
+    source = f"the check's threshold, default {orientation.DEFAULT_THRESHOLD_DEG:g}°"
+    if worst <= o.threshold_deg and orientation.resolves(o.threshold_deg, o.scatter_deg):
+        return Verdict(PASS, figure, threshold, source, "The camera is square: go on to tcp.")
+    if o.ok:
+        return Verdict(WARN, figure, threshold, source, "The check cannot tell it from square: go on, or o again "
+                       "over a cleaner part of the board.")
+    return Verdict(FAIL, figure, threshold, source, "Adjust the mount as the log says, then o to check again.")
+
+
+def tcp(session: Journal) -> Verdict | None:
+    found = session.records(TcpMeasured)
+    if not found:
+        return None
+    t = found[-1]
+    worst = max(t.residual_mm)
+    limit = 2 * MG400_REPEATABILITY_MM
+    figure = f"worst pose residual {worst:.4f} mm (condition number {t.condition:.1f})"
+    threshold = f"at most {limit:g} mm"
+    source = f"two landings of the MG400's ±{MG400_REPEATABILITY_MM:g} mm"
+    if worst <= limit:
+        return Verdict(PASS, figure, threshold, source, "The TCP is the session's tool: go on to frame.")
+    return Verdict(WARN, figure, threshold, source, "More scatter than the arm's own: check the camera is fixed "
+                   "tight, then t again.")
+
+
+def frame(session: Journal) -> Verdict | None:
+    found = session.records(Frame, phase=TRAIN)
+    if not found:
+        return None
+    f, g = found[-1], session.manifest.needs_gather()
+    expected = math.hypot(f.dots[1][0] - f.dots[0][0], f.dots[1][1] - f.dots[0][1]) * g.pitch_mm
+    off = math.dist(f.origin_mm[:2], f.x_point_mm[:2]) - expected
+    figure = f"frame dots {off:+.3f} mm off their {expected:.1f} mm apart"
+    threshold = f"within a quarter pitch, {g.pitch_mm / 4:g} mm"
+    source = "half a pitch off is the wrong dot"
+    if abs(off) <= g.pitch_mm / 4:
+        return Verdict(PASS, figure, threshold, source, "That is the arm's error, which the gathering maps: go on "
+                       "to gather.")
+    return Verdict(WARN, figure, threshold, source, "Check on the jog screen that it was taught on dot (0, 0) and "
+                   "the last dot of row 0, then f again.")
+
+
+def gather(session: Journal) -> Verdict | None:
+    """Once every planned point is in (a part-gathered session has progress, not a verdict)."""
+    g = session.manifest.needs_gather()
+    points = len(current_points(session, TRAIN))
+    if points < g.total_points:
+        return None
+    return Verdict(PASS, f"all {points} points gathered", "every point planned", "the session's plan",
+                   "Go on to repeat.")
+
+
+def repeatability(session: Journal) -> Verdict | None:
+    """Once every gathered point has been returned to. A miss is the distance between two landings,
+    each scattered about the arm's mean as much as the other, so the ISO 9283 RP (about the mean)
+    is the misses' RP over √2."""
+    reps = session.records(Repeat, phase=TRAIN, pass_no=1)
+    points = len(current_points(session, TRAIN))
+    if len(reps) < max(points, 2):
+        return None
+    rp = rp_mm(np.linalg.norm([r.displacement_mm for r in reps], axis=1)) / math.sqrt(2)
+    warn = REPEATABILITY_WARN_FACTOR * MG400_REPEATABILITY_MM
+    figure = f"RP {rp:.3f} mm over {len(reps)} points"
+    threshold = f"at most {MG400_REPEATABILITY_MM:g} mm, {warn:g} warns"
+    if rp <= MG400_REPEATABILITY_MM:
+        return Verdict(PASS, figure, threshold, SPEC, "The arm repeats as specified: go on to fit.")
+    if rp <= warn:
+        return Verdict(WARN, figure, threshold, SPEC + "; the thesis's MG400: 0.11 mm", "No profile lands closer "
+                       "than this: go on to fit, or let the arm warm up and r again.")
+    return Verdict(FAIL, figure, threshold, SPEC, "Check the base and the camera mount are tight and the speed is as "
+                   "in production, let the arm warm up, then r again.")
+
+
+def moved_board(session: Journal, phase: str) -> Verdict | None:
+    """The test `phase`: the corrected landings' mean error against the repeatability gathered."""
+    landed = [r for r in session.records(BoardLanding, phase=phase) if r.displacement_mm is not None]
+    corrected = [r.displacement_mm for r in landed if r.method == "corrected"]
+    plain = [r.displacement_mm for r in landed if r.method == "uncorrected"]
+    if not corrected:
+        return None
+    mean = error_table(corrected).total.mean
+    before = f" (uncorrected {error_table(plain).total.mean:.3f} mm)" if plain else ""
+    reps = session.records(Repeat, phase=TRAIN, pass_no=1)
+    floor = (float(np.mean(np.linalg.norm([r.displacement_mm for r in reps], axis=1))) if reps
+             else MG400_REPEATABILITY_MM)
+    floor_from = "the mean repeatability miss" if reps else "the MG400's ±0.05 mm"
+    ratio = mean / floor
+    figure = f"corrected {mean:.3f} mm{before}, {ratio:.2f}× {floor_from} ({floor:.3f} mm)"
+    threshold = f"at most {MOVED_BOARD_RATIO_PASS:g}×, {MOVED_BOARD_RATIO_WARN:g}× warns"
+    if ratio <= MOVED_BOARD_RATIO_PASS:
+        return Verdict(PASS, figure, threshold, MOVED_BOARD_SOURCE, "The profile carries to a moved board: go on "
+                       "to dial.")
+    mark = WARN if ratio <= MOVED_BOARD_RATIO_WARN else FAIL
+    return Verdict(mark, figure, threshold, MOVED_BOARD_SOURCE, "Check the moved board's frame dots and that it "
+                   "lies flat, then test again; if it stays, fit another method.")
+
+
+def last_moved_board(session: Journal) -> Verdict | None:
+    """The verdict of the moved-board test run last."""
+    landed = session.records(BoardLanding)
+    return moved_board(session, landed[-1].phase) if landed else None

@@ -22,10 +22,11 @@ until the average scatters by a third of the threshold; when the vision software
 circle only (DVS), it compares two heights over one dot.
 
 It reports the mount's tilt about the flange's x and y axes, the average's own scatter (±, σ/√n
-over its frames), and which way to turn the mount. It is square when the tilt is under the
-threshold ({orientation.DEFAULT_THRESHOLD_DEG:g}°), or within twice the scatter of it: no screw can do better than the check
-can tell, so there is no chasing noise. Coarse images (the simulator's 4 × 4 binning) scatter
-more than the threshold allows; the check then says so.
+over its frames), and which way to turn the mount. ✓ the tilt is under the threshold
+({orientation.DEFAULT_THRESHOLD_DEG:g}°) and the check resolves it; ⚠ over it, but within twice the check's scatter: the
+check cannot tell it from square (no chasing noise; finer images tell more: the simulator's
+4 × 4 binning scatters more than the threshold allows); ✗ over it: turn the mount as the log
+says and check again.
 
 On the simulator its technician jogs over a cell; on a real cell put the camera over the middle
 of a cell (over a dot for two heights) on the jog screen first.

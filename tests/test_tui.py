@@ -268,6 +268,7 @@ async def test_the_whole_workflow_on_the_simulator_with_typed_readings(tmp_path)
         await pilot.press("t")
         await settle(app, pilot)
         assert "Corrected" in str(app.screen.query_one("#result").render())
+        assert app.bench.verdict("test").text().startswith("✓ corrected ")          # the test's own verdict
         await go(app, pilot, "comparator")
         await pilot.press("m", "k")                              # typed readings, then run
         answered = await answer_questions(app, pilot, simulated_value, typed=False)
@@ -276,6 +277,7 @@ async def test_the_whole_workflow_on_the_simulator_with_typed_readings(tmp_path)
         readings = app.bench.comparator_session.records(Reading)
         assert answered == len(readings) + 3 == 30 + 3               # each reading, and the gauge zeroed 3 times
         assert not any(r.skipped for r in readings) and app.bench.status()["comparator"].done
+        assert "0.275 warns" in str(app.screen.query_one("#verdict").render())           # the dial's verdict
         report = str(app.screen.query_one("#report").render())
         assert "tot avg" in report and all(re.search(rf"^{m} +\d", report, re.M) for m in ("uncorrected", "s")), report
         await go(app, pilot, "export")

@@ -15,6 +15,7 @@ import numpy as np
 
 from mgtui.core.stats import error_table, rp_mm
 from mgtui.procedures import orientation
+from mgtui.procedures.comparator import AS_DRAWN, UNCORRECTED, comparator_complete, comparator_tables
 from mgtui.storage.records import TRAIN, BoardLanding, Frame, Orientation, Repeat, TcpMeasured
 from mgtui.storage.session import Journal, current_points
 
@@ -26,8 +27,11 @@ SPEC = "MG400 datasheet"
 REPEATABILITY_WARN_FACTOR = 3.0
 """Up to this many times the datasheet is a warning, not a failure: the thesis's MG400, measured with
 a camera as here, showed 0.066 mm mean misses (RP about 0.11 mm)."""
+THESIS_DIAL_BEST_MM = 0.275
+"""The thesis's best corrected mean error on the dial-gauge plate (its network 3, §5.12)."""
 MOVED_BOARD_RATIO_PASS, MOVED_BOARD_RATIO_WARN = 2.0, 3.0
-MOVED_BOARD_SOURCE = "published calibrations reach 1.5–1.9×, the thesis 1.7–2.3× (reference/calibration-anchors.md)"
+MOVED_BOARD_SOURCE = ("the thesis reached 1.7–2.3× the same way; published calibrations 1.5–1.9× their arm's "
+                      "specified repeatability")
 
 
 class Verdict(NamedTuple):
@@ -153,3 +157,25 @@ def last_moved_board(session: Journal) -> Verdict | None:
     """The verdict of the moved-board test run last."""
     landed = session.records(BoardLanding)
     return moved_board(session, landed[-1].phase) if landed else None
+
+
+def comparator(session: Journal) -> Verdict | None:
+    """The dial-gauge test, once every reading stands: the profile's mean error on the plate. (The
+    teaching spots against the drawing are where the plate lies, not an error of the arm.)"""
+    if not comparator_complete(session):
+        return None
+    tables = comparator_tables(session)
+    tested = {name: t for name, t in tables.items() if name not in (AS_DRAWN, UNCORRECTED)}
+    if not tested:
+        return None
+    name, t = min(tested.items(), key=lambda kv: kv[1].total.mean)
+    plain = f", uncorrected {tables[UNCORRECTED].total.mean:.3f}" if UNCORRECTED in tables else ""
+    figure = f"{name}: mean {t.total.mean:.3f} mm, max {t.total.max:.3f} over {t.n} spots{plain}"
+    limit = 2 * MG400_REPEATABILITY_MM
+    threshold = f"at most {limit:g} mm, {THESIS_DIAL_BEST_MM:g} warns"
+    source = f"twice the {SPEC}'s ±{MG400_REPEATABILITY_MM:g} mm; the thesis's best: {THESIS_DIAL_BEST_MM:g} mm"
+    if t.total.mean <= limit:
+        return Verdict(PASS, figure, threshold, source, "The profile holds on the plate: go on to export.")
+    mark = WARN if t.total.mean <= THESIS_DIAL_BEST_MM else FAIL
+    return Verdict(mark, figure, threshold, source, "Check the plate is clamped and the gauge's tools are as in the "
+                   "station file; if z is off, gather planes at the plate's height and fit again.")

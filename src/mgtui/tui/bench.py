@@ -15,7 +15,6 @@ from mgtui.cell import BOARD, PLATE, Cell, Target, open_cell
 from mgtui.devices.protocols import RobotState
 from mgtui.errors import MgtuiError
 from mgtui.procedures import verdicts
-from mgtui.procedures.comparator import comparator_complete
 from mgtui.procedures.job import Job, ProgressFn, no_progress
 from mgtui.station import Station, load_station
 from mgtui.storage.manifest import GatherSettings
@@ -60,6 +59,8 @@ class Workbench:
         self.robot_state: RobotState | None = None
         """As last read (`look`), for the screens."""
         self.known_sessions: list[SessionInfo] = []
+        self.comparator_on_disk: verdicts.Verdict | None = None
+        """The dial test's verdict as its session on disk holds it (`look`), while it is not open."""
         self._lock = threading.Lock()
 
     # --- in workers ---------------------------------------------------------------------------
@@ -119,6 +120,13 @@ class Workbench:
         mine = self.profiles_dir / f"{self.session_dir.name}.toml"
         if self.profile_path is None and mine.exists():
             self.profile_path = mine
+        self.comparator_on_disk = None
+        if self.comparator_session is None and (self.comparator_dir / MANIFEST).exists():
+            try:
+                with Session.read(self.comparator_dir) as s:
+                    self.comparator_on_disk = verdicts.comparator(s)
+            except MgtuiError:
+                pass                                    # listed as unreadable with the sessions
 
     def comparator_holds(self) -> str | None:
         """What the comparator session on disk holds, as last listed (None: there is none)."""
@@ -176,7 +184,7 @@ class Workbench:
     # --- on the event loop (memory only) --------------------------------------------------------
     def status(self) -> dict[str, StepState]:
         """Every step's mark, from what the sessions hold (the same after a restart)."""
-        s, c = self.session, self.comparator_session
+        s = self.session
         out = {"station": StepState(verdicts.PASS if self.cell is not None and s is not None else "")}
         if s is None or s.manifest.gather is None:
             return out
@@ -184,11 +192,15 @@ class Workbench:
             v = self.verdict(step)
             out[step] = StepState(v.mark if v is not None else "")
         out["fit"] = StepState(verdicts.PASS if self.profile_path is not None else "")
-        out["comparator"] = StepState(verdicts.PASS if c is not None and comparator_complete(c) else "")
+        dial = self.verdict("comparator")
+        out["comparator"] = StepState(dial.mark if dial is not None else "")
         return out
 
     def verdict(self, step: str) -> verdicts.Verdict | None:
         """The verdict of `step` as the gathering session holds it (None: not run, or not one it holds)."""
+        if step == "comparator":
+            c = self.comparator_session
+            return verdicts.comparator(c) if c is not None else self.comparator_on_disk
         s = self.session
         judge = STEP_VERDICTS.get(step)
         if judge is None or s is None or s.manifest.gather is None:

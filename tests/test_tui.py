@@ -297,9 +297,11 @@ async def test_the_whole_workflow_on_the_simulator_with_typed_readings(tmp_path)
         await go(app, pilot, "verify")                           # still good? (the board put back first)
         await pilot.press("v")
         await settle(app, pilot)
-        facts = str(app.screen.query_one("#facts").render())
-        assert "the profile still holds" in facts, facts
+        verdict = str(app.screen.query_one("#verdict").render())
+        assert verdict.startswith("✓ ") and "The profile still holds." in verdict, verdict
         assert app.screen.query_one("#dots").row_count == 9
+        bar = str(app.screen.query_one("#steps").render())
+        assert "export✓" in bar and "verify✓" in bar and "dial" in bar, bar
     app.bench.close()
     profile = load_profile(written)
     inside = profile.model.area.frame.to_base([[40.0, 20.0, 0.0]])[0]

@@ -14,7 +14,7 @@ from typing import NamedTuple
 import numpy as np
 
 from mgtui.core.stats import error_table, rp_mm
-from mgtui.procedures import orientation
+from mgtui.procedures import orientation, verify
 from mgtui.procedures.comparator import AS_DRAWN, UNCORRECTED, comparator_complete, comparator_tables
 from mgtui.storage.records import TRAIN, BoardLanding, Frame, Orientation, Repeat, TcpMeasured
 from mgtui.storage.session import Journal, current_points
@@ -179,3 +179,14 @@ def comparator(session: Journal) -> Verdict | None:
     mark = WARN if t.total.mean <= THESIS_DIAL_BEST_MM else FAIL
     return Verdict(mark, figure, threshold, source, "Check the plate is clamped and the gauge's tools are as in the "
                    "station file; if z is off, gather planes at the plate's height and fit again.")
+
+
+def verified(v: verify.Verdict) -> Verdict:
+    """A verification's verdict (procedures.verify judges it; this says it as every step does)."""
+    figure = f"{v.mean_mm:.3f} mm mean from the profile, max {v.max_mm:.3f}, over {len(v.dots)} dots"
+    threshold = (f"at most {verify.MEAN_FACTOR:g}× the noise floor {v.floor_mm:.3f} mm, a dot "
+                 f"{verify.POINT_FACTOR:g}×; heights all {v.common_dz_mm:+.3f} mm, left out")
+    if v.holds:
+        return Verdict(PASS, figure, threshold, v.floor_from, "The profile still holds.")
+    return Verdict(FAIL, figure, threshold, v.floor_from, "Has the arm been hit, re-mastered or serviced, or the "
+                   "board moved? Gather again and fit a new profile.")

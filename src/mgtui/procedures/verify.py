@@ -29,7 +29,7 @@ from mgtui.procedures.job import Eta, Job, check_cancel, ready_probe
 from mgtui.runtime import Profile
 from mgtui.storage.manifest import GatherSettings
 from mgtui.storage.records import Point, Repeat
-from mgtui.storage.session import current_points
+from mgtui.storage.session import Journal, current_points
 
 VERIFY = "verify"
 """The journal phase of a verification."""
@@ -123,8 +123,20 @@ def run(job: Job, profile: Profile, n_dots: int = 9) -> Verdict:
         repeats[dot] = job.session.append(Repeat(phase=VERIFY, pass_no=1, plane=0, dot=dot, commanded_mm=found,
                                                  displacement_mm=d))
         residual = np.subtract(found, predicted)
-        job.progress(eta.report(len(repeats), f"dot {dot}: {np.linalg.norm(residual):.3f} mm from the profile, "
-                                f"return miss {np.linalg.norm(d):.3f} mm"))
+        job.progress(eta.report(len(repeats), f"dot {dot}: {np.hypot(*residual[:2]):.3f} mm from the profile in x, y "
+                                f"and {residual[2]:+.3f} mm in z (the height every dot shares is taken out at the "
+                                f"end), return miss {np.linalg.norm(d):.3f} mm"))
+    return verdict(profile, [points[d] for d in dots], [repeats[d] for d in dots])
+
+
+def recorded(session: Journal, profile: Profile, n_dots: int = 9) -> Verdict | None:
+    """The verdict a verification `session` reached (None while it is not finished)."""
+    g = session.manifest.needs_gather()
+    dots = spread_dots(g.cols, g.rows, n_dots)
+    points = {p.dot: p for p in current_points(session, VERIFY)}
+    repeats = {r.dot: r for r in session.records(Repeat, phase=VERIFY)}
+    if not all(d in points and d in repeats for d in dots):
+        return None
     return verdict(profile, [points[d] for d in dots], [repeats[d] for d in dots])
 
 

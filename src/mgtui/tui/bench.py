@@ -14,12 +14,13 @@ from typing import NamedTuple
 from mgtui.cell import BOARD, PLATE, Cell, Target, open_cell
 from mgtui.devices.protocols import RobotState
 from mgtui.errors import MgtuiError
-from mgtui.procedures import verdicts
+from mgtui.procedures import verdicts, verify
 from mgtui.procedures.job import Job, ProgressFn, no_progress
+from mgtui.runtime import load_profile
 from mgtui.station import Station, load_station
 from mgtui.storage.manifest import GatherSettings
 from mgtui.storage.records import TRAIN, BoardLanding, Reading, Repeat, TcpMeasured
-from mgtui.storage.session import JOURNAL, MANIFEST, Journal, Session, current_points
+from mgtui.storage.session import JOURNAL, MANIFEST, Journal, Session, current_points, new_session_path
 from mgtui.tui.person import TuiPerson
 
 
@@ -61,6 +62,10 @@ class Workbench:
         self.known_sessions: list[SessionInfo] = []
         self.comparator_on_disk: verdicts.Verdict | None = None
         """The dial test's verdict as its session on disk holds it (`look`), while it is not open."""
+        self.last_verify: verdicts.Verdict | None = None
+        """The verdict of the latest finished verification of this session's profile."""
+        self.exported = False
+        """Whether the profile's DobotStudio Pro project is written (`look`, and the export step)."""
         self._lock = threading.Lock()
 
     # --- in workers ---------------------------------------------------------------------------
@@ -120,6 +125,8 @@ class Workbench:
         mine = self.profiles_dir / f"{self.session_dir.name}.toml"
         if self.profile_path is None and mine.exists():
             self.profile_path = mine
+        self.exported = self.project_dir() is not None and (self.project_dir() / "global.lua").exists()
+        self.last_verify = self._verified_on_disk()
         self.comparator_on_disk = None
         if self.comparator_session is None and (self.comparator_dir / MANIFEST).exists():
             try:
@@ -127,6 +134,29 @@ class Workbench:
                     self.comparator_on_disk = verdicts.comparator(s)
             except MgtuiError:
                 pass                                    # listed as unreadable with the sessions
+
+    def project_dir(self, suffix: str = "") -> Path | None:
+        """The profile's DobotStudio Pro project (`-check`: its first-contact check), beside it."""
+        p = self.profile_path
+        return p.with_name(p.stem + "-dobot" + suffix) if p else None
+
+    def verify_dir(self) -> Path:
+        """A new verification's session: beside the gathering, one no run has used."""
+        return new_session_path(self.session_dir.parent, f"{self.session_dir.name}-verify")
+
+    def _verified_on_disk(self) -> verdicts.Verdict | None:
+        """The latest verification beside the gathering, judged again with the profile (None: none finished)."""
+        if self.profile_path is None or not self.session_dir.parent.is_dir():
+            return None
+        for folder in sorted(self.session_dir.parent.glob(f"{self.session_dir.name}-verify-*"), reverse=True):
+            try:
+                with Session.read(folder) as s:
+                    found = verify.recorded(s, load_profile(self.profile_path))
+            except MgtuiError:
+                continue
+            if found is not None:
+                return verdicts.verified(found)
+        return None
 
     def comparator_holds(self) -> str | None:
         """What the comparator session on disk holds, as last listed (None: there is none)."""
@@ -194,6 +224,8 @@ class Workbench:
         out["fit"] = StepState(verdicts.PASS if self.profile_path is not None else "")
         dial = self.verdict("comparator")
         out["comparator"] = StepState(dial.mark if dial is not None else "")
+        out["export"] = StepState(verdicts.PASS if self.exported else "")
+        out["verify"] = StepState(self.last_verify.mark if self.last_verify is not None else "")
         return out
 
     def verdict(self, step: str) -> verdicts.Verdict | None:
@@ -201,6 +233,8 @@ class Workbench:
         if step == "comparator":
             c = self.comparator_session
             return verdicts.comparator(c) if c is not None else self.comparator_on_disk
+        if step == "verify":
+            return self.last_verify
         s = self.session
         judge = STEP_VERDICTS.get(step)
         if judge is None or s is None or s.manifest.gather is None:

@@ -231,7 +231,9 @@ project; i merge; r report; c/s copy; tab to the fields, Enter or Esc back to th
 
     def _look_at_folders(self) -> None:
         """In a thread: which folders are written, and for which tool (read from their global.lua)."""
-        self._folders = {key: self._written(self._lua_dir(suffix), key) for key, suffix in (("l", ""), ("k", "-check"))}
+        self._folders = {key: self._written(self.bench.project_dir(suffix), key)
+                         for key, suffix in (("l", ""), ("k", "-check"))}
+        self.bench.exported = not self._folders["l"].startswith("not written")
         self.post_message(Refresh())
 
     def facts(self) -> str:
@@ -283,15 +285,11 @@ project; i merge; r report; c/s copy; tab to the fields, Enter or Esc back to th
             return f"✗ {exc.what}"
         return "0, the flange" if index == 0 else f"{index}, at {t.x_mm:g}, {t.y_mm:g}, {t.z_mm:g} mm from the flange"
 
-    def _lua_dir(self, suffix: str = "") -> Path | None:
-        p = self.bench.profile_path
-        return p.with_name(p.stem + "-dobot" + suffix) if p else None
-
     def _report_dir(self) -> Path:
         return self.bench.session_dir.absolute().with_name(self.bench.session_dir.name + "-report")
 
     def _write(self, suffix: str, make_files, done: str) -> None:
-        folder = self._lua_dir(suffix)
+        folder = self.bench.project_dir(suffix)
         if folder is None:
             self.app.notify("no profile yet: write one in the fit step", severity="warning")
             return
@@ -388,6 +386,9 @@ project; i merge; r report; c/s copy; tab to the fields, Enter or Esc back to th
         self.run_job(work)
 
     def _comparator(self) -> str:
+        judged = self.bench.verdict("comparator")
+        if judged is not None:
+            return f"{judged.mark} {judged.figure}"
         held = self.bench.comparator_holds()
         return f"{self.bench.comparator_dir.absolute()} ({held})" if held else "not run"
 

@@ -6,10 +6,9 @@ from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.widgets import DataTable
 
-from mgtui.procedures import verify
+from mgtui.procedures import verdicts, verify
 from mgtui.procedures.job import Job
 from mgtui.runtime import load_profile
-from mgtui.storage.session import new_session_path
 from mgtui.tui.messages import JobDone
 from mgtui.tui.screens.base import StepScreen
 
@@ -53,8 +52,9 @@ Keys: v verify (or go on); Esc cancels; F1 this help."""
         p = self.bench.profile_path
         head = f"profile {p or 'none yet — write one in the fit step (or open a session that has one)'}"
         if self.result is None:
-            return head + "\nnot verified in this run yet — v verifies it"
-        return head + f"\n{self.result.text}\nsession {self.journal_dir}"
+            last = "the last verification below" if self.bench.last_verify else "not verified yet"
+            return head + f"\n{last} — v verifies it now"
+        return head + f"\nsession {self.journal_dir}"
 
     def update_body(self) -> None:
         table = self.query_one("#dots", DataTable)
@@ -65,7 +65,7 @@ Keys: v verify (or go on); Esc cancels; F1 this help."""
 
     def action_verify(self) -> None:
         if self.journal_dir is None or self.result is not None:
-            self.journal_dir = new_session_path(self.bench.session_dir.parent, f"{self.bench.session_dir.name}-verify")
+            self.journal_dir = self.bench.verify_dir()
         folder = self.journal_dir
 
         def work():
@@ -79,6 +79,7 @@ Keys: v verify (or go on); Esc cancels; F1 this help."""
             with cell.session(folder, "tui", gather=settings) as journal:
                 result = verify.run(Job(cell, journal, self._cancel, self.progress), profile)
             self.result = result
+            self.bench.last_verify = verdicts.verified(result)
             self.post_message(JobDone(result.text))
         self.result = None
         self.run_job(work, asks=True)

@@ -157,7 +157,7 @@ async def test_an_error_while_opening_leaves_the_station_usable(tmp_path):
     app.bench.close()
 
 
-async def test_pause_and_escape_stop_a_gathering_and_g_goes_on(tmp_path):
+async def test_escape_stops_a_gathering_and_g_goes_on(tmp_path):
     app = app_on(tmp_path, Simulator(seed=0, seconds_per_move=0.01), GatherSettings(), step="gather")
     async with app.run_test(size=(80, 24)) as pilot:
         await settle(app, pilot)
@@ -169,9 +169,16 @@ async def test_pause_and_escape_stop_a_gathering_and_g_goes_on(tmp_path):
 
         await pilot.press("g")
         await points_beyond(0)
-        await pilot.press("p")
+        await pilot.press("ctrl+q")                         # quitting mid-job asks first
+        await pilot.pause()
+        assert isinstance(app.screen, ConfirmDialog) and "gather job is running" in str(
+            app.screen.query_one("PlainText").render())
+        await pilot.press("n")
+        await pilot.pause()
+        assert app.screen.STEP == "gather" and app.is_running
+        await pilot.press("escape")
         await settle(app, pilot)
-        assert "cancelled" in log_text(app) and not app.screen.busy
+        assert "stopped: " in log_text(app) and not app.screen.busy
         kept = len(app.bench.session.records(Point))
         assert 0 < kept < 286
         await pilot.press("g")

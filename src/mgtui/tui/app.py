@@ -30,6 +30,7 @@ from mgtui.station import Station
 from mgtui.storage.atomic import remove_temporaries, write_text_atomic
 from mgtui.storage.manifest import GatherSettings
 from mgtui.tui.bench import Workbench
+from mgtui.tui.dialogs import ConfirmDialog
 from mgtui.tui.person import TuiPerson
 from mgtui.tui.steps import NAMES, STEPS
 
@@ -87,6 +88,16 @@ class MgtuiApp(App):
         self.switch_screen(NAMES[k])
 
     async def action_quit(self) -> None:
+        """Quit; while a job runs, ask first (it stops after the current move, all recorded stays)."""
+        busy = [name for name in NAMES if self.get_screen(name).busy]
+        if not busy or isinstance(self.screen, ConfirmDialog):
+            self._quit()
+            return
+        self.push_screen(ConfirmDialog(f"The {busy[0]} job is running. Stop it after the current move and quit? "
+                                       "Everything recorded stays; the step's key goes on next time."),
+                         lambda yes: self._quit() if yes else None)
+
+    def _quit(self) -> None:
         for name in NAMES:
             self.get_screen(name).stop()
         self.exit()

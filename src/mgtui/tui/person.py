@@ -1,5 +1,5 @@
 """The technician as the app stands in for them: poses taken on the jog screen, questions asked on
-the screen that runs the job (the job's thread waits for the answer; Esc there cancels the job)."""
+the screen that runs the job (the job's thread waits for the answer; Esc there stops the job)."""
 
 from __future__ import annotations
 

@@ -58,7 +58,7 @@ class StepScreen(Screen):
     BINDINGS = [
         Binding("f1", "help", "Help"),
         Binding("question_mark", "help", "Help", show=False),
-        Binding("escape", "cancel", "Cancel"),
+        Binding("escape", "cancel", "Stop"),
         Binding("left_square_bracket", "step(-1)", "Previous step", key_display="[", group=_STEPS),
         Binding("right_square_bracket", "step(1)", "Next step", key_display="]", group=_STEPS),
     ]
@@ -86,7 +86,7 @@ class StepScreen(Screen):
         yield PlainLog(id="log", max_lines=2000, wrap=True, min_width=20)
         with Horizontal(id="question"):
             yield Label("", id="question-text", markup=False)
-        yield Input(id="answer", placeholder="type the answer, Enter; Esc cancels the job", compact=True)
+        yield Input(id="answer", placeholder="type the answer, Enter; Esc stops the job", compact=True)
         yield Footer(compact=True, show_command_palette=False)
 
     def compose_body(self) -> ComposeResult:
@@ -177,7 +177,7 @@ class StepScreen(Screen):
 
     def action_cancel(self) -> None:
         self._cancel.set()
-        self.query_one("#eta", Label).update("cancelling after this landing…")
+        self.query_one("#eta", Label).update("stopping after this move… all recorded stays")
 
     def stop(self) -> None:
         """Ask a running job to stop after the current landing (quitting calls this)."""
@@ -222,7 +222,7 @@ class StepScreen(Screen):
     def on_work_progress(self, m: WorkProgress) -> None:
         p = m.progress
         self.query_one("#progress", ProgressBar).update(total=p.total, progress=p.done)
-        self.query_one("#eta", Label).update(f"{p.done}/{p.total}  {format_eta(p.eta_s)}  Esc cancels")
+        self.query_one("#eta", Label).update(f"{p.done}/{p.total}  {format_eta(p.eta_s)}  Esc stops")
 
     def on_log_line(self, m: LogLine) -> None:
         self.query_one("#log", RichLog).write(m.text)
@@ -242,7 +242,7 @@ class StepScreen(Screen):
         self.refresh_view()
         error = event.worker.error
         if isinstance(error, Cancelled):
-            self.query_one("#log", RichLog).write(f"cancelled: {error.todo}")
+            self.query_one("#log", RichLog).write(f"stopped: {error.todo}")
         elif isinstance(error, MgtuiError):
             self.app.push_screen(ErrorDialog(f"{self.STEP}: the job stopped", str(error)))
         elif isinstance(error, OSError):

@@ -71,7 +71,7 @@ file's [camera] tcp_mm, so later gatherings use it.
 On a real cell take the frame poses on the jog screen first (o over dot (0, 0), x over the last
 dot of row 0).
 
-Keys: t measure; Esc cancels (what was measured stays in the session); F1 this help."""
+Keys: t measure; Esc stops after the current move (all recorded stays; the step's key goes on); F1 this help."""
     BINDINGS = [Binding("t", "measure", "Measure")]
     DEFAULT_CSS = StepScreen.DEFAULT_CSS + "TcpScreen #poses { height: 7; }"
 

@@ -19,7 +19,7 @@ from mgtui.tui.widgets import PlainText
 
 class ComparatorScreen(StepScreen):
     STEP, TITLE = "comparator", "the dial-gauge test on the milled plate"
-    KEYS = "k run or go on · m typed / from the gauge · Esc pause — every reading is kept"
+    KEYS = "k run or go on · m typed / from the gauge · Esc stops — every reading is kept"
     HELP = """\
 The comparator test (thesis §5.9–5.12): with the plate on the table, a dial gauge on the flange
 presses every face of the milled bosses — sides with the gauge horizontal, tops with it raised —
@@ -30,11 +30,12 @@ error. The table fills in as the readings arrive, one row per method (the thesis
 
 Typed readings (m): before each one the line at the bottom says which spot, face and axis is
 read, or that it is the gauge's zero; type what the gauge shows and Enter. Empty or `s REASON`
-skips it (a skipped reading is asked again when the test goes on), `b` types the last reading
-again. On the simulator the prompt shows the simulated gauge's value, to practise the flow.
-On a cell you are asked to mount the gauge when its mounting changes (three times in all).
+skips it (a skipped reading is asked again when the test goes on), `b` goes back one reading
+to type it again (the new value replaces it). On the simulator the prompt shows the simulated
+gauge's value, to practise the flow. On a cell you are asked to mount the gauge when its
+mounting changes (three times in all).
 
-Keys: k run or go on; m typed / gauge; Esc pauses (k goes on); F1 this help."""
+Keys: k run or go on; m typed / gauge; Esc stops after the current reading (k goes on); F1 this help."""
     BINDINGS = [Binding("k", "run_test", "Run"), Binding("m", "mode", "Typed/gauge")]
     DEFAULT_CSS = StepScreen.DEFAULT_CSS + """
     ComparatorScreen #tables { height: auto; max-height: 8; }

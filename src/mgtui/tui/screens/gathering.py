@@ -37,7 +37,7 @@ frame taught on the wrong dot is refused (it would tilt or stretch everything af
 On a real cell take the rough poses on the jog screen first (o over dot (0, 0), x over the last
 dot of row 0); on the simulator its technician jogs there.
 
-Keys: f teach; Esc cancels; F1 this help."""
+Keys: f teach; Esc stops after the current move; F1 this help."""
     BINDINGS = [Binding("f", "teach", "Teach")]
 
     def job_actions(self) -> set[str]:
@@ -67,7 +67,7 @@ Keys: f teach; Esc cancels; F1 this help."""
 
 class GatherScreen(StepScreen):
     STEP, TITLE = "gather", "gather the grid"
-    KEYS = "g gather or go on · o outliers again · p pause · a heat map axis"
+    KEYS = "g gather or go on · o outliers again · a heat map axis · Esc stops"
     HELP = """\
 The camera is re-centred over every dot of the grid (thesis §4.3.4): move, measure, correct by
 what was seen, until the residual is under the threshold; the command that centred it is stored.
@@ -80,10 +80,9 @@ one scale shared by x, y and z (a cycles total, x, y, z); the log keeps the last
 o gathers again the dots whose correction does not fit the smooth error around them (a misread
 dot, dust): what the fit step refuses. Their first points stay in the journal as history.
 
-Keys: g gather or go on; o outliers again; p pause (after the landing under way); Esc cancel;
+Keys: g gather or go on; o outliers again; Esc stops after the landing under way (g goes on);
 a heat map axis; F1 this help."""
-    BINDINGS = [Binding("g", "gather", "Gather"), Binding("o", "outliers", "Outliers"), Binding("p", "pause", "Pause"),
-                Binding("a", "axis", "Axis")]
+    BINDINGS = [Binding("g", "gather", "Gather"), Binding("o", "outliers", "Outliers"), Binding("a", "axis", "Axis")]
 
     def __init__(self) -> None:
         super().__init__()
@@ -131,15 +130,6 @@ a heat map axis; F1 this help."""
             self.query_one("#facts").update(self.facts())
             self.update_body()
 
-    def check_action(self, action: str, parameters: tuple) -> bool | None:
-        if action == "pause":
-            return self.busy
-        return super().check_action(action, parameters)
-
-    def action_pause(self) -> None:
-        self.action_cancel()
-        self.query_one("#eta").update("pausing after this landing… g goes on")
-
     def action_axis(self) -> None:
         self.axis = (self.axis + 1) % len(Heatmap.AXES)
         self.update_body()
@@ -178,7 +168,7 @@ gathered. Shown: the mean and max miss, and the ISO 9283 figure RP = l̄ + 3·S 
 (l the miss at each point, the gathered landing taken as the reference), always with the count
 of points it is based on. A corrected point cannot land closer than this.
 
-Keys: r run (or go on); Esc cancels; F1 this help."""
+Keys: r run (or go on); Esc stops after the current move (r goes on); F1 this help."""
     BINDINGS = [Binding("r", "run_pass", "Run")]
     DEFAULT_CSS = StepScreen.DEFAULT_CSS + "RepeatabilityScreen #points { height: 7; }"
 

@@ -28,7 +28,7 @@ today's repeatability, the profile's recorded one and its held-out error).
 Each verification is a session of its own beside the gathering (NAME-verify-TIME); a stopped
 one goes on with v. `mgtui verify PROFILE` does the same from the command line.
 
-Keys: v verify (or go on); Esc cancels; F1 this help."""
+Keys: v verify (or go on); Esc stops after the current move (v goes on); F1 this help."""
     BINDINGS = [Binding("v", "verify", "Verify")]
     DEFAULT_CSS = StepScreen.DEFAULT_CSS + "VerifyScreen #dots { height: auto; max-height: 11; }"
 

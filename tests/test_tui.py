@@ -447,3 +447,22 @@ async def test_odd_session_names_and_an_unwritable_session_never_reach_the_termi
         assert (tmp_path / "profiles" / "s.toml").exists() and not isinstance(app.screen, ErrorDialog)
         assert sorted(p.name for p in tmp_path.rglob("*.toml") if "sessions" not in p.parts) == ["s.toml"]
     app.bench.close()
+
+
+async def test_after_naming_a_session_the_keys_work_again_and_connect_says_so(tmp_path):
+    app = app_on(tmp_path)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await settle(app, pilot)
+        field = app.screen.query_one("#new-session", Input)
+        field.focus()
+        await pilot.press(*"day2", "enter")
+        await settle(app, pilot)
+        assert app.bench.session_dir.name == "day2" and field.value == "" and not field.has_focus
+        await pilot.press("c")
+        await settle(app, pilot)
+        assert "connected: simulated MG400 (seed 0)" in log_text(app)
+        await pilot.press("right_square_bracket")                     # not typed into the field
+        await pilot.pause()
+        assert app.current_step == "jog"
+        await pilot.press("ctrl+q")
+    app.bench.close()

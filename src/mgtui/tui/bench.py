@@ -18,7 +18,7 @@ from mgtui.procedures import verdicts, verify
 from mgtui.procedures.job import Job, ProgressFn, no_progress
 from mgtui.runtime import load_profile
 from mgtui.station import Station, load_station
-from mgtui.storage.manifest import GatherSettings
+from mgtui.storage.manifest import GatherSettings, RobotIdentity
 from mgtui.storage.records import TRAIN, BoardLanding, Reading, Repeat, TcpMeasured
 from mgtui.storage.session import JOURNAL, MANIFEST, Journal, Session, current_points, new_session_path
 from mgtui.tui.person import TuiPerson
@@ -190,7 +190,7 @@ class Workbench:
             for _, d in sorted(candidates, key=lambda c: c[0], reverse=True):
                 try:
                     with Session.read(d) as s:
-                        found.append(SessionInfo(d, s.manifest.robot.name, holds(s)))
+                        found.append(SessionInfo(d, robot_short(s.manifest.robot), holds(s)))
                 except MgtuiError as exc:
                     found.append(SessionInfo(d, "?", f"unreadable: {exc.what}"))
                 except OSError as exc:
@@ -248,15 +248,22 @@ class Workbench:
 
 
 def holds(session: Session) -> str:
-    """What a session holds, in a few words."""
+    """What a session holds, in a few words (the station step's list fits 80 columns)."""
     m = session.manifest
     if m.gather is None:
-        return f"comparator test, {len(session.records(Reading))} readings"
+        return f"dial test, {len(session.records(Reading))} readings"
     parts = [f"{len(current_points(session, TRAIN))}/{m.gather.total_points} points"]
     if session.records(TcpMeasured):
-        parts.append("TCP measured")
+        parts.append("TCP")
     if session.records(Repeat):
-        parts.append("repeatability")
+        parts.append("repeat")
     if session.records(BoardLanding):
         parts.append("tested")
     return ", ".join(parts)
+
+
+def robot_short(robot: RobotIdentity) -> str:
+    """Which arm, in a few characters: `sim 3`, or the MG400's address (its name if it has none)."""
+    if robot.kind == "sim":
+        return f"sim {robot.seed}" if robot.seed is not None else "sim"
+    return robot.host or robot.name

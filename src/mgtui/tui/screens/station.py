@@ -87,8 +87,8 @@ Every session is a directory: manifest.toml and journal.jsonl; nothing measured 
         table = self.query_one("#sessions", DataTable)
         table.clear()
         for info in self.bench.known_sessions:
-            table.add_row(plain_cell(_shortened(info.path.name)), plain_cell(info.robot), plain_cell(info.holds),
-                          key=str(info.path))
+            table.add_row(plain_cell(_shortened(info.path.name)), plain_cell(_shortened(info.robot, 16)),
+                          plain_cell(info.holds), key=str(info.path))
 
     # --- jobs -------------------------------------------------------------------------------
     def _with_state(self, change=None):
@@ -102,7 +102,12 @@ Every session is a directory: manifest.toml and journal.jsonl; nothing measured 
         return work
 
     def action_connect(self) -> None:
-        self.run_job(self._with_state())
+        def work():
+            self._with_state()()
+            state = self.bench.robot_state
+            said = f", {state.mode}" if state is not None else ""
+            self.post_message(JobDone(f"connected: {self.bench.cell.label}{said}"))
+        self.run_job(work)
 
     def action_enable(self) -> None:
         self.ask_then("Enable the arm? It may move when a step runs.",
@@ -125,6 +130,8 @@ Every session is a directory: manifest.toml and journal.jsonl; nothing measured 
     def robot_submitted(self, event: Input.Submitted) -> None:
         text = event.value.strip()
         target = Simulator() if text == "sim" else FakeCell() if text == "fake" else Mg400(text) if text else None
+        event.input.value = ""
+        self.query_one("#sessions", DataTable).focus()           # the step's keys work again
         if target is not None:
             self.run_job(self._with_state(lambda: self.bench.use_target(target)))
 
@@ -137,6 +144,8 @@ Every session is a directory: manifest.toml and journal.jsonl; nothing measured 
         except MgtuiError as exc:
             self.app.push_screen(ErrorDialog("station: check the session name", str(exc)))
             return
+        event.input.value = ""
+        self.query_one("#sessions", DataTable).focus()           # the step's keys (and [ ]) work again
         self.run_job(self._with_state(lambda: self.bench.use_session(path)))
 
     @on(DataTable.RowSelected, "#sessions")

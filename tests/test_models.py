@@ -130,3 +130,17 @@ def test_every_registered_kind_resolves_its_fit_and_decodes_its_table(profiles, 
         assert callable(getattr(importlib.import_module(module), name))
     for p in [*profiles.values(), full_profile[2]]:
         assert type(load_profile(p.path).model) is KINDS[p.method].model
+
+
+def test_only_methods_that_can_fit_the_planes_are_offered_and_auto_never_picks_the_uncorrected_reference():
+    from mgtui.correction.compare import UNCORRECTED, Score, best
+    from mgtui.correction.methods import for_planes
+
+    one, several = for_planes(1), for_planes(3)
+    assert "bilinear" in one and "trilinear" not in one and "trilinear" in several and "bilinear" not in several
+    assert set(one) | set(several) == set(KINDS)
+    class T:                                     # a table: best() compares total.mean only
+        def __init__(self, mean):
+            self.total = type("A", (), {"mean": mean})()
+    scores = [Score(UNCORRECTED, T(0.001), 0.0, 10), Score("bilinear", T(0.02), 0.1, 10)]
+    assert best(scores).method == "bilinear"

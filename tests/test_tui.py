@@ -260,9 +260,12 @@ async def test_the_whole_workflow_on_the_simulator_with_typed_readings(tmp_path)
         await go(app, pilot, "fit")
         await pilot.press("c")                                   # compare every method, side by side
         await settle(app, pilot)
-        assert "Total Average" in str(app.screen.query_one("#scores").render())
+        scores = str(app.screen.query_one("#scores").render())
+        assert "Total Average" in scores and "uncorrected" in scores and "trilinear" not in scores
+        assert "trilinear" not in app.screen.models                    # one plane: not offered
         await pilot.press("w")                                   # the auto pick, written
         await settle(app, pilot)
+        assert "auto picked " in str(app.screen.query_one("#facts").render())
         written = tmp_path / "profiles" / "s.toml"
         assert app.bench.profile_path == written and written.exists()
         kept = written.read_text()

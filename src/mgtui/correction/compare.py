@@ -17,6 +17,9 @@ from mgtui.correction.grid_fit import PlanarLayout
 from mgtui.correction.methods import FitContext, applicable, fit
 from mgtui.errors import MgtuiError
 
+UNCORRECTED = "uncorrected"
+"""The reference every comparison starts with: the held-out points' error with no correction."""
+
 
 class Score(NamedTuple):
     method: str
@@ -51,7 +54,7 @@ def cross_validate(points: GatheredPoints, ctx: FitContext, methods: list[str] |
     methods = methods or applicable(layout)
     train, test = split(layout, stride)
     train_pts, test_pts = subset(points, train), subset(points, test)
-    scores = []
+    scores = [Score(UNCORRECTED, error_table(test_pts.desired_mm - test_pts.commanded_mm), 0.0, train_pts.count)]
     for m in methods:
         try:
             fitted = fit(m, train_pts, ctx)
@@ -63,7 +66,8 @@ def cross_validate(points: GatheredPoints, ctx: FitContext, methods: list[str] |
 
 
 def best(scores: list[Score]) -> Score:
-    ok = [s for s in scores if s.table is not None]
+    """The method with the lowest held-out mean (never the uncorrected reference)."""
+    ok = [s for s in scores if s.table is not None and s.method != UNCORRECTED]
     if not ok:
         raise MgtuiError("no method could be scored on these points", "; ".join(f"{s.method}: {s.problem}" for s in scores))
     return min(ok, key=lambda s: s.table.total.mean)
@@ -79,7 +83,7 @@ def subsample_study(points: GatheredPoints, ctx: FitContext, methods: list[str] 
         except MgtuiError:
             break
         for s in scores:
-            if s.table is not None:
+            if s.table is not None and s.method != UNCORRECTED:
                 out.setdefault(s.method, []).append((s.train_points, s.table.total.mean))
     return out
 

@@ -41,7 +41,12 @@ class Fitted(NamedTuple):
 
 def applicable(layout: PlanarLayout) -> list[str]:
     """The methods that can fit data on this many planes."""
-    several = len(layout.plane_z_mm) > 1
+    return for_planes(len(layout.plane_z_mm))
+
+
+def for_planes(n_planes: int) -> list[str]:
+    """The methods that can fit a gathering of `n_planes` planes."""
+    several = n_planes > 1
     return [k.name for k in KINDS.values() if k.planes == "any" or (k.planes == "several") == several]
 
 

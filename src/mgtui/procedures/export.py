@@ -12,7 +12,7 @@ from mgtui.core.frames import two_point_frame
 from mgtui.core.kinematics import Tool
 from mgtui.core.model_kinds import KINDS
 from mgtui.core.stats import error_table
-from mgtui.correction.compare import best, cross_validate, format_scores
+from mgtui.correction.compare import UNCORRECTED, best, cross_validate, format_scores
 from mgtui.correction.grid_fit import PlanarLayout
 from mgtui.correction.methods import FitContext, fit
 from mgtui.correction.outliers import refuse_outliers
@@ -103,7 +103,8 @@ def export_profile(source: str | Path, out: str | Path, method: str = "bilinear"
         method = best(scores).method
         selection = {"chosen": method, "by": f"lowest mean held-out error, training on every {AUTO_STRIDE}th "
                      "row and column and testing on the points in between",
-                     "held_out_mean_mm": {s.method: s.table.total.mean for s in scores if s.table is not None},
+                     "held_out_mean_mm": {s.method: s.table.total.mean for s in scores
+                                          if s.table is not None and s.method != UNCORRECTED},
                      "report": format_scores(scores, AUTO_STRIDE)}
     fitted = fit(method, src.points, src.ctx, src.layout)
     area = fitted.model.area

@@ -14,6 +14,7 @@ from textual.widgets import Input, Label, Static
 from mgtui.core.kinematics import check_tool_offsets
 from mgtui.core.model_kinds import KINDS
 from mgtui.core.numbers import parse_number
+from mgtui.correction.methods import for_planes
 from mgtui.deploy.lua_module import tool_words
 from mgtui.deploy.merge import block_tool, merge_into, merge_summary
 from mgtui.deploy.project import check_files, holds_program, project_files, write_project
@@ -43,7 +44,8 @@ between, which it never saw (mean, std and max error per axis, fit time). auto p
 held-out mean and keeps the reason in the profile. The profile is written to the profiles
 folder; an existing one is never replaced without asking.
 
-Models: {', '.join(KINDS)}, and auto.
+Models: {', '.join(KINDS)}, and auto; m offers those that can fit the session's planes (trilinear
+and the joint-space models need several: the gather step's planes).
 {THESIS}.
 
 Keys: c compare; ↑↓ scroll the table; m next model; tab to the name; w write; F1 this help."""
@@ -56,9 +58,10 @@ Keys: c compare; ↑↓ scroll the table; m next model; tab to the name; w write
 
     def __init__(self) -> None:
         super().__init__()
-        self.models = [AUTO, *KINDS]
         self.model = 0
         self.scores = ""
+        self.written = ""
+        """What the last write chose, and why."""
 
     def compose_body(self) -> ComposeResult:
         with VerticalScroll(id="table"):
@@ -69,10 +72,19 @@ Keys: c compare; ↑↓ scroll the table; m next model; tab to the name; w write
     def job_actions(self) -> set[str]:
         return {"compare", "write"}
 
+    @property
+    def models(self) -> list[str]:
+        """auto and the methods that can fit the session's planes."""
+        s = self.bench.session
+        planes = len(s.manifest.gather.planes_dz_mm) if s is not None and s.manifest.gather else 1
+        return [AUTO, *for_planes(planes)]
+
     def facts(self) -> str:
         p = self.bench.profile_path
         written = f"written {p}" if p else "no profile written yet"
-        return f"model  {self.models[self.model]} (m changes it)\nprofile {self._path()}; {written}"
+        models = self.models
+        return (f"model   {models[self.model % len(models)]} (m changes it: {len(models) - 1} fit these planes)\n"
+                f"profile {self._path()}; {written}" + (f"\n        {self.written}" if self.written else ""))
 
     def _profile_name(self) -> str:
         return self.query_one("#name", Input).value.strip() or self.bench.session_dir.name
@@ -94,7 +106,7 @@ Keys: c compare; ↑↓ scroll the table; m next model; tab to the name; w write
         self.run_job(work)
 
     def action_write(self) -> None:
-        path, method = self._path(), self.models[self.model]
+        path, method = self._path(), self.models[self.model % len(self.models)]
         try:
             file_name(self._profile_name(), "the profile name")
         except MgtuiError as exc:
@@ -108,12 +120,23 @@ Keys: c compare; ↑↓ scroll the table; m next model; tab to the name; w write
                 self.app.call_from_thread(self.ask_then, f"{path} exists. Replace it?", lambda: work(replace=True))
                 return
             self.bench.profile_path = path
+            self.written = _chosen(profile)
             self.post_message(JobDone(f"{'replaced' if replace else 'wrote'} {path}: {profile_summary(profile)}"))
         self.run_job(work)
 
     @on(Input.Changed, "#name")
     def name_changed(self) -> None:
         self.query_one("#facts", Static).update(self.facts())
+
+
+def _chosen(profile) -> str:
+    """Which model the profile holds and, for auto, why: its held-out mean against the next best."""
+    sel = profile.meta.get("selection")
+    if not sel:
+        return f"model {profile.method} (chosen by hand)"
+    held = sorted(sel["held_out_mean_mm"].items(), key=lambda kv: kv[1])
+    runner = f"; next {held[1][0]} {held[1][1]:.3f} mm" if len(held) > 1 else ""
+    return f"auto picked {profile.method}: held-out mean {sel['held_out_mean_mm'][profile.method]:.3f} mm{runner}"
 
 
 class MovedBoardScreen(StepScreen):

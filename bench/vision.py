@@ -30,7 +30,6 @@ import tempfile
 import time
 from pathlib import Path
 
-import cv2
 import numpy as np
 import real_dots
 
@@ -251,15 +250,9 @@ def fit_ellipse_error(img: np.ndarray, truth) -> float | None:
 
 
 def fit_ellipse_crop_error(crop: np.ndarray, centre_px) -> float | None:
-    """Otsu's threshold, then fitEllipse on the contour nearest the crop's middle: its error in px."""
-    _, mask = cv2.threshold(crop, 0, 255, cv2.THRESH_BINARY_INV + cv2.THRESH_OTSU)
-    contours = [c for c in cv2.findContours(mask, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_NONE)[0] if len(c) >= 5]
-    if not contours:
-        return None
-    middle = np.array([(crop.shape[1] - 1) / 2, (crop.shape[0] - 1) / 2])
-    pick = min(contours, key=lambda c: float(np.hypot(*(c.reshape(-1, 2).mean(axis=0) - middle))))
-    (cu, cv_), _, _ = cv2.fitEllipse(pick)
-    return float(np.hypot(cu - centre_px[0], cv_ - centre_px[1]))
+    """The OpenCV baseline (real_dots.opencv_baseline) on `crop`: its error in px."""
+    found = real_dots.opencv_baseline(crop)
+    return None if found is None else float(np.hypot(found[0] - centre_px[0], found[1] - centre_px[1]))
 
 
 def conditions(cam: CameraModel, rng, frames: int = 6) -> dict:

@@ -469,3 +469,25 @@ async def test_after_naming_a_session_the_keys_work_again_and_connect_says_so(tm
         assert app.current_step == "jog"
         await pilot.press("ctrl+q")
     app.bench.close()
+
+
+async def test_opening_the_app_makes_no_session_until_a_step_writes_and_the_last_one_is_reopened(tmp_path,
+                                                                                                monkeypatch):
+    from mgtui.cli.app import SESSIONS
+    from mgtui.storage.session import latest_gathering
+
+    app = app_on(tmp_path)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await settle(app, pilot)
+        await pilot.press("c")                                        # connecting writes nothing either
+        await settle(app, pilot)
+        assert not (tmp_path / "sessions" / "s").exists() and app.bench.status()["station"].done
+        assert "new — made when a step first writes" in str(app.screen.query_one("#facts").render())
+        await go(app, pilot, "frame")
+        await pilot.press("f")
+        await settle(app, pilot)
+        await pilot.press("ctrl+q")
+    app.bench.close()
+    assert (tmp_path / "sessions" / "s" / "journal.jsonl").exists()
+    monkeypatch.chdir(tmp_path)
+    assert latest_gathering(SESSIONS) == SESSIONS / "s"

@@ -94,7 +94,8 @@ def build_parser() -> argparse.ArgumentParser:
     face.add_argument("--sim", action="store_true", help="open the terminal app on the built-in simulator")
     face.add_argument("--host", help="open the terminal app on the MG400 at this address (see --config)")
     ap.add_argument("--seed", type=options.whole(0), default=None, help="simulated robot (with --sim; default 0)")
-    ap.add_argument("--session", type=Path, help="session directory to open or resume")
+    ap.add_argument("--session", type=Path, help="session directory to open or resume (default: the gathering in "
+                    "./sessions written last, else a new one, made when a step first writes)")
     ap.add_argument("--camera", type=options.whole(0, 8), default=4, metavar="BINNING",
                     help="with --sim, a new session: measure from camera images rendered at this binning "
                          "(0 to 8, default 4; 1 is the full sensor, slower; 0 a direct probe, quick, but no camera "

@@ -7,6 +7,8 @@ from pathlib import Path
 
 from mgtui.cli import options
 
+SESSIONS = Path("sessions")
+"""Where the app keeps its sessions; without --session it reopens the one written last (or names a new one)."""
 SIM_SECONDS_PER_MOVE = 0.01
 """The terminal app paces the simulated arm so a gathering can be watched (and cancelled)."""
 
@@ -16,12 +18,12 @@ def run_app(args) -> int:
         print("mgtui: error: no robot given — `mgtui --sim` for the built-in simulator, "
               "`mgtui --host ADDRESS` for an MG400", file=sys.stderr)
         return 1
-    from mgtui.storage.session import new_session_path
+    from mgtui.storage.session import latest_gathering, new_session_path
     from mgtui.tui.app import MgtuiApp
     from mgtui.tui.person import TuiPerson
 
     station = options.station(args)
-    session = args.session or new_session_path(Path("sessions"))
+    session = args.session or latest_gathering(SESSIONS) or new_session_path(SESSIONS)
     args.seconds_per_move = SIM_SECONDS_PER_MOVE
     target = options.target(args)
     settings = station.gather_settings(camera_binning=args.camera)

@@ -56,6 +56,22 @@ def new_session_path(parent: Path, prefix: str = "") -> Path:
     return path
 
 
+def latest_gathering(parent: Path) -> Path | None:
+    """The gathering session in `parent` whose journal was written last and holds something of the
+    gathering itself (a verification beside it holds only its own phase; None: there is none)."""
+    found = []
+    for d in Path(parent).iterdir() if Path(parent).is_dir() else ():
+        try:
+            if not (d / JOURNAL).is_file():
+                continue
+            with Session.read(d) as s:
+                if s.manifest.gather is not None and any(getattr(r, "phase", None) == TRAIN for r in s.records()):
+                    found.append(((d / JOURNAL).stat().st_mtime, d))
+        except (MgtuiError, OSError):
+            continue                                   # the station step lists it as unreadable
+    return max(found)[1] if found else None
+
+
 class Journal(Protocol):
     """What procedures journal into: a `Session`, or the simulator's truth journal around one."""
 

@@ -69,19 +69,25 @@ class Workbench:
         self._lock = threading.Lock()
 
     # --- in workers ---------------------------------------------------------------------------
-    def open(self, fixture: str = BOARD, with_session: bool = True) -> None:
+    def open(self, fixture: str = BOARD, with_session: bool = True, create: bool = False) -> None:
         """Connect the cell (with `fixture` on the table) and open the gathering session through it,
-        unless they are open and connected already. A session that cannot be opened (a named error)
-        leaves the cell connected: jogging (`with_session=False`) goes on without one."""
+        unless they are open and connected already. A session is made only when a step is about to
+        write (`create`): opening the app, connecting or choosing a new name makes nothing on disk.
+        A session that cannot be opened (a named error) leaves the cell connected: jogging
+        (`with_session=False`) goes on without one."""
         with self._lock:
             if not (self.cell is not None and self.cell.fixture == fixture and self.cell.state().connected):
                 self._close_all()
                 self.cell = open_cell(self.target, self.station, fixture=fixture, person=self.person)
-            if with_session and self.session is None:
+            if with_session and self.session is None and (create or self.session_on_disk()):
                 self.session = self.cell.session(self.session_dir, "tui", gather=self.settings)
 
+    def session_on_disk(self) -> bool:
+        """Whether the gathering session exists (a folder with its manifest or journal)."""
+        return (self.session_dir / MANIFEST).exists() or (self.session_dir / JOURNAL).exists()
+
     def use_session(self, path: Path) -> None:
-        """Make `path` the gathering session (made on this cell if it is new)."""
+        """Make `path` the gathering session (made on this cell when a step first writes, if it is new)."""
         with self._lock:
             self._close_all()
             self.session_dir = Path(path)
@@ -171,7 +177,7 @@ class Workbench:
     def job(self, cancel: threading.Event | None = None, progress: ProgressFn = no_progress) -> Job:
         """A job on the gathering session, the board on the table."""
         if self.cell is None or self.cell.fixture != BOARD or self.session is None:
-            self.open(BOARD)
+            self.open(BOARD, create=True)
         return Job(self.cell, self.session, cancel, progress)
 
     def sessions(self) -> list[SessionInfo]:
@@ -215,7 +221,7 @@ class Workbench:
     def status(self) -> dict[str, StepState]:
         """Every step's mark, from what the sessions hold (the same after a restart)."""
         s = self.session
-        out = {"station": StepState(verdicts.PASS if self.cell is not None and s is not None else "")}
+        out = {"station": StepState(verdicts.PASS if self.cell is not None else "")}   # a session is then ready
         if s is None or s.manifest.gather is None:
             return out
         for step in STEP_VERDICTS:
@@ -243,6 +249,8 @@ class Workbench:
 
     def summary(self) -> str:
         if self.session is None:
+            if not self.session_on_disk():
+                return f"session {self.session_dir}: new — made when a step first writes"
             return f"session {self.session_dir}: not open"
         return f"session {self.session.path}: {holds(self.session)}"
 

@@ -98,7 +98,11 @@ a heat map axis; F1 this help."""
     def facts(self) -> str:
         s = self.bench.session
         if s is None:
-            return "no session open — see the station step"
+            if self.bench.session_on_disk():
+                return f"{self.bench.summary()} — see the station step"
+            g = self.bench.settings
+            return (f"grid   {g.cols} × {g.rows} at {g.pitch_mm:g} mm, {g.total_points} points: g gathers them\n"
+                    f"{self.bench.summary()}")
         g = s.manifest.gather
         pts = current_points(s, TRAIN)
         planes = f", planes {', '.join(f'{d:+g}' for d in g.planes_dz_mm)} mm" if len(g.planes_dz_mm) > 1 else ""

@@ -491,3 +491,46 @@ async def test_opening_the_app_makes_no_session_until_a_step_writes_and_the_last
     assert (tmp_path / "sessions" / "s" / "journal.jsonl").exists()
     monkeypatch.chdir(tmp_path)
     assert latest_gathering(SESSIONS) == SESSIONS / "s"
+
+
+async def test_the_gather_step_takes_several_planes_and_the_fit_step_then_offers_trilinear(tmp_path):
+    app = app_on(tmp_path, settings=GatherSettings(cols=5, rows=4, frame_approaches=1), step="gather")
+    async with app.run_test(size=(80, 24)) as pilot:
+        await settle(app, pilot)
+        field = app.screen.query_one("#planes", Input)
+        for typed, said in (("10,0", "from the lowest up"), ("0,1e308", "out of range")):
+            field.focus()
+            field.value = typed
+            await pilot.press("enter")
+            await pilot.pause()
+            assert isinstance(app.screen, ErrorDialog) and said in str(app.screen.query_one("#text").render())
+            await pilot.press("escape")
+        field.focus()
+        field.value = "0,10"
+        await pilot.press("enter")
+        await settle(app, pilot)
+        assert "planes +0, +10 mm" in str(app.screen.query_one("#facts").render())
+        await go(app, pilot, "frame")
+        await pilot.press("f")                                      # the session is made here, on two planes
+        await settle(app, pilot)
+        assert app.bench.session.manifest.gather.planes_dz_mm == (0.0, 10.0)
+        await go(app, pilot, "gather")
+        field = app.screen.query_one("#planes", Input)
+        field.focus()
+        field.value = "0,5,10"                                      # still no point: may change
+        await pilot.press("enter")
+        await settle(app, pilot)
+        assert app.bench.session.manifest.gather.planes_dz_mm == (0.0, 5.0, 10.0)
+        await pilot.press("g")
+        await settle(app, pilot)
+        assert len(app.bench.session.records(Point)) == 60
+        field.focus()
+        field.value = "0"                                           # now fixed
+        await pilot.press("enter")
+        await settle(app, pilot)
+        assert isinstance(app.screen, ErrorDialog) and "fixed now" in str(app.screen.query_one("#text").render())
+        await pilot.press("escape")
+        await go(app, pilot, "fit")
+        assert "trilinear" in app.screen.models and "bilinear" not in app.screen.models
+        await pilot.press("ctrl+q")
+    app.bench.close()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import threading
+from dataclasses import replace
 from typing import NamedTuple
 
 import numpy as np
@@ -37,6 +38,17 @@ def run(job: Job) -> GatherSummary:
     job.cell.ready()
     probe = ready_probe(job, Pose(*rec.origin_mm, rec.r_deg))
     return gather_grid(job.cell.robot, probe, job.session, job.cancel, job.progress)
+
+
+def set_planes(session: Journal, planes_dz_mm: tuple[float, ...]) -> None:
+    """Gather on these heights above the taught plane (mm) from now on — only while no point is in:
+    the points of a gathering are planned on its planes once."""
+    held = len(session.records(Point, phase=TRAIN))
+    if held:
+        raise ProcedureError(f"the session holds {held} points gathered on its planes: they are fixed now",
+                             "to gather other planes, name a new session in the station step")
+    g = replace(session.manifest.needs_gather(), planes_dz_mm=tuple(float(v) for v in planes_dz_mm))
+    session.update_manifest(replace(session.manifest, gather=g))
 
 
 def serpentine(cols: int, rows: int) -> list[tuple[int, int]]:

@@ -4,17 +4,22 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import replace
 
 import numpy as np
+from textual import on
 from textual.app import ComposeResult
 from textual.binding import Binding
-from textual.widgets import DataTable
+from textual.widgets import DataTable, Input
 
+from mgtui.core.numbers import parse_position
 from mgtui.core.stats import error_table, rp_mm
+from mgtui.errors import MgtuiError
 from mgtui.procedures import frame, gather, repeatability
 from mgtui.report import position_errors
 from mgtui.storage.records import TRAIN, Frame, Repeat
 from mgtui.storage.session import current_points
+from mgtui.tui.dialogs import ErrorDialog
 from mgtui.tui.messages import JobDone, WorkProgress
 from mgtui.tui.screens.base import StepScreen
 from mgtui.tui.widgets import Heatmap
@@ -80,8 +85,13 @@ one scale shared by x, y and z (a cycles total, x, y, z); the log keeps the last
 o gathers again the dots whose correction does not fit the smooth error around them (a misread
 dot, dust): what the fit step refuses. Their first points stay in the journal as history.
 
+Planes: tab to the heights field and type the heights above the taught plane to gather on, in
+mm from the lowest up (0 for one plane; e.g. 0,10,20 for three, as `gather --planes`), Enter.
+They can be changed until the first point is gathered; several planes let the fit step offer
+trilinear and the joint-space models.
+
 Keys: g gather or go on; o outliers again; Esc stops after the landing under way (g goes on);
-a heat map axis; F1 this help."""
+a heat map axis; tab the heights field; F1 this help."""
     BINDINGS = [Binding("g", "gather", "Gather"), Binding("o", "outliers", "Outliers"), Binding("a", "axis", "Axis")]
 
     def __init__(self) -> None:
@@ -89,7 +99,11 @@ a heat map axis; F1 this help."""
         self.axis = 0
         self._drawn = 0.0
 
+    DEFAULT_CSS = StepScreen.DEFAULT_CSS + "GatherScreen Input { margin: 0 1; }"
+
     def compose_body(self) -> ComposeResult:
+        yield Input(placeholder="planes: heights in mm, 0 or e.g. 0,10,20 — Enter, before the first point",
+                    id="planes", compact=True)
         yield Heatmap(id="heatmap")
 
     def job_actions(self) -> set[str]:
@@ -101,11 +115,11 @@ a heat map axis; F1 this help."""
             if self.bench.session_on_disk():
                 return f"{self.bench.summary()} — see the station step"
             g = self.bench.settings
-            return (f"grid   {g.cols} × {g.rows} at {g.pitch_mm:g} mm, {g.total_points} points: g gathers them\n"
-                    f"{self.bench.summary()}")
+            return (f"grid   {g.cols} × {g.rows} at {g.pitch_mm:g} mm{_planes(g)}, {g.total_points} points: g "
+                    f"gathers them\n{self.bench.summary()}")
         g = s.manifest.gather
         pts = current_points(s, TRAIN)
-        planes = f", planes {', '.join(f'{d:+g}' for d in g.planes_dz_mm)} mm" if len(g.planes_dz_mm) > 1 else ""
+        planes = _planes(g)
         speed = self.bench.cell.envelope.default_speed_percent if self.bench.cell is not None else "?"
         line = (f"grid   {g.cols} × {g.rows} at {g.pitch_mm:g} mm{planes}; threshold {g.threshold_mm:g} mm; "
                 f"speed {speed} %\npoints {len(pts)} of {g.total_points}")
@@ -125,6 +139,28 @@ a heat map axis; F1 this help."""
         plane = pts[-1].plane if pts else 0
         cells = [(p.plane, p.dot, np.subtract(p.commanded_mm, p.desired_mm)) for p in pts if p.plane == plane]
         self.query_one(Heatmap).show(g.cols, g.rows, cells, Heatmap.AXES[self.axis])
+
+    @on(Input.Submitted, "#planes")
+    def planes_submitted(self, event: Input.Submitted) -> None:
+        try:
+            planes = tuple(parse_position(v) for v in event.value.split(","))
+            settings = replace(self.bench.settings, planes_dz_mm=planes)          # checked: lowest up, each once
+        except (ValueError, MgtuiError) as exc:
+            self.app.push_screen(ErrorDialog("gather: check the heights", f"{event.value!r}: {exc} — type the "
+                                             "heights in mm from the lowest up, e.g. 0,10,20"))
+            return
+        event.input.value = ""
+        self.query_one("#log").focus()                                 # the step's keys work again
+        if self.bench.session is None and not self.bench.session_on_disk():
+            self.bench.settings = settings                             # the session is made with them
+            self.refresh_view()
+            return
+
+        def work():
+            gather.set_planes(self.bench.job().session, planes)
+            self.bench.settings = settings
+            self.post_message(JobDone(f"planes {', '.join(f'{d:+g}' for d in planes)} mm: g gathers on them"))
+        self.run_job(work)
 
     def on_work_progress(self, m: WorkProgress) -> None:
         super().on_work_progress(m)
@@ -160,6 +196,11 @@ a heat map axis; F1 this help."""
             n = summary.gathered_now
             self.post_message(JobDone(f"gathered {', '.join(map(str, dots))} again ({n} point{'s' * (n != 1)})"))
         self.run_job(work)
+
+
+def _planes(g) -> str:
+    """The planes of a gathering, for its facts ("" for one plane at 0)."""
+    return "" if g.planes_dz_mm == (0.0,) else f", planes {', '.join(f'{d:+g}' for d in g.planes_dz_mm)} mm"
 
 
 class RepeatabilityScreen(StepScreen):

@@ -260,3 +260,18 @@ def test_a_discarded_point_no_longer_counts_and_its_dot_is_gathered_anew(tmp_pat
     assert current_points(s, TRAIN) == [again] and len(s.records(Point)) == 2    # the first stays as history
     s.close()
     assert [p.commanded_mm for p in current_points(Session.read(tmp_path / "s"), TRAIN)] == [(301.0, 0.5, -20.5)]
+
+
+def test_a_session_in_use_is_never_moved_and_a_deleted_one_is_set_aside_whole(small_session, tmp_path):
+    from mgtui.storage.session import DELETED, deleted_path, move_session
+
+    session, _ = small_session
+    with pytest.raises(MgtuiError, match="the session is in use"):
+        move_session(session.path, tmp_path / "elsewhere")
+    before = (session.path / "journal.jsonl").read_bytes()
+    session.close()
+    aside = move_session(session.path, deleted_path(session.path))
+    assert aside.parent.name == DELETED and (aside / "journal.jsonl").read_bytes() == before
+    assert not session.path.exists()
+    with pytest.raises(MgtuiError, match="no session here"):
+        move_session(session.path, tmp_path / "x")

@@ -534,3 +534,41 @@ async def test_the_gather_step_takes_several_planes_and_the_fit_step_then_offers
         assert "trilinear" in app.screen.models and "bilinear" not in app.screen.models
         await pilot.press("ctrl+q")
     app.bench.close()
+
+
+async def test_the_station_step_renames_and_deletes_sessions_and_nothing_is_destroyed(tmp_path):
+    from conftest import sim_session
+
+    for name in ("old", "s"):
+        cell, session = sim_session(tmp_path / "sessions" / name)
+        session.close()
+        cell.close()
+    app = app_on(tmp_path)                                            # works on sessions/s
+    async with app.run_test(size=(80, 24)) as pilot:
+        await settle(app, pilot)
+        rows = [i.path.name for i in app.bench.known_sessions]
+        table = app.screen.query_one("#sessions")
+        table.move_cursor(row=rows.index("s"))
+        await pilot.press("n")
+        field = app.screen.query_one("#new-session", Input)
+        assert field.has_focus and "rename s to" in field.placeholder
+        await pilot.press(*"old", "enter")                            # taken: refused, nothing changed
+        await settle(app, pilot)
+        assert isinstance(app.screen, ErrorDialog) and "already exists" in str(app.screen.query_one("#text").render())
+        await pilot.press("escape")
+        table.move_cursor(row=[i.path.name for i in app.bench.known_sessions].index("s"))
+        await pilot.press("n", *"day1", "enter")
+        await settle(app, pilot)
+        assert app.bench.session_dir.name == "day1" and (tmp_path / "sessions" / "day1" / "manifest.toml").exists()
+        assert not (tmp_path / "sessions" / "s").exists() and "renamed s to day1" in log_text(app)
+        table.move_cursor(row=[i.path.name for i in app.bench.known_sessions].index("old"))
+        await pilot.press("d")
+        await pilot.pause()
+        assert isinstance(app.screen, ConfirmDialog)
+        await pilot.press("y")
+        await settle(app, pilot)
+        assert [i.path.name for i in app.bench.known_sessions] == ["day1"]
+        [aside] = (tmp_path / "sessions" / ".deleted").iterdir()
+        assert aside.name.startswith("old-") and (aside / "journal.jsonl").exists()
+        await pilot.press("ctrl+q")
+    app.bench.close()

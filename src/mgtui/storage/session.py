@@ -72,6 +72,35 @@ def latest_gathering(parent: Path) -> Path | None:
     return max(found)[1] if found else None
 
 
+DELETED = ".deleted"
+"""Where a deleted session is set aside, inside its sessions folder (taken back by moving it out)."""
+
+
+def move_session(path: Path, to: Path) -> Path:
+    """Rename the session at `path` to `to` (a new name beside it, or into DELETED), holding its lock
+    meanwhile: refused, naming why, while another process has it or `to` exists."""
+    path, to = Path(path), Path(to)
+    if not ((path / MANIFEST).exists() or (path / JOURNAL).exists()):
+        raise MgtuiError(f"{one_line(path)}: no session here", "choose a session from the list")
+    if os.path.lexists(to):
+        raise MgtuiError(f"{one_line(to)}: already exists", "choose another name (nothing was changed)")
+    lock = _hold(path, create=False)
+    try:
+        to.parent.mkdir(exist_ok=True)
+        os.rename(path, to)
+    except OSError as exc:
+        raise MgtuiError(f"{one_line(path)}: cannot be moved to {one_line(to)} ({exc.strerror})",
+                         "check that you may write in the sessions folder (nothing was changed)") from None
+    finally:
+        _release(lock)
+    return to
+
+
+def deleted_path(path: Path) -> Path:
+    """Where `move_session` sets the session at `path` aside when it is deleted."""
+    return Path(path).parent / DELETED / f"{Path(path).name}-{datetime.now().strftime('%Y%m%d-%H%M%S')}"
+
+
 class Journal(Protocol):
     """What procedures journal into: a `Session`, or the simulator's truth journal around one."""
 

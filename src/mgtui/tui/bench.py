@@ -20,7 +20,16 @@ from mgtui.runtime import load_profile
 from mgtui.station import Station, load_station
 from mgtui.storage.manifest import GatherSettings, RobotIdentity
 from mgtui.storage.records import TRAIN, BoardLanding, Reading, Repeat, TcpMeasured
-from mgtui.storage.session import JOURNAL, MANIFEST, Journal, Session, current_points, new_session_path
+from mgtui.storage.session import (
+    JOURNAL,
+    MANIFEST,
+    Journal,
+    Session,
+    current_points,
+    deleted_path,
+    move_session,
+    new_session_path,
+)
 from mgtui.tui.person import TuiPerson
 
 
@@ -92,6 +101,28 @@ class Workbench:
             self._close_all()
             self.session_dir = Path(path)
         self.open()
+
+    def rename_session(self, path: Path, to: Path) -> None:
+        """Rename the session at `path` (this one too: closed, renamed, opened again)."""
+        self._move_session(path, to, to)
+
+    def delete_session(self, path: Path) -> Path:
+        """Set the session at `path` aside in the sessions folder's .deleted (nothing is destroyed);
+        deleting this one leaves a new name to work on. Where it went."""
+        aside = deleted_path(path)
+        self._move_session(path, aside, new_session_path(self.session_dir.parent))
+        return aside
+
+    def _move_session(self, path: Path, to: Path, then: Path) -> None:
+        with self._lock:
+            current = Path(path).absolute() == self.session_dir.absolute()
+            if current:
+                self._close_all()
+            move_session(path, to)
+            if current:
+                self.session_dir = Path(then)
+        if current:
+            self.open()
 
     def use_target(self, target: Target) -> None:
         with self._lock:

@@ -20,7 +20,7 @@ from mgtui.tui.widgets import plain_cell
 
 class StationScreen(StepScreen):
     STEP, TITLE = "station", "the cell and the session"
-    KEYS = "c connect · e enable · a alarm · l/w load/write mgtui.toml · tab fields"
+    KEYS = "c connect · e enable · a alarm · l/w load/write mgtui.toml · n/d rename/delete"
     HELP = """\
 The cell mgtui works on and the session it journals into.
 
@@ -38,33 +38,43 @@ Keys
   w      write the station file with the values in use (asks first)
   Enter  on a session in the list: open it (a gathering resumes
          where it stopped)
+  n      rename the session under the cursor (type the new name
+         in the field below, Enter)
+  d      delete the session under the cursor (asks first; it is set
+         aside in sessions/.deleted, from where it can be moved back)
   tab    to the robot field (Enter applies it) or the new-session
          field (a name, Enter)
   [ ]    previous / next step; F1 this help
   ctrl+q quit (the robot is left stopped)
 
-Every session is a directory: manifest.toml and journal.jsonl; nothing measured is lost."""
+Every session is a directory: manifest.toml and journal.jsonl; nothing measured is lost. A new
+session is made when a step first writes into it; the app reopens the one written last."""
     DEFAULT_CSS = StepScreen.DEFAULT_CSS + """
     StationScreen #sessions { height: 6; }
     StationScreen Input { margin: 0 1; width: 1fr; }
     """
     BINDINGS = [Binding("c", "connect", "Connect"), Binding("e", "enable", "Enable"),
                 Binding("a", "clear_alarm", "Alarm"), Binding("l", "load_station", "Load"),
-                Binding("w", "write_station", "Write")]
+                Binding("w", "write_station", "Write"), Binding("n", "rename", "Rename"),
+                Binding("d", "delete", "Delete")]
     AUTO_FOCUS = "#sessions"
 
     def compose_body(self) -> ComposeResult:
         yield Input(placeholder="robot: sim, fake, or the MG400's address — Enter applies", id="robot", compact=True)
         yield DataTable(id="sessions", cursor_type="row", zebra_stripes=True)
-        yield Input(placeholder="new session: a name (in the sessions folder) — Enter makes it", id="new-session",
-                    compact=True)
+        yield Input(placeholder=NEW_SESSION, id="new-session", compact=True)
 
     def on_mount(self) -> None:
         self.query_one("#sessions", DataTable).add_columns("session", "robot", "holds")   # before the first refresh
         super().on_mount()
 
+    def __init__(self) -> None:
+        super().__init__()
+        self.renaming = None
+        """The session the name field renames (after n), else None (it names a new session)."""
+
     def job_actions(self) -> set[str]:
-        return {"connect", "enable", "clear_alarm", "load_station", "write_station"}
+        return {"connect", "enable", "clear_alarm", "load_station", "write_station", "rename", "delete"}
 
     def facts(self) -> str:
         b = self.bench
@@ -135,9 +145,44 @@ Every session is a directory: manifest.toml and journal.jsonl; nothing measured 
         if target is not None:
             self.run_job(self._with_state(lambda: self.bench.use_target(target)))
 
+    def _chosen(self):
+        """The session under the list's cursor (None, with a word why, when there is none)."""
+        table = self.query_one("#sessions", DataTable)
+        if not self.bench.known_sessions or table.row_count == 0:
+            self.app.notify("no session in the list", severity="warning")
+            return None
+        return self.bench.known_sessions[min(table.cursor_row, len(self.bench.known_sessions) - 1)]
+
+    def action_rename(self) -> None:
+        chosen = self._chosen()
+        if chosen is None:
+            return
+        self.renaming = chosen.path
+        field = self.query_one("#new-session", Input)
+        field.placeholder = f"rename {_shortened(chosen.path.name)} to: a name — Enter renames it"
+        field.focus()
+
+    def action_delete(self) -> None:
+        chosen = self._chosen()
+        if chosen is None:
+            return
+        path = chosen.path
+
+        def work():
+            aside = self.bench.delete_session(path)
+            self.bench.look()
+            self.post_message(JobDone(f"deleted {path.name}: set aside as {aside}"))
+        self.ask_then(f"Delete the session {path.name} ({chosen.holds})? It is set aside in "
+                      f"{path.parent / '.deleted'}, from where it can be moved back.", work)
+
     @on(Input.Submitted, "#new-session")
     def new_session(self, event: Input.Submitted) -> None:
         name = event.value.strip()
+        renaming, self.renaming = self.renaming, None
+        event.input.placeholder = NEW_SESSION
+        if renaming is not None:
+            self._rename(event, renaming, name)
+            return
         try:
             path = self.bench.session_dir.parent / file_name(name, "the session name") if name else \
                 new_session_path(self.bench.session_dir.parent)
@@ -148,12 +193,32 @@ Every session is a directory: manifest.toml and journal.jsonl; nothing measured 
         self.query_one("#sessions", DataTable).focus()           # the step's keys (and [ ]) work again
         self.run_job(self._with_state(lambda: self.bench.use_session(path)))
 
+    def _rename(self, event: Input.Submitted, path, name: str) -> None:
+        event.input.value = ""
+        self.query_one("#sessions", DataTable).focus()
+        if not name:
+            return
+        try:
+            to = path.parent / file_name(name, "the session name")
+        except MgtuiError as exc:
+            self.app.push_screen(ErrorDialog("station: check the session name", str(exc)))
+            return
+
+        def work():
+            self.bench.rename_session(path, to)
+            self.bench.look()
+            self.post_message(JobDone(f"renamed {path.name} to {to.name}"))
+        self.run_job(work)
+
     @on(DataTable.RowSelected, "#sessions")
     def session_chosen(self, event: DataTable.RowSelected) -> None:
         from pathlib import Path
 
         path = Path(event.row_key.value)
         self.run_job(self._with_state(lambda: self.bench.use_session(path)))
+
+
+NEW_SESSION = "new session: a name (in the sessions folder) — Enter makes it"
 
 
 def _shortened(name: str, most: int = 32) -> str:

@@ -572,3 +572,31 @@ async def test_the_station_step_renames_and_deletes_sessions_and_nothing_is_dest
         assert aside.name.startswith("old-") and (aside / "journal.jsonl").exists()
         await pilot.press("ctrl+q")
     app.bench.close()
+
+
+async def test_the_overview_lists_every_step_with_its_verdict_or_what_is_left(tmp_path):
+    from conftest import gather_board, sim_session
+
+    cell, session = sim_session(tmp_path / "sessions" / "s", SMALL)
+    gather_board(cell, session)
+    session.close()
+    cell.close()
+    app = app_on(tmp_path, step="fit")
+    async with app.run_test(size=(80, 24)) as pilot:
+        await settle(app, pilot)
+        await pilot.press("f2")
+        await pilot.pause()
+        assert isinstance(app.screen, HelpDialog)
+        shown = str(app.screen.query_one("VerticalScroll Static").render())
+        lines = [line for line in shown.splitlines() if line.strip()]
+        text = " ".join(shown.split())
+        assert lines[0].startswith("✓ station simulated MG400") and "✓ gather all 24 points gathered" in text
+        assert "· repeat 24 returns left (r), robot time not known" in text        # the simulator took no time
+        assert "· verify not run yet" in text
+        assert all(any(label in line for line in lines) for _, label in app.step_labels())
+        await pilot.press("escape")
+        await pilot.press("equals_sign")                                  # = too, for terminals without F2
+        await pilot.pause()
+        assert isinstance(app.screen, HelpDialog)
+        await pilot.press("escape", "ctrl+q")
+    app.bench.close()

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import threading
 from dataclasses import replace
+from datetime import datetime
 from pathlib import Path
 from typing import NamedTuple
 
@@ -19,7 +20,7 @@ from mgtui.procedures.job import Job, ProgressFn, no_progress
 from mgtui.runtime import load_profile
 from mgtui.station import Station, load_station
 from mgtui.storage.manifest import GatherSettings, RobotIdentity
-from mgtui.storage.records import TRAIN, BoardLanding, Reading, Repeat, TcpMeasured
+from mgtui.storage.records import TRAIN, BoardLanding, Point, Reading, Repeat, TcpMeasured
 from mgtui.storage.session import (
     JOURNAL,
     MANIFEST,
@@ -278,12 +279,62 @@ class Workbench:
             return None
         return judge(s)
 
+    def overview(self, steps: list[tuple[str, str]]) -> str:
+        """Every step (name, label) with its mark and verdict, or what is left and about how long it takes."""
+        state = self.status()
+        lines = []
+        for name, label in steps:
+            v = self.verdict(name)
+            mark = state.get(name, StepState()).mark or "·"
+            said = v.text()[2:] if v is not None else self._left(name)
+            lines.append(f"{mark} {label:<7} {said}")
+        return "\n\n".join(lines)
+
+    def _left(self, step: str) -> str:
+        """What a step without a verdict still needs, with the robot time it is likely to take."""
+        s = self.session
+        g = s.manifest.gather if s is not None and s.manifest.gather else self.settings
+        points = len(current_points(s, TRAIN)) if s is not None else 0
+        pace = _seconds_per(s.records(Point, phase=TRAIN)) if s is not None else None
+        if step == "gather":
+            left = g.total_points - points
+            return f"{left} of {g.total_points} points to gather (g), {_robot_time(left, pace)}"
+        if step == "repeatability":
+            done = len(s.records(Repeat, phase=TRAIN, pass_no=1)) if s is not None else 0
+            left = max(points, 1) - done if points else 0
+            return f"{left} returns left (r), {_robot_time(left, pace)}" if points else "gather first, then r"
+        if step == "station":
+            return f"{self.cell.label}: connected" if self.cell is not None else "c connects the cell"
+        if step == "fit":
+            return f"{self.profile_path} written" if self.profile_path else "c compares, w writes the profile"
+        if step == "export":
+            return "the profile's project is written" if self.exported else "l writes the profile's project"
+        if step == "jog":
+            return "whenever a pose is needed (o/x take the frame poses)"
+        return "not run yet — its key runs it (F1 says how)"
+
     def summary(self) -> str:
         if self.session is None:
             if not self.session_on_disk():
                 return f"session {self.session_dir}: new — made when a step first writes"
             return f"session {self.session_dir}: not open"
         return f"session {self.session.path}: {holds(self.session)}"
+
+
+def _seconds_per(records) -> float | None:
+    """The robot time per record of a kind, from their journal times (None with fewer than two)."""
+    times = [datetime.fromisoformat(r.at) for r in records if r.at]
+    if len(times) < 2 or times[-1] <= times[0]:
+        return None
+    return (times[-1] - times[0]).total_seconds() / (len(times) - 1)
+
+
+def _robot_time(items: int, seconds_each: float | None) -> str:
+    if items <= 0:
+        return "none left"
+    if seconds_each is None:
+        return "robot time not known until a few are done"
+    return f"about {items * seconds_each / 60:.0f} min of robot time at this cell's pace"
 
 
 def holds(session: Session) -> str:

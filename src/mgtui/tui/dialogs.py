@@ -85,16 +85,17 @@ class HelpDialog(ModalScreen[None]):
     HelpDialog VerticalScroll { height: 1fr; }
     """
 
-    def __init__(self, title: str, text: str) -> None:
+    def __init__(self, title: str, text: str, flow: bool = True) -> None:
+        """`flow`: paragraphs joined into lines the dialog wraps (help text); else shown as written."""
         super().__init__()
-        self._title, self._text = title, reflow(text)
+        self._title, self._text = title, reflow(text) if flow else text
 
     def compose(self) -> ComposeResult:
         with Vertical():
             yield Label(self._title, id="help-title")
             with VerticalScroll():
                 yield Static(self._text, markup=False)
-            yield Label("Esc closes · ↑↓ scroll")
+            yield Label("Esc closes · ↑↓ scroll · F2 or = on any step: the overview")
 
     def action_close(self) -> None:
         self.dismiss(None)

@@ -58,6 +58,8 @@ class StepScreen(Screen):
     BINDINGS = [
         Binding("f1", "help", "Help"),
         Binding("question_mark", "help", "Help", show=False),
+        Binding("f2", "overview", "Overview", show=False),                   # named in every help's last line
+        Binding("equals_sign", "overview", "Overview", show=False),
         Binding("escape", "cancel", "Stop"),
         Binding("left_square_bracket", "step(-1)", "Previous step", key_display="[", group=_STEPS),
         Binding("right_square_bracket", "step(1)", "Next step", key_display="]", group=_STEPS),
@@ -185,6 +187,11 @@ class StepScreen(Screen):
 
     def action_help(self) -> None:
         self.app.push_screen(HelpDialog(f"{self.STEP}: {self.TITLE}", self.HELP))
+
+    def action_overview(self) -> None:
+        """Every step with its verdict, or what it still needs and about how long (F2 or = from any step)."""
+        self.app.push_screen(HelpDialog("overview: every step", self.bench.overview(self.app.step_labels()),
+                                        flow=False))
 
     def action_step(self, delta: int) -> None:
         self.app.go_step(delta)

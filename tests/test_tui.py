@@ -262,6 +262,7 @@ async def test_the_whole_workflow_on_the_simulator_with_typed_readings(tmp_path)
         await settle(app, pilot)
         scores = str(app.screen.query_one("#scores").render())
         assert "Total Average" in scores and "uncorrected" in scores and "trilinear" not in scores
+        assert re.search(r"fitting bilinear on \d+ points \(1 of \d\)", log_text(app)), log_text(app)
         assert "trilinear" not in app.screen.models                    # one plane: not offered
         await pilot.press("w")                                   # the auto pick, written
         await settle(app, pilot)

@@ -7,7 +7,7 @@ from the command that was measured to work — never a point it was trained on.
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -49,13 +49,18 @@ def subset(points: GatheredPoints, mask: np.ndarray) -> GatheredPoints:
 
 
 def cross_validate(points: GatheredPoints, ctx: FitContext, methods: list[str] | None = None,
-                   stride: int = 2, layout: PlanarLayout | None = None) -> list[Score]:
+                   stride: int = 2, layout: PlanarLayout | None = None,
+                   progress: Callable[[int, int, str], None] | None = None) -> list[Score]:
+    """Every method fitted on the training points and scored on the held-out ones; `progress(done,
+    total, what)` after each method (the networks take tens of seconds)."""
     layout = layout or PlanarLayout(points, ctx.axis_hint_deg)
     methods = methods or applicable(layout)
     train, test = split(layout, stride)
     train_pts, test_pts = subset(points, train), subset(points, test)
     scores = [Score(UNCORRECTED, error_table(test_pts.desired_mm - test_pts.commanded_mm), 0.0, train_pts.count)]
-    for m in methods:
+    for k, m in enumerate(methods):
+        if progress is not None:
+            progress(k, len(methods), f"fitting {m} on {train_pts.count} points ({k + 1} of {len(methods)})")
         try:
             fitted = fit(m, train_pts, ctx)
             predicted = test_pts.desired_mm + fitted.model.evaluate(test_pts.desired_mm, False, ctx.lookup)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import NamedTuple
+from typing import Callable, NamedTuple
 
 import numpy as np
 
@@ -91,15 +91,17 @@ def load_source(source: str | Path, plane: int | None = None, tool: Tool | None 
 
 def export_profile(source: str | Path, out: str | Path, method: str = "bilinear", name: str | None = None,
                    plane: int | None = None, height_band_mm: float | None = None, tool: Tool | None = None,
-                   r_deg: float | None = None, replace: bool = False) -> Profile:
-    """Fit `method` to `source` and write the profile to `out` (an existing one only with `replace`)."""
+                   r_deg: float | None = None, replace: bool = False,
+                   progress: Callable[[int, int, str], None] | None = None) -> Profile:
+    """Fit `method` to `source` and write the profile to `out` (an existing one only with `replace`);
+    `progress` as cross_validate's, while auto compares the methods."""
     check_output(out, [source], replace)
     src = load_source(source, plane, tool, r_deg, height_band_mm)
     if method != AUTO and method not in KINDS:
         raise MgtuiError(f"unknown method {method!r}", f"choose one of {', '.join([*KINDS, AUTO])}")
     selection = None
     if method == AUTO:
-        scores = cross_validate(src.points, src.ctx, stride=AUTO_STRIDE, layout=src.layout)
+        scores = cross_validate(src.points, src.ctx, stride=AUTO_STRIDE, layout=src.layout, progress=progress)
         method = best(scores).method
         selection = {"chosen": method, "by": f"lowest mean held-out error, training on every {AUTO_STRIDE}th "
                      "row and column and testing on the points in between",
@@ -118,6 +120,7 @@ def export_profile(source: str | Path, out: str | Path, method: str = "bilinear"
 
 
 def compare(source: str | Path, plane: int | None = None, tool: Tool | None = None, r_deg: float | None = None,
-            stride: int = 2) -> str:
+            stride: int = 2, progress: Callable[[int, int, str], None] | None = None) -> str:
     src = load_source(source, plane, tool, r_deg)
-    return format_scores(cross_validate(src.points, src.ctx, stride=stride, layout=src.layout), stride)
+    return format_scores(cross_validate(src.points, src.ctx, stride=stride, layout=src.layout, progress=progress),
+                         stride)

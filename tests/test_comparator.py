@@ -119,3 +119,29 @@ def test_the_comparator_needs_a_comparator_session_on_the_plate(tmp_path, full_p
     session = cell.session(tmp_path / "c", "comparator", comparator=SETTINGS)
     with cell, session, pytest.raises(MgtuiError, match="needs the cell opened with the plate"):
         comparator.run(Job(cell, session), {})
+
+
+def test_the_commissioning_record_holds_every_section_and_a_dial_test_reports_on_its_own(tmp_path, capsys,
+                                                                                         full_profile):
+    import shutil
+
+    from mgtui.cli import main
+
+    session_dir, profile_path, profile, _ = full_profile
+    gathering = tmp_path / "day1"
+    shutil.copytree(session_dir, gathering)
+    assert main(["comparator", "--sim", "--session", str(tmp_path / "day1-comparator"), "--profile",
+                 f"bil={profile_path}"]) == 0
+    assert main(["verify", str(profile_path), "--sim", "--session", str(tmp_path / "day1-verify-1")]) in (0, 3)
+    assert main(["report", str(gathering), "--html", str(tmp_path / "rec"), "--profile", str(profile_path)]) == 0
+    page = (tmp_path / "rec" / "index.html").read_text()
+    for section in ("mgtui commissioning record", "<h2>Profile</h2>", profile.meta["profile"]["checksum"],
+                    "<h2>Verdicts</h2>", "<b>repeatability</b>: ", "<h2>Dial-gauge test</h2>", "Error tot (mm)",
+                    "<h2>Verifications</h2>", "day1-verify-1: ", "<h2>Sign-off</h2>", "<h2>ISO 9283</h2>",
+                    "gathered.png"):
+        assert section in page, section
+    assert "<b>frame</b>: ✓" in page and "the profile" in page.split("<h2>Verifications</h2>")[1]
+    capsys.readouterr()
+    assert main(["report", str(tmp_path / "day1-comparator"), "--html", str(tmp_path / "dial")]) == 0   # was exit 1
+    dial = (tmp_path / "dial" / "index.html").read_text()
+    assert "<h2>Dial-gauge test</h2>" in dial and "Error tot (mm)" in dial and "<h2>Verdicts</h2>" not in dial

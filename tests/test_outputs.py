@@ -153,7 +153,7 @@ def test_hostile_test_names_reach_neither_the_terminal_nor_the_page_nor_the_disk
 
     page = Tags()
     page.feed((report / "index.html").read_text())
-    assert page.tags <= {"html", "head", "meta", "title", "style", "body", "h1", "h2", "p", "ul", "li", "figure",
+    assert page.tags <= {"html", "head", "meta", "title", "style", "body", "h1", "h2", "p", "ul", "li", "b", "figure",
                          "img", "figcaption", "pre"}
     assert {k for k, _ in page.attrs} <= {"charset", "name", "content", "alt", "src"}
     assert all(v.startswith("data:image/png;base64,") for k, v in page.attrs if k == "src")

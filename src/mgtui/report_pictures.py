@@ -21,11 +21,13 @@ import matplotlib.pyplot as plt  # noqa: E402  (the back-end is chosen first)
 import numpy as np  # noqa: E402
 from matplotlib.colors import Normalize, TwoSlopeNorm  # noqa: E402
 
+from mgtui import commissioning  # noqa: E402
 from mgtui.core.stats import rp_mm  # noqa: E402
 from mgtui.errors import MgtuiError  # noqa: E402
 from mgtui.escaping import html_text, plot_text  # noqa: E402
 from mgtui.procedures.moved_board import METHODS as TEST_METHODS  # noqa: E402
 from mgtui.report import session_report  # noqa: E402
+from mgtui.runtime import Profile  # noqa: E402
 from mgtui.storage.atomic import write_folder  # noqa: E402
 from mgtui.storage.outputs import check_output, written_by_mgtui  # noqa: E402
 from mgtui.storage.records import TRAIN, BoardLanding, Repeat  # noqa: E402
@@ -64,8 +66,11 @@ def _heat_maps(title: str, states: dict[str, np.ndarray], pitch_mm: float) -> by
                            norm=total_norm if total else axis_norm, interpolation="nearest")
             ax.set_title(f"{state}: {axis}", fontsize=9)
             ax.tick_params(labelsize=7)
+            ax.set_xlabel("board x (mm)", fontsize=7)
+            if a == 0:
+                ax.set_ylabel("board y (mm)", fontsize=7)
             if k == len(states) - 1:
-                fig.colorbar(im, ax=axs[:, a], shrink=0.8, label="mm")
+                fig.colorbar(im, ax=axs[:, a], shrink=0.8, label="total error (mm)" if total else f"{axis} error (mm)")
     fig.suptitle(title, fontsize=11)
     return _png(fig)
 
@@ -98,8 +103,7 @@ def pictures(session: Journal) -> tuple[list[tuple[str, str, bytes]], list[str]]
     """(file name, caption, PNG) for each picture, and the ISO 9283 lines."""
     g = session.manifest.gather
     if g is None:
-        raise MgtuiError(f"{session.path}: a comparator test has no heat maps",
-                         "give the gathering's session; `mgtui report` prints the comparator's tables")
+        return [], []                                  # a dial test: its tables and verdict are the record
     pts = [p for p in current_points(session, TRAIN) if p.plane == 0]
     if not pts:
         raise MgtuiError(f"{session.path}: no gathered points yet", "gather the grid first")
@@ -159,20 +163,26 @@ def _replaceable(folder: Path) -> str | None:
                             GENERATOR)(folder)
 
 
-def write_html_report(session: Journal, folder: str | Path, replace: bool = False) -> Path:
-    """The PNGs and `index.html` as the folder `folder`, written whole (an earlier report there only
-    with `replace`); the path of index.html. File names are numbered, never made of test names."""
+def write_html_report(session: Journal, folder: str | Path, replace: bool = False, profile: Profile | None = None,
+                      comparator: Path | None = None) -> Path:
+    """The commissioning record: the PNGs and `index.html` as the folder `folder`, written whole (an
+    earlier report there only with `replace`); the path of index.html. With `profile`: its identity
+    and its verifications; the dial test from `comparator` (default: NAME-comparator beside). File
+    names are numbered, never made of test names."""
     folder = check_output(folder, [session.path], replace, folder=True, owned=_replaceable)
     figures, iso = pictures(session)
-    parts = [f"<h1>mgtui report: session {html_text(session.name)}</h1>",
-             f"<p>{html_text(session.manifest.robot.name)}, created {html_text(session.manifest.created)}</p>"]
+    title = "commissioning record" if profile is not None else "report"
+    parts = [f"<h1>mgtui {title}: session {html_text(session.name)}</h1>",
+             f"<p>{html_text(session.manifest.robot.name)}, created {html_text(session.manifest.created)}</p>",
+             *commissioning.sections(session, profile, comparator)]
     if iso:
         parts.append("<h2>ISO 9283</h2><ul>" + "".join(f"<li>{html_text(line)}</li>" for line in iso) + "</ul>")
     for name, caption, png in figures:
         data = base64.b64encode(png).decode("ascii")
         parts.append(f"<figure><img alt=\"{html_text(caption)}\" src=\"data:image/png;base64,{data}\">"
                      f"<figcaption>{html_text(caption)} ({html_text(name)})</figcaption></figure>")
-    parts.append("<h2>Tables</h2><pre>" + html_text(session_report(session)) + "</pre>")
+    if session.manifest.gather is not None:
+        parts.append("<h2>Tables</h2><pre>" + html_text(session_report(session)) + "</pre>")
     listed = f'<meta name="mgtui-files" content="{" ".join(name for name, _, _ in figures)}">'
     page = ("<!doctype html><html><head><meta charset=\"utf-8\">" + GENERATOR + listed + "<title>mgtui report "
             f"{html_text(session.name)}</title><style>body{{font-family:sans-serif;max-width:1200px;margin:auto}}"

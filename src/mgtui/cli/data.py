@@ -87,7 +87,12 @@ def register(sub) -> None:
     r = sub.add_parser("report", help="print a session's tables (--html: with pictures)")
     r.add_argument("session", type=Path)
     r.add_argument("--html", type=Path, metavar="DIR",
-                   help="also write heat maps, histograms and index.html (opens from disk) into DIR")
+                   help="also write the record: heat maps, histograms, verdicts and index.html (opens from disk) "
+                        "into DIR")
+    r.add_argument("--profile", type=Path, help="with --html: the profile the record is for (its identity and "
+                   "every verification of it beside the session)")
+    r.add_argument("--comparator", type=Path, metavar="SESSION",
+                   help="with --html: the dial test's session (default: SESSION-comparator beside it)")
     options.add_replace(r, "write over an earlier report in DIR (replaced whole)")
     r.set_defaults(run=cmd_report)
 
@@ -245,8 +250,10 @@ def cmd_report(args) -> int:
         written = None
         if args.html is not None:                   # first: a refused output prints nothing else
             from mgtui.report_pictures import write_html_report
+            from mgtui.runtime import load_profile
 
-            written = write_html_report(session, args.html, args.replace)
+            profile = load_profile(args.profile) if args.profile is not None else None
+            written = write_html_report(session, args.html, args.replace, profile, args.comparator)
         print(session_report(session))
         if written is not None:
             print(one_line(f"wrote {written}"))

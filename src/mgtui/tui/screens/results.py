@@ -412,7 +412,8 @@ project; i merge; r report; c/s copy; tab to the fields, Enter or Esc back to th
             from mgtui.report_pictures import write_html_report  # matplotlib: loaded when first needed
 
             try:
-                page = write_html_report(self.bench.reading(), folder, replace)
+                profile = load_profile(self.bench.profile_path) if self.bench.profile_path else None
+                page = write_html_report(self.bench.reading(), folder, replace, profile, self.bench.comparator_dir)
             except OutputExists:
                 self.app.call_from_thread(self.ask_then, f"{folder} holds a report. Write it again?",
                                           lambda: work(replace=True))

@@ -540,10 +540,12 @@ async def test_the_gather_step_takes_several_planes_and_the_fit_step_then_offers
 async def test_the_station_step_renames_and_deletes_sessions_and_nothing_is_destroyed(tmp_path):
     from conftest import sim_session
 
-    for name in ("old", "s"):
+    for name in ("old", "s", "s-2", "s-verify-20261224-010203"):        # s-2: another session, not s's own
         cell, session = sim_session(tmp_path / "sessions" / name)
         session.close()
         cell.close()
+    (tmp_path / "sessions" / "s-report").mkdir()
+    (tmp_path / "sessions" / "s-report" / "index.html").write_text("the record")
     app = app_on(tmp_path)                                            # works on sessions/s
     async with app.run_test(size=(80, 24)) as pilot:
         await settle(app, pilot)
@@ -562,13 +564,15 @@ async def test_the_station_step_renames_and_deletes_sessions_and_nothing_is_dest
         await settle(app, pilot)
         assert app.bench.session_dir.name == "day1" and (tmp_path / "sessions" / "day1" / "manifest.toml").exists()
         assert not (tmp_path / "sessions" / "s").exists() and "renamed s to day1" in log_text(app)
+        assert sorted(p.name for p in (tmp_path / "sessions").iterdir()) == [      # its record went with it
+            "day1", "day1-report", "day1-verify-20261224-010203", "old", "s-2"]
         table.move_cursor(row=[i.path.name for i in app.bench.known_sessions].index("old"))
         await pilot.press("d")
         await pilot.pause()
         assert isinstance(app.screen, ConfirmDialog)
         await pilot.press("y")
         await settle(app, pilot)
-        assert [i.path.name for i in app.bench.known_sessions] == ["day1"]
+        assert sorted(i.path.name for i in app.bench.known_sessions) == ["day1", "day1-verify-20261224-010203", "s-2"]
         [aside] = (tmp_path / "sessions" / ".deleted").iterdir()
         assert aside.name.startswith("old-") and (aside / "journal.jsonl").exists()
         await pilot.press("ctrl+q")

@@ -6,6 +6,8 @@ the screens read the in-memory state (`status`, `summary`) on the event loop.
 
 from __future__ import annotations
 
+import os
+import re
 import threading
 from dataclasses import replace
 from datetime import datetime
@@ -15,6 +17,7 @@ from typing import NamedTuple
 from mgtui.cell import BOARD, PLATE, Cell, Target, open_cell
 from mgtui.devices.protocols import RobotState
 from mgtui.errors import MgtuiError
+from mgtui.escaping import one_line
 from mgtui.procedures import verdicts, verify
 from mgtui.procedures.job import Job, ProgressFn, no_progress
 from mgtui.runtime import load_profile
@@ -104,24 +107,42 @@ class Workbench:
         self.open()
 
     def rename_session(self, path: Path, to: Path) -> None:
-        """Rename the session at `path` (this one too: closed, renamed, opened again)."""
-        self._move_session(path, to, to)
+        """Rename the session at `path` and the folders the app keeps beside it (this one too:
+        closed, renamed, opened again)."""
+        path, to = Path(path), Path(to)
+        moves = [(c, to.with_name(to.name + c.name[len(path.name):])) for c in companions(path)]
+        self._move_session(path, to, to, moves)
 
     def delete_session(self, path: Path) -> Path:
-        """Set the session at `path` aside in the sessions folder's .deleted (nothing is destroyed);
-        deleting this one leaves a new name to work on. Where it went."""
+        """Set the session at `path`, and the folders the app keeps beside it, aside in the sessions
+        folder's .deleted (nothing is destroyed); deleting this one leaves a new name to work on.
+        Where it went."""
         aside = deleted_path(path)
-        self._move_session(path, aside, new_session_path(self.session_dir.parent))
+        moves = [(c, deleted_path(c)) for c in companions(Path(path))]
+        self._move_session(path, aside, new_session_path(self.session_dir.parent), moves)
         return aside
 
-    def _move_session(self, path: Path, to: Path, then: Path) -> None:
+    def _move_session(self, path: Path, to: Path, then: Path, moves: list[tuple[Path, Path]]) -> None:
+        """Move the session, then its companions (a dial test or verification is a session too; a
+        report is a plain folder); every target is checked free before anything moves."""
+        taken = [t for _, t in moves if os.path.lexists(t)]
+        if taken:
+            raise MgtuiError(f"{one_line(taken[0])}: already exists", "choose another name (nothing was changed)")
         with self._lock:
             current = Path(path).absolute() == self.session_dir.absolute()
             if current:
                 self._close_all()
-            move_session(path, to)
-            if current:
-                self.session_dir = Path(then)
+            try:
+                move_session(path, to)
+                for c, t in moves:
+                    if (c / MANIFEST).exists() or (c / JOURNAL).exists():
+                        move_session(c, t)
+                    else:
+                        t.parent.mkdir(exist_ok=True)
+                        os.rename(c, t)
+            finally:
+                if current and not os.path.lexists(path):
+                    self.session_dir = Path(then)
         if current:
             self.open()
 
@@ -319,6 +340,12 @@ class Workbench:
                 return f"session {self.session_dir}: new — made when a step first writes"
             return f"session {self.session_dir}: not open"
         return f"session {self.session.path}: {holds(self.session)}"
+
+
+def companions(path: Path) -> list[Path]:
+    """The folders the app keeps beside a gathering: its dial test, its verifications and its report."""
+    name = re.compile(rf"{re.escape(path.name)}-(comparator|report|verify-\d{{8}}-\d{{6}}(-\d+)?)")
+    return sorted(p for p in path.parent.iterdir() if name.fullmatch(p.name)) if path.parent.is_dir() else []
 
 
 def _seconds_per(records) -> float | None:

@@ -445,6 +445,9 @@ async def test_odd_session_names_and_an_unwritable_session_never_reach_the_termi
             assert isinstance(app.screen, ErrorDialog) and "cannot name a file" in \
                 str(app.screen.query_one("#text").render())
             await pilot.press("enter")
+            await pilot.pause()
+            assert app.screen.query_one("#name", Input).has_focus           # back in the field to fix the name
+            app.screen.query_one("#table").focus()                          # (tab back, as the field says)
         app.screen.query_one("#name", Input).value = ""
         await pilot.press("w")                                    # fitting only reads the session
         await settle(app, pilot)
@@ -604,4 +607,44 @@ async def test_the_overview_lists_every_step_with_its_verdict_or_what_is_left(tm
         await pilot.pause()
         assert isinstance(app.screen, HelpDialog)
         await pilot.press("escape", "ctrl+q")
+    app.bench.close()
+
+
+async def test_a_dial_session_opened_from_the_list_is_refused_by_name_and_a_profiled_session_keeps_its_name(
+        tmp_path):
+    from conftest import sim_session
+    from test_comparator import comparator_cell
+
+    cell, session = comparator_cell(tmp_path / "sessions" / "s-comparator")
+    session.close()
+    cell.close()
+    cell, session = sim_session(tmp_path / "sessions" / "s")
+    session.close()
+    cell.close()
+    (tmp_path / "profiles").mkdir()
+    (tmp_path / "profiles" / "s.toml").write_text("a profile")
+    app = app_on(tmp_path)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await settle(app, pilot)
+        names = [i.path.name for i in app.bench.known_sessions]
+        table = app.screen.query_one("#sessions")
+        table.focus()
+        table.move_cursor(row=names.index("s-comparator"))
+        await pilot.press("enter")
+        await settle(app, pilot)
+        assert isinstance(app.screen, ErrorDialog) and "a dial-test session, not a gathering" in str(
+            app.screen.query_one("#text").render())
+        await pilot.press("enter")
+        for _ in range(len(NAMES)):                                  # every step shows it, none crashes
+            await pilot.press("right_square_bracket")
+            await pilot.pause()
+        assert not isinstance(app.screen, ErrorDialog)
+        await go(app, pilot, "station")
+        table = app.screen.query_one("#sessions")
+        table.move_cursor(row=[i.path.name for i in app.bench.known_sessions].index("s"))
+        await pilot.press("n", *"day1", "enter")
+        await settle(app, pilot)
+        assert isinstance(app.screen, ErrorDialog) and "its profile" in str(app.screen.query_one("#text").render())
+        assert (tmp_path / "sessions" / "s").is_dir()
+        await pilot.press("enter", "ctrl+q")
     app.bench.close()

@@ -103,7 +103,8 @@ def export_profile(source: str | Path, out: str | Path, method: str = "bilinear"
     if method == AUTO:
         scores = cross_validate(src.points, src.ctx, stride=AUTO_STRIDE, layout=src.layout, progress=progress)
         method = best(scores).method
-        selection = {"chosen": method, "by": f"lowest mean held-out error, training on every {AUTO_STRIDE}th "
+        nth = {2: "second", 3: "third"}.get(AUTO_STRIDE, f"{AUTO_STRIDE}th")
+        selection = {"chosen": method, "by": f"lowest mean held-out error, training on every {nth} "
                      "row and column and testing on the points in between",
                      "held_out_mean_mm": {s.method: s.table.total.mean for s in scores
                                           if s.table is not None and s.method != UNCORRECTED},

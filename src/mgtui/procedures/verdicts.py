@@ -116,14 +116,15 @@ def repeatability(session: Journal) -> Verdict | None:
     points = len(current_points(session, TRAIN))
     if len(reps) < max(points, 2):
         return None
-    rp = rp_mm(np.linalg.norm([r.displacement_mm for r in reps], axis=1)) / math.sqrt(2)
+    misses = rp_mm(np.linalg.norm([r.displacement_mm for r in reps], axis=1))
+    rp = misses / math.sqrt(2)
     warn = REPEATABILITY_WARN_FACTOR * MG400_REPEATABILITY_MM
-    figure = f"RP {rp:.3f} mm over {len(reps)} points"
+    figure = f"RP {rp:.3f} mm over {len(reps)} points (the misses' {misses:.3f} ÷ √2: a miss spans two landings)"
     threshold = f"at most {MG400_REPEATABILITY_MM:g} mm, {warn:g} warns"
     if rp <= MG400_REPEATABILITY_MM:
         return Verdict(PASS, figure, threshold, SPEC, "The arm repeats as specified: go on to fit.")
     if rp <= warn:
-        return Verdict(WARN, figure, threshold, SPEC + "; the thesis's MG400: 0.11 mm", "No profile lands closer "
+        return Verdict(WARN, figure, threshold, SPEC + "; the thesis's MG400 about 0.11", "No profile lands closer "
                        "than this: go on to fit, or let the arm warm up and r again.")
     return Verdict(FAIL, figure, threshold, SPEC, "Check the base and the camera mount are tight and the speed is as "
                    "in production, let the arm warm up, then r again.")
@@ -170,10 +171,11 @@ def comparator(session: Journal) -> Verdict | None:
         return None
     name, t = min(tested.items(), key=lambda kv: kv[1].total.mean)
     plain = f", uncorrected {tables[UNCORRECTED].total.mean:.3f}" if UNCORRECTED in tables else ""
-    figure = f"{name}: mean {t.total.mean:.3f} mm, max {t.total.max:.3f} over {t.n} spots{plain}"
+    figure = f"{name}: mean {t.total.mean:.3f} mm (judged; max {t.total.max:.3f}) over {t.n} spots{plain}"
     limit = 2 * MG400_REPEATABILITY_MM
-    threshold = f"at most {limit:g} mm, {THESIS_DIAL_BEST_MM:g} warns"
-    source = f"twice the {SPEC}'s ±{MG400_REPEATABILITY_MM:g} mm; the thesis's best: {THESIS_DIAL_BEST_MM:g} mm"
+    threshold = f"mean at most {limit:g} mm, up to {THESIS_DIAL_BEST_MM:g} warns"
+    source = (f"{limit:g}: twice the {SPEC}'s ±{MG400_REPEATABILITY_MM:g} mm; {THESIS_DIAL_BEST_MM:g}: the thesis's "
+              "best")
     if t.total.mean <= limit:
         return Verdict(PASS, figure, threshold, source, "The profile holds on the plate: go on to export.")
     mark = WARN if t.total.mean <= THESIS_DIAL_BEST_MM else FAIL
@@ -183,9 +185,10 @@ def comparator(session: Journal) -> Verdict | None:
 
 def verified(v: verify.Verdict) -> Verdict:
     """A verification's verdict (procedures.verify judges it; this says it as every step does)."""
-    figure = f"{v.mean_mm:.3f} mm mean from the profile, max {v.max_mm:.3f}, over {len(v.dots)} dots"
-    threshold = (f"at most {verify.MEAN_FACTOR:g}× the noise floor {v.floor_mm:.3f} mm, a dot "
-                 f"{verify.POINT_FACTOR:g}×; heights all {v.common_dz_mm:+.3f} mm, left out")
+    figure = (f"{v.mean_mm:.3f} mm mean from the profile, max {v.max_mm:.3f}, over {len(v.dots)} dots (the height "
+              f"all share, {v.common_dz_mm:+.3f} mm, left out)")
+    threshold = (f"mean at most {verify.MEAN_FACTOR:g}× the noise floor {v.floor_mm:.3f} mm, every dot "
+                 f"{verify.POINT_FACTOR:g}×")
     if v.holds:
         return Verdict(PASS, figure, threshold, v.floor_from, "The profile still holds.")
     return Verdict(FAIL, figure, threshold, v.floor_from, "Has the arm been hit, re-mastered or serviced, or the "

@@ -94,6 +94,11 @@ class Workbench:
                 self.cell = open_cell(self.target, self.station, fixture=fixture, person=self.person)
             if with_session and self.session is None and (create or self.session_on_disk()):
                 self.session = self.cell.session(self.session_dir, "tui", gather=self.settings)
+                if self.session.manifest.gather is None:            # a dial test opened from the list
+                    self.session.close()
+                    self.session = None
+                    raise MgtuiError(f"{one_line(self.session_dir)}: a dial-test session, not a gathering",
+                                     "open the gathering it belongs to (its name without -comparator)")
 
     def session_on_disk(self) -> bool:
         """Whether the gathering session exists (a folder with its manifest or journal)."""
@@ -104,12 +109,18 @@ class Workbench:
         with self._lock:
             self._close_all()
             self.session_dir = Path(path)
+            self.profile_path = None                       # the new session's own, found by `look`
         self.open()
 
     def rename_session(self, path: Path, to: Path) -> None:
         """Rename the session at `path` and the folders the app keeps beside it (this one too:
         closed, renamed, opened again)."""
         path, to = Path(path), Path(to)
+        profile = self.profiles_dir / f"{path.name}.toml"
+        if profile.exists():
+            raise MgtuiError(f"{one_line(path.name)}: its profile {one_line(profile)} is named after it, and pallet "
+                             "programs may load it by that name", "keep the name, or rename before fitting "
+                             "(nothing was changed)")
         moves = [(c, to.with_name(to.name + c.name[len(path.name):])) for c in companions(path)]
         self._move_session(path, to, to, moves)
 
@@ -262,6 +273,8 @@ class Workbench:
 
     def _close_all(self) -> None:
         """Sessions are opened through a cell (the simulator's is drawn from its session): both go."""
+        if self.comparator_session is not None:            # its verdict stays in view once it is closed
+            self.comparator_on_disk = verdicts.comparator(self.comparator_session)
         for s in (self.session, self.comparator_session):
             if s is not None:
                 s.close()

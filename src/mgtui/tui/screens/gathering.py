@@ -146,8 +146,11 @@ a heat map axis; tab the heights field; F1 this help."""
             planes = tuple(parse_position(v) for v in event.value.split(","))
             settings = replace(self.bench.settings, planes_dz_mm=planes)          # checked: lowest up, each once
         except (ValueError, MgtuiError) as exc:
-            self.app.push_screen(ErrorDialog("gather: check the heights", f"{event.value!r}: {exc} — type the "
-                                             "heights in mm from the lowest up, e.g. 0,10,20"))
+            said = exc.what if isinstance(exc, MgtuiError) else str(exc)
+            field = event.input
+            self.app.push_screen(ErrorDialog("gather: check the heights", f"{event.value!r}: {said} — type the "
+                                             "heights in mm from the lowest up, e.g. 0,10,20"),
+                                 lambda _: field.focus())            # back to the field, to type them again
             return
         event.input.value = ""
         self.query_one("#log").focus()                                 # the step's keys work again

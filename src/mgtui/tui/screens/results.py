@@ -121,7 +121,8 @@ Keys: c compare; ↑↓ scroll the table; m next model; tab to the name; w write
         try:
             file_name(self._profile_name(), "the profile name")
         except MgtuiError as exc:
-            self.app.push_screen(ErrorDialog("fit: check the profile name", str(exc)))
+            field = self.query_one("#name", Input)
+            self.app.push_screen(ErrorDialog("fit: check the profile name", str(exc)), lambda _: field.focus())
             return
 
         def work(replace: bool = False):

@@ -54,8 +54,8 @@ session is made when a step first writes into it; the app reopens the one writte
     StationScreen Input { margin: 0 1; width: 1fr; }
     """
     BINDINGS = [Binding("c", "connect", "Connect"), Binding("e", "enable", "Enable"),
-                Binding("a", "clear_alarm", "Alarm"), Binding("l", "load_station", "Load"),
-                Binding("w", "write_station", "Write"), Binding("n", "rename", "Rename"),
+                Binding("a", "clear_alarm", "Alarm"), Binding("l", "load_station", "Load", show=False),
+                Binding("w", "write_station", "Write", show=False), Binding("n", "rename", "Rename"),
                 Binding("d", "delete", "Delete")]
     AUTO_FOCUS = "#sessions"
 
@@ -187,7 +187,8 @@ session is made when a step first writes into it; the app reopens the one writte
             path = self.bench.session_dir.parent / file_name(name, "the session name") if name else \
                 new_session_path(self.bench.session_dir.parent)
         except MgtuiError as exc:
-            self.app.push_screen(ErrorDialog("station: check the session name", str(exc)))
+            field = event.input
+            self.app.push_screen(ErrorDialog("station: check the session name", str(exc)), lambda _: field.focus())
             return
         event.input.value = ""
         self.query_one("#sessions", DataTable).focus()           # the step's keys (and [ ]) work again
@@ -201,7 +202,10 @@ session is made when a step first writes into it; the app reopens the one writte
         try:
             to = path.parent / file_name(name, "the session name")
         except MgtuiError as exc:
-            self.app.push_screen(ErrorDialog("station: check the session name", str(exc)))
+            self.renaming = path                                       # still renaming: type the name again
+            event.input.placeholder = f"rename {_shortened(path.name)} to: a name — Enter renames it"
+            field = event.input
+            self.app.push_screen(ErrorDialog("station: check the session name", str(exc)), lambda _: field.focus())
             return
 
         def work():

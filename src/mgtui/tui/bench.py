@@ -382,6 +382,9 @@ def holds(session: Session) -> str:
     m = session.manifest
     if m.gather is None:
         return f"dial test, {len(session.records(Reading))} readings"
+    checked = {r.dot for r in session.records(Repeat) if r.phase != TRAIN}
+    if checked and not current_points(session, TRAIN):
+        return f"verification, {len(checked)} dots"
     parts = [f"{len(current_points(session, TRAIN))}/{m.gather.total_points} points"]
     if session.records(TcpMeasured):
         parts.append("TCP")

@@ -249,7 +249,8 @@ class StepScreen(Screen):
         self.refresh_view()
         error = event.worker.error
         if isinstance(error, Cancelled):
-            self.query_one("#log", RichLog).write(f"stopped: {error.todo}")
+            again = self.KEYS.split(" · ")[0]                        # the step's own key, e.g. "g gather or go on"
+            self.query_one("#log", RichLog).write(f"stopped: everything measured so far is kept — {again}")
         elif isinstance(error, MgtuiError):
             self.app.push_screen(ErrorDialog(f"{self.STEP}: the job stopped", str(error)))
         elif isinstance(error, OSError):

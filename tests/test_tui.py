@@ -178,7 +178,8 @@ async def test_escape_stops_a_gathering_and_g_goes_on(tmp_path):
         assert app.screen.STEP == "gather" and app.is_running
         await pilot.press("escape")
         await settle(app, pilot)
-        assert "stopped: everything measured so far is kept — g gather or go on" in log_text(app) and not app.screen.busy
+        assert "stopped: everything measured so far is kept — g gather or go on" in log_text(app)
+        assert not app.screen.busy
         kept = len(app.bench.session.records(Point))
         assert 0 < kept < 286
         await pilot.press("g")

@@ -154,6 +154,8 @@ class Workbench:
             finally:
                 if current and not os.path.lexists(path):
                     self.session_dir = Path(then)
+                    if Path(then) != Path(to):                  # deleted: the new name has no profile yet
+                        self.profile_path = None
         if current:
             self.open()
 

@@ -99,14 +99,14 @@ def format_scores(scores: list[Score], stride: int) -> str:
     lines = [f"trained on the {ok[0].train_points} points whose row and column are multiples of {stride}, "
              f"tested on the rest" if ok else "no method could be scored"]
     if ok:
-        width = max(12, *(len(s.method) + 1 for s in ok))
-        lines.append(f"{'Error (mm)':<12}" + "".join(f"{s.method:>{width}}" for s in ok))
+        widths = [max(9, len(s.method) + 1) for s in ok]          # each column its own: the table fits 80 columns
+        lines.append(f"{'Error (mm)':<12}" + "".join(f"{s.method:>{w}}" for s, w in zip(ok, widths)))
         for axis in ("total", "x", "y", "z"):
             for stat, label in (("mean", "Average"), ("std", "Std"), ("max", "Max")):
-                lines.append(f"{axis.capitalize() + ' ' + label:<12}"
-                             + "".join(f"{getattr(getattr(s.table, axis), stat):>{width}.3f}" for s in ok))
-        lines.append(f"{'Fit (s)':<12}" + "".join(f"{s.fit_s:>{width}.2f}" for s in ok))
-        lines.append(f"{'Test points':<12}" + "".join(f"{s.table.n:>{width}d}" for s in ok))
+                lines.append(f"{axis.capitalize() + ' ' + label:<12}" + "".join(
+                    f"{getattr(getattr(s.table, axis), stat):>{w}.3f}" for s, w in zip(ok, widths)))
+        lines.append(f"{'Fit (s)':<12}" + "".join(f"{s.fit_s:>{w}.2f}" for s, w in zip(ok, widths)))
+        lines.append(f"{'Test points':<12}" + "".join(f"{s.table.n:>{w}d}" for s, w in zip(ok, widths)))
     for s in scores:
         if s.table is None:
             lines.append(f"{s.method}: not scored — {s.problem}")

@@ -14,9 +14,8 @@ from mgtui.report import comparator_report
 from mgtui.runtime import Profile
 from mgtui.storage.session import Journal, Session
 
-GATHERING_STEPS = (("orient", verdicts.orient), ("tcp", verdicts.tcp), ("frame", verdicts.frame),
-                   ("gather", verdicts.gather), ("repeatability", verdicts.repeatability),
-                   ("moved-board test", verdicts.last_moved_board))
+LABELS = {"test": "moved-board test"}
+"""How the record names a step where its app name says too little."""
 
 
 def comparator_beside(session: Journal) -> Path:
@@ -24,11 +23,11 @@ def comparator_beside(session: Journal) -> Path:
     return session.path.with_name(session.name + "-comparator")
 
 
-def verifications(session: Journal, profile: Profile) -> list[Path]:
-    """Every verification of `profile` beside the gathering, oldest first: the app's NAME-verify-TIME
-    and `mgtui verify`'s verify-PROFILE-TIME."""
-    parent = session.path.parent
-    found = {*parent.glob(f"{session.name}-verify-*"), *parent.glob(f"verify-{profile.path.stem}-*")}
+def verifications(gathering: Path, profile: Profile) -> list[Path]:
+    """Every verification of `profile` beside the gathering folder, oldest first: the app's
+    NAME-verify-TIME and `mgtui verify`'s verify-PROFILE-TIME."""
+    parent = Path(gathering).parent
+    found = {*parent.glob(f"{Path(gathering).name}-verify-*"), *parent.glob(f"verify-{profile.path.stem}-*")}
     return sorted(p for p in found if p.is_dir())
 
 
@@ -50,8 +49,8 @@ def sections(session: Journal, profile: Profile | None, comparator: Path | None 
                      f"<li>robot {html_text(session.manifest.robot.name)}, gathered "
                      f"{html_text(session.manifest.created)}</li></ul>")
     if session.manifest.gather is not None:
-        parts.append("<h2>Verdicts</h2><ul>" + "".join(_item(label, judge(session)) for label, judge in GATHERING_STEPS)
-                     + "</ul>")
+        parts.append("<h2>Verdicts</h2><ul>" + "".join(_item(LABELS.get(step, step), judge(session))
+                                                       for step, judge in verdicts.GATHERING.items()) + "</ul>")
     comparator = comparator or (comparator_beside(session) if session.manifest.gather is not None else None)
     if session.manifest.comparator is not None:
         parts += _dial(session)
@@ -63,7 +62,7 @@ def sections(session: Journal, profile: Profile | None, comparator: Path | None 
                      f"{html_text(str(comparator)) if comparator else ''} beside the gathering)</p>")
     if profile is not None and session.manifest.gather is not None:
         checks = []
-        for folder in verifications(session, profile):
+        for folder in verifications(session.path, profile):
             with Session.read(folder) as s:
                 found = verify.recorded(s, profile)
             said = html_text(verdicts.verified(found).text()) if found is not None else "not finished"

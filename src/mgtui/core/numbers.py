@@ -56,7 +56,7 @@ def is_position(v: object) -> bool:
 def parse_position(text: str) -> float:
     """parse_number, and within ±POSITION_LIMIT (a 1e308 mm point is a typing error, not a position)."""
     v = parse_number(text)
-    if abs(v) > POSITION_LIMIT:
+    if not is_position(v):
         raise ValueError(f"{text.strip()[:24]} is out of range: a position or angle within ±{POSITION_LIMIT:.0f}")
     return v
 

@@ -160,6 +160,11 @@ def last_moved_board(session: Journal) -> Verdict | None:
     return moved_board(session, landed[-1].phase) if landed else None
 
 
+GATHERING = {"orient": orient, "tcp": tcp, "frame": frame, "gather": gather, "repeatability": repeatability,
+             "test": last_moved_board}
+"""The steps whose verdict the gathering session holds, by the app's step names."""
+
+
 def comparator(session: Journal) -> Verdict | None:
     """The dial-gauge test, once every reading stands: the profile's mean error on the plate. (The
     teaching spots against the drawing are where the plate lies, not an error of the arm.)"""

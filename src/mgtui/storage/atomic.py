@@ -356,11 +356,10 @@ def write_folder(folder: str | Path, files: dict[str, bytes], replace: bool = Fa
     made = _make_parents(folder)
     try:
         _swap_in(_build_folder(folder, files), folder, replace)
-    except OSError as exc:
+    except BaseException as exc:
         _remove_empty(made)
-        raise _cannot_write(folder, exc) from None
-    except BaseException:
-        _remove_empty(made)
+        if isinstance(exc, OSError):
+            raise _cannot_write(folder, exc) from None
         raise
     return folder
 

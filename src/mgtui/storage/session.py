@@ -59,17 +59,21 @@ def new_session_path(parent: Path, prefix: str = "") -> Path:
 def latest_gathering(parent: Path) -> Path | None:
     """The gathering session in `parent` whose journal was written last and holds something of the
     gathering itself (a verification beside it holds only its own phase; None: there is none)."""
-    found = []
+    journals = []
     for d in Path(parent).iterdir() if Path(parent).is_dir() else ():
         try:
-            if not (d / JOURNAL).is_file():
-                continue
+            if (d / JOURNAL).is_file():
+                journals.append(((d / JOURNAL).stat().st_mtime, d))
+        except OSError:
+            continue
+    for _, d in sorted(journals, reverse=True):          # newest first: read only as far as needed
+        try:
             with Session.read(d) as s:
                 if s.manifest.gather is not None and any(getattr(r, "phase", None) == TRAIN for r in s.records()):
-                    found.append(((d / JOURNAL).stat().st_mtime, d))
+                    return d
         except (MgtuiError, OSError):
             continue                                   # the station step lists it as unreadable
-    return max(found)[1] if found else None
+    return None
 
 
 DELETED = ".deleted"

@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import NamedTuple
 
 from mgtui.cell import BOARD, PLATE, Cell, Target, open_cell
+from mgtui.commissioning import verifications
 from mgtui.devices.protocols import RobotState
 from mgtui.errors import MgtuiError
 from mgtui.escaping import one_line
@@ -45,11 +46,6 @@ class StepState(NamedTuple):
     def done(self) -> bool:
         """Ended with a verdict to go on from (✓, or ⚠ with its reservation)."""
         return self.mark in (verdicts.PASS, verdicts.WARN)
-
-
-STEP_VERDICTS = {"orient": verdicts.orient, "tcp": verdicts.tcp, "frame": verdicts.frame, "gather": verdicts.gather,
-                 "repeatability": verdicts.repeatability, "test": verdicts.last_moved_board}
-"""The steps whose verdict the gathering session holds."""
 
 
 class SessionInfo(NamedTuple):
@@ -220,10 +216,14 @@ class Workbench:
         """The latest verification beside the gathering, judged again with the profile (None: none finished)."""
         if self.profile_path is None or not self.session_dir.parent.is_dir():
             return None
-        for folder in sorted(self.session_dir.parent.glob(f"{self.session_dir.name}-verify-*"), reverse=True):
+        try:
+            profile = load_profile(self.profile_path)
+        except MgtuiError:
+            return None
+        for folder in reversed(verifications(self.session_dir, profile)):
             try:
                 with Session.read(folder) as s:
-                    found = verify.recorded(s, load_profile(self.profile_path))
+                    found = verify.recorded(s, profile)
             except MgtuiError:
                 continue
             if found is not None:
@@ -292,7 +292,7 @@ class Workbench:
         out = {"station": StepState(verdicts.PASS if self.cell is not None else "")}   # a session is then ready
         if s is None or s.manifest.gather is None:
             return out
-        for step in STEP_VERDICTS:
+        for step in verdicts.GATHERING:
             v = self.verdict(step)
             out[step] = StepState(v.mark if v is not None else "")
         out["fit"] = StepState(verdicts.PASS if self.profile_path is not None else "")
@@ -310,7 +310,7 @@ class Workbench:
         if step == "verify":
             return self.last_verify
         s = self.session
-        judge = STEP_VERDICTS.get(step)
+        judge = verdicts.GATHERING.get(step)
         if judge is None or s is None or s.manifest.gather is None:
             return None
         return judge(s)

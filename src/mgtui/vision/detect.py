@@ -14,10 +14,10 @@ What is not a clean dot is refused or measured without it: candidates are found 
 local background (a morphological closing), so gradients, vignetting and dark clutter do not
 hide a dot; pixels nearer a neighbouring blob than this dot count as bare board; the rim is then
 cut into sectors, each with its own radius (a sector in shade against its own light), and fitted
-by a shifted ellipse. Sectors off that
-fit (glare, dust, a bite) are left out and the centre taken from the rest; too many of them is a
-"rim defect", and a rim with a 3-, 4- or 6-fold shape (a square, a cross, a hexagon) is "not
-round". A board overexposed to full scale by the rim is clipped evenly (see `_overexposed`).
+by a shifted ellipse. Sectors off that fit (glare, dust, a bite) are left out and the centre taken
+from the rest; too many of them is a "rim defect", and a rim with a 3-, 4- or 6-fold shape (a
+square, a cross, a hexagon) is "not round". A board overexposed to full scale by the rim is
+clipped evenly (see `_overexposed`).
 """
 
 from __future__ import annotations

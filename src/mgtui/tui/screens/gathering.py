@@ -162,7 +162,7 @@ a heat map axis; tab the heights field; F1 this help."""
         def work():
             gather.set_planes(self.bench.job().session, planes)
             self.bench.settings = settings
-            self.post_message(JobDone(f"planes {', '.join(f'{d:+g}' for d in planes)} mm: g gathers on them"))
+            self.post_message(JobDone(f"planes {_heights(planes)} mm: g gathers on them"))
         self.run_job(work)
 
     def on_work_progress(self, m: WorkProgress) -> None:
@@ -203,7 +203,11 @@ a heat map axis; tab the heights field; F1 this help."""
 
 def _planes(g) -> str:
     """The planes of a gathering, for its facts ("" for one plane at 0)."""
-    return "" if g.planes_dz_mm == (0.0,) else f", planes {', '.join(f'{d:+g}' for d in g.planes_dz_mm)} mm"
+    return "" if g.planes_dz_mm == (0.0,) else f", planes {_heights(g.planes_dz_mm)} mm"
+
+
+def _heights(planes_dz_mm) -> str:
+    return ", ".join(f"{d:+g}" for d in planes_dz_mm)
 
 
 class RepeatabilityScreen(StepScreen):

@@ -159,7 +159,7 @@ session is made when a step first writes into it; the app reopens the one writte
             return
         self.renaming = chosen.path
         field = self.query_one("#new-session", Input)
-        field.placeholder = f"rename {_shortened(chosen.path.name)} to: a name — Enter renames it"
+        field.placeholder = _rename_prompt(chosen.path)
         field.focus()
 
     def action_delete(self) -> None:
@@ -203,7 +203,7 @@ session is made when a step first writes into it; the app reopens the one writte
             to = path.parent / file_name(name, "the session name")
         except MgtuiError as exc:
             self.renaming = path                                       # still renaming: type the name again
-            event.input.placeholder = f"rename {_shortened(path.name)} to: a name — Enter renames it"
+            event.input.placeholder = _rename_prompt(path)
             field = event.input
             self.app.push_screen(ErrorDialog("station: check the session name", str(exc)), lambda _: field.focus())
             return
@@ -223,6 +223,10 @@ session is made when a step first writes into it; the app reopens the one writte
 
 
 NEW_SESSION = "new session: a name (in the sessions folder) — Enter makes it"
+
+
+def _rename_prompt(path) -> str:
+    return f"rename {_shortened(path.name)} to: a name — Enter renames it"
 
 
 def _shortened(name: str, most: int = 32) -> str:

@@ -1,8 +1,9 @@
 """The cell layer: which cell (targets), built in one place (build), opened as one (Cell)."""
 
 from mgtui.cell.cell import Cell, open_cell
-from mgtui.cell.targets import FakeCell, Mg400, Simulator, Target
+from mgtui.cell.targets import CAMERA_MOUNT_MM, FakeCell, FakeFaults, Mg400, SimFaults, Simulator, Target
 from mgtui.cell.technician import Person, Technician
 from mgtui.station import BOARD, PLATE
 
-__all__ = ["BOARD", "PLATE", "Cell", "FakeCell", "Mg400", "Person", "Simulator", "Target", "Technician", "open_cell"]
+__all__ = ["BOARD", "CAMERA_MOUNT_MM", "PLATE", "Cell", "FakeCell", "FakeFaults", "Mg400", "Person", "SimFaults",
+           "Simulator", "Target", "Technician", "open_cell"]

@@ -5,7 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from mgtui.devices.mg400.fake import FakeFaults
-from mgtui.devices.sim import SimFaults
+from mgtui.devices.sim import CAMERA_MOUNT_MM, SimFaults
+
+__all__ = ["CAMERA_MOUNT_MM", "FakeCell", "FakeFaults", "Mg400", "SimFaults", "Simulator", "Target"]
 
 
 @dataclass(frozen=True)

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from mgtui.cell import CAMERA_MOUNT_MM
 from mgtui.cli import options
 from mgtui.cli.progress import StderrProgress
-from mgtui.devices.sim import CAMERA_MOUNT_MM
 from mgtui.procedures import orientation, tcp
 from mgtui.procedures.job import Job
 

@@ -104,9 +104,8 @@ def _probe_dial(args) -> int:
 def cmd_fake_robot(args) -> int:
     import signal
 
+    from mgtui.cell import FakeFaults, SimFaults
     from mgtui.cell.fake import FakeServers
-    from mgtui.devices.mg400.fake import FakeFaults
-    from mgtui.devices.sim import SimFaults
     from mgtui.station import Station, load_station
     from mgtui.storage.atomic import write_text_atomic
     from mgtui.storage.outputs import check_output

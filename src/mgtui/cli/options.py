@@ -5,10 +5,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from mgtui.cell import Cell, Mg400, Person, Simulator, open_cell
+from mgtui.cell import Cell, Mg400, Person, SimFaults, Simulator, open_cell
 from mgtui.core.kinematics import Tool, check_tool_offsets
 from mgtui.core.numbers import parse_integer, parse_number, parse_position
-from mgtui.devices.sim import SimFaults
 from mgtui.errors import MgtuiError
 from mgtui.escaping import file_name
 from mgtui.station import BOARD, Station, load_station

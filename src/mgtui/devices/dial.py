@@ -13,11 +13,8 @@ import re
 from dataclasses import dataclass
 from typing import Callable
 
+from mgtui.devices.protocols import ReEnterLast
 from mgtui.errors import DeviceError
-
-
-class ReEnterLast(Exception):
-    """The technician typed `b`: the reading before this one was wrong and is to be typed again."""
 
 
 @dataclass(frozen=True)

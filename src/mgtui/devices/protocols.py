@@ -129,6 +129,11 @@ class ImageProbe(Protocol):
     def close(self) -> None: ...
 
 
+class ReEnterLast(Exception):
+    """Raised by a dial's `read_mm` when the technician typed `b`: the reading before this one was
+    wrong and is to be typed again."""
+
+
 class Dial(Protocol):
     """A dial gauge: serial, typed in by the technician, or the simulator's."""
 

@@ -26,8 +26,7 @@ from mgtui.core.frames import UserFrame, two_point_frame
 from mgtui.core.kinematics import Pose, Tool
 from mgtui.core.plate import SIDES, PlateSpec, contact_in_plate
 from mgtui.core.stats import ErrorTable, error_table
-from mgtui.devices.dial import ReEnterLast
-from mgtui.devices.protocols import Dial, Robot
+from mgtui.devices.protocols import Dial, ReEnterLast, Robot
 from mgtui.errors import DeviceError, MgtuiError, OutsideMappedArea, ProcedureError
 from mgtui.procedures.job import Eta, Job, ProgressFn, check_cancel, no_progress
 from mgtui.runtime import Profile

@@ -82,7 +82,8 @@ def test_orientation_check_reads_the_mount_tilt_and_says_which_way():
     centre = (cell.board.dot_mm(5, 3) + cell.board.dot_mm(6, 4)) / 2
     o = check_orientation(cell.robot, probe, Pose(centre[0], centre[1], -20.0, 0.0))
     assert o.tilt_x_deg == pytest.approx(0.4, abs=0.06) and abs(o.tilt_y_deg) < 0.08
-    assert not o.ok and "about the flange's x axis" in o.advice
+    assert not o.ok and [t.axis for t in o.turns] == ["x"]
+    assert "x-tilt screw (the flange's +y side)" in o.advice and "anticlockwise" in o.advice   # pull screws: let out
     from mgtui.errors import ProcedureError
 
     d = cell.board.dot_mm(5, 3)
@@ -150,7 +151,7 @@ def test_camera_commands_journal_the_tilt_and_set_the_measured_tool(tmp_path, ca
 @pytest.mark.parametrize("tilt_deg, scatter_deg, ok, says", [
     (0.04, 0.01, True, "within 0.05°"),                      # square, and the check resolves it
     (0.06, 0.01, True, "own scatter"),                       # over, but not by more than the check can tell
-    (0.20, 0.01, False, "turn the mount"),
+    (0.20, 0.01, False, "turn the x-tilt screw"),
     (0.04, 0.15, True, "finer images"),                      # the check cannot tell 0.05° apart: it says so
 ])
 def test_the_orientation_verdict_weighs_the_checks_own_scatter(tilt_deg, scatter_deg, ok, says):
@@ -158,3 +159,32 @@ def test_the_orientation_verdict_weighs_the_checks_own_scatter(tilt_deg, scatter
 
     o = verdict(tilt_deg, 0.0, 0.05, "dot pattern", scatter_deg)
     assert o.ok == ok and says in o.advice
+
+
+def test_turning_the_screws_as_the_check_says_squares_the_camera(tmp_path):
+    """The screw, the way and the turns the check names, turned by the simulated technician's hand
+    (a little off), take the tilt the simulated camera really has under the threshold in a few rounds."""
+    from mgtui.procedures import orientation
+    from mgtui.procedures.job import Job
+    from conftest import sim_session
+
+    cell, session = sim_session(tmp_path / "s", camera_binning=2, camera_tilt_deg=(0.35, -0.25))
+    with cell, session:
+        job = Job(cell, session)
+        checks = [orientation.run(job)]
+        while not checks[-1].ok and len(checks) < 4:
+            checks.append(orientation.run(job, adjusted=True))
+    assert not checks[0].ok and {t.axis for t in checks[0].turns} == {"x", "y"}
+    assert checks[-1].ok and len(checks) <= 3
+    assert max(abs(checks[1].tilt_x_deg), abs(checks[1].tilt_y_deg)) < 0.1        # the first round took most out
+
+
+def test_screw_turns_follow_the_station_file():
+    from mgtui.core.mount_screws import PUSH, MountScrews, screw_turns
+
+    pull = screw_turns(0.2, 0.0, MountScrews(pitch_mm=0.5, x_lever_mm=30.0))[0]
+    assert pull.turns == pytest.approx(30 * np.sin(np.radians(0.2)) / 0.5) and not pull.clockwise
+    other_side = screw_turns(0.2, 0.0, MountScrews(x_lever_mm=-30.0))[0]
+    assert other_side.side == "−y" and other_side.clockwise                   # the −y side must come up
+    assert screw_turns(0.2, 0.0, MountScrews(x_lever_mm=30.0, sense=PUSH))[0].clockwise
+    assert screw_turns(0.04, -0.04, MountScrews(), threshold_deg=0.05) == []

@@ -15,6 +15,7 @@ import tomli_w
 
 from mgtui.core.camera import NOMINAL_CAMERA_TOOL
 from mgtui.core.kinematics import Tool
+from mgtui.core.mount_screws import PULL, PUSH, MountScrews
 from mgtui.core.numbers import is_finite_number, is_whole_number
 from mgtui.core.plate import PlateSpec
 from mgtui.devices.safety import Envelope
@@ -67,10 +68,23 @@ class CameraConfig:
     binning: int = field(default=1, metadata=_check("binning"))
     tcp_mm: tuple = (NOMINAL_CAMERA_TOOL.x_mm, NOMINAL_CAMERA_TOOL.y_mm, NOMINAL_CAMERA_TOOL.z_mm)
     """The camera's TCP in the flange frame: new gatherings use it; `mgtui camera tcp` writes it."""
+    mount_screw_pitch_mm: float = field(default=MountScrews().pitch_mm, metadata=_check("positive"))
+    """The mount's adjusting screws (core/mount_screws.py): their thread's pitch (M3: 0.5 mm)."""
+    mount_x_screw_mm: float = field(default=MountScrews().x_lever_mm, metadata=_check("not zero"))
+    """The screw that tilts the camera about the flange's x axis: its offset from the pivot along y."""
+    mount_y_screw_mm: float = field(default=MountScrews().y_lever_mm, metadata=_check("not zero"))
+    """The screw that tilts it about the flange's y axis: its offset from the pivot along x."""
+    mount_screws: str = field(default=MountScrews().sense, metadata=_check(f"one of {PULL}, {PUSH}"))
+    """pull: clockwise draws the screw's side toward the flange; push: clockwise pushes it away."""
 
     @property
     def tool(self) -> Tool:
         return Tool(*self.tcp_mm)
+
+    @property
+    def screws(self) -> MountScrews:
+        return MountScrews(self.mount_screw_pitch_mm, self.mount_x_screw_mm, self.mount_y_screw_mm,
+                           self.mount_screws)
 
 
 @dataclass(frozen=True)
@@ -255,7 +269,7 @@ def _value(path: Path, key: str, default, value, rule: str | None):
 
 
 RULE_TEXT = {"port": "a port number 1–65535", "positive": "above 0", "not negative": "0 or more",
-             "percent": "1–100", "tool index": "a tool index 1–9", "low, high": "[low, high] with low < high",
+             "percent": "1–100", "not zero": "a length other than 0", "tool index": "a tool index 1–9", "low, high": "[low, high] with low < high",
              "count": "a count 1–1000", "binning": "1–16", "baud": "0 (the format's usual rate) or 50–4000000"}
 
 
@@ -268,6 +282,8 @@ def _rule_ok(rule: str, value) -> bool:
         return value > 0
     if rule == "not negative":
         return value >= 0
+    if rule == "not zero":
+        return value != 0
     if rule == "percent":
         return 1 <= value <= 100
     if rule == "tool index":

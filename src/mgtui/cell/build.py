@@ -63,14 +63,23 @@ def _simulator(t: Simulator, station: Station, fixture: str, person: Person, bin
                          seconds_per_move=t.seconds_per_move, envelope=station.envelope(fixture),
                          surface_z_mm=station.board.surface_z_mm, joint_zero_shift_deg=t.joint_zero_shift_deg)
 
+    tool = station.camera.tool                    # where the camera was fitted, whatever a session has measured since
+    mount = [Mount(t.camera_mount_mm or (tool.x_mm, tool.y_mm, tool.z_mm), *t.camera_tilt_deg)]
+    cameras = []
+
     def open_probe() -> DotProbe:
         if not b.camera_binning:
             return sim.probe
         from mgtui.devices.camera import SimCamera
 
-        tool = station.camera.tool                # where the camera was fitted, whatever a session has measured since
-        mount = Mount(t.camera_mount_mm or (tool.x_mm, tool.y_mm, tool.z_mm), *t.camera_tilt_deg)
-        return _camera_probe(SimCamera(sim, CameraModel().binned(b.camera_binning), mount), station)
+        cameras.append(SimCamera(sim, CameraModel().binned(b.camera_binning), mount[0]))
+        return _camera_probe(cameras[-1], station)
+
+    def tilt_mount(dx_deg: float, dy_deg: float) -> None:
+        """The technician turned the mount's screws: the camera's tilt changes, for every probe opened since too."""
+        mount[0] = mount[0]._replace(tilt_x_deg=mount[0].tilt_x_deg + dx_deg, tilt_y_deg=mount[0].tilt_y_deg + dy_deg)
+        for camera in cameras:
+            camera.mount = mount[0]
 
     def open_dial() -> Dial:
         c = station.comparator_settings()
@@ -79,7 +88,9 @@ def _simulator(t: Simulator, station: Station, fixture: str, person: Person, bin
 
     probe = f"camera {b.camera_binning}×{b.camera_binning} binning" if b.camera_binning else "direct probe"
     return Parts(sim.robot, RobotIdentity("sim", sim.robot.name, seed=b.seed), f"{sim.robot.name}, {probe}",
-                 open_probe, open_dial, SimTechnician(sim, t.board_shift_mm), sim)
+                 open_probe, open_dial,
+                 SimTechnician(sim, t.board_shift_mm, tilt_mount=tilt_mount if b.camera_binning else None, seed=b.seed),
+                 sim)
 
 
 def _mg400(t: Mg400, station: Station, fixture: str, person: Person) -> Parts:

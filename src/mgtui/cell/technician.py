@@ -10,6 +10,7 @@ from __future__ import annotations
 from typing import Callable, Protocol
 
 from mgtui.core.kinematics import Pose
+from mgtui.core.mount_screws import ScrewTurn
 from mgtui.errors import MgtuiError
 
 GAUGE_MOUNTINGS = {"side": "horizontally, plunger along the flange's x", "top": "raised, plunger pointing down"}
@@ -23,6 +24,9 @@ class Technician(Protocol):
     def orientation_pose(self, method: str, z_mm: float) -> Pose | None:
         """Where the camera was jogged for the orientation check (over the middle of a cell
         for the dot pattern, over a dot for two heights); None: where it is now."""
+
+    def adjust_mount(self, turns: list[ScrewTurn]) -> None:
+        """Turn the camera mount's screws as the last orientation check said."""
 
     def move_board(self, first_time: bool) -> None:
         """Put the board where a test on a moved board wants it (asked once per test)."""
@@ -60,6 +64,9 @@ class Person:
 
     def orientation_pose(self, method: str, z_mm: float) -> None:
         return None
+
+    def adjust_mount(self, turns: list[ScrewTurn]) -> None:
+        """Nothing to ask: the person turned them by hand before asking for the next check."""
 
     def move_board(self, first_time: bool) -> None:
         if first_time:

@@ -46,7 +46,7 @@ def cmd_camera(args) -> int:
             cell.session(args.session, args.command, gather=settings) as session:
         job = Job(cell, session, progress=StderrProgress("tcp"))
         if args.step == "orient":
-            o = orientation.run(job, args.threshold)
+            o = orientation.run(job, args.threshold, station.camera.screws)
             scatter = f" ±{o.scatter_deg:.3f}°" if o.scatter_deg is not None else ""
             print(f"tilt about the flange's x axis {o.tilt_x_deg:+.3f}°, y axis {o.tilt_y_deg:+.3f}°{scatter} "
                   f"({o.method}): {o.advice}")

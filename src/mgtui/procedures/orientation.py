@@ -6,7 +6,8 @@ Two ways, both reporting the mount's tilt about the flange's x and y axes:
 - from two heights (thesis eq. 4.1): a tilted axis meets the board further off as the
   camera rises; the arm's own error changes with height too, which this method cannot tell
   from a tilt (about 0.1 mm over 10 mm on an uncalibrated MG400, i.e. tenths of a degree).
-The technician adjusts the mount and checks again until the tilt is under the threshold.
+The technician turns the mount's screws as it says (core/mount_screws.py: which screw, which way, how far)
+and checks again until the tilt is under the threshold.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import numpy as np
 
 from mgtui.core.frames import rot2
 from mgtui.core.kinematics import Pose
+from mgtui.core.mount_screws import MountScrews, ScrewTurn, screw_turns
 from mgtui.devices.protocols import ImageProbe, Robot
 from mgtui.errors import ProcedureError
 from mgtui.procedures.job import Job, image_probe, ready_probe
@@ -37,26 +39,34 @@ class Orientation(NamedTuple):
     """`dot pattern` or `two heights`."""
     scatter_deg: float | None = None
     """The averaged tilt's own scatter, σ/√n over the frames (None: one measurement, two heights)."""
+    turns: tuple[ScrewTurn, ...] = ()
+    """What to turn when it is not square (empty when it is)."""
 
 
-def run(job: Job, threshold_deg: float = DEFAULT_THRESHOLD_DEG) -> Orientation:
+def run(job: Job, threshold_deg: float = DEFAULT_THRESHOLD_DEG, screws: MountScrews = MountScrews(),
+        adjusted: bool = False) -> Orientation:
     """One check, journaled: from the dot pattern when the probe sees whole images, from two
-    heights over a dot when it reports one circle (DVS); the technician adjusts the mount and
-    runs it again until it is square."""
+    heights over a dot when it reports one circle (DVS); the technician turns the screws as it says
+    and runs it again until it is square. `adjusted`: the technician turns the screws the session's
+    last check named before this one (a person has, by hand; the simulator's does it now)."""
     probe = image_probe(job)
     job.cell.ready()
+    last = job.session.records(OrientationRecord)
+    if adjusted and last and not last[-1].ok:
+        job.technician.adjust_mount(screw_turns(last[-1].tilt_x_deg, last[-1].tilt_y_deg, screws,
+                                                last[-1].threshold_deg))
     robot = job.cell.robot
     robot.set_tool(job.settings.tool)
     method = DOT_PATTERN if probe.sees_images else TWO_HEIGHTS
     pose = job.technician.orientation_pose(method, job.settings.plane_z_mm) or robot.pose()
     if method == TWO_HEIGHTS:
         ready_probe(job, pose)
-        o = check_orientation_two_heights(robot, probe, pose, threshold_deg=threshold_deg)
+        o = check_orientation_two_heights(robot, probe, pose, threshold_deg=threshold_deg, screws=screws)
     else:
-        o = check_orientation(robot, probe, pose, threshold_deg)
+        o = check_orientation(robot, probe, pose, threshold_deg, screws=screws)
     job.session.append(OrientationRecord(camera=probe.name, method=method, tilt_x_deg=o.tilt_x_deg,
                                          tilt_y_deg=o.tilt_y_deg, threshold_deg=threshold_deg, ok=o.ok,
-                                         scatter_deg=o.scatter_deg))
+                                         scatter_deg=o.scatter_deg, advice=None if o.ok else o.advice))
     return o
 
 
@@ -65,9 +75,11 @@ def resolves(threshold_deg: float, scatter_deg: float | None) -> bool:
     return scatter_deg is None or 2 * scatter_deg <= threshold_deg
 
 
-def verdict(tx: float, ty: float, threshold_deg: float, method: str, scatter_deg: float | None = None) -> Orientation:
+def verdict(tx: float, ty: float, threshold_deg: float, method: str, scatter_deg: float | None = None,
+            screws: MountScrews = MountScrews()) -> Orientation:
     """Square when the tilt is under the threshold, or within twice the check's own scatter of it:
-    an adjustment cannot do better than the check can tell (no chasing noise)."""
+    an adjustment cannot do better than the check can tell (no chasing noise); otherwise the screw
+    turns that take out each tilt over the threshold."""
     worst = max(abs(tx), abs(ty))
     coarse = "" if resolves(threshold_deg, scatter_deg) else \
         f"; the check's scatter (±{scatter_deg:.3f}°) is over half the threshold: finer images tell more"
@@ -76,13 +88,14 @@ def verdict(tx: float, ty: float, threshold_deg: float, method: str, scatter_deg
     if scatter_deg is not None and worst - 2 * scatter_deg <= threshold_deg:
         return Orientation(tx, ty, True, f"at the {threshold_deg:g}° threshold within the check's own scatter "
                            f"(±{scatter_deg:.3f}°): no adjustment can do better{coarse}", method, scatter_deg)
-    parts = [f"turn the mount {abs(a):.3f}° {'back' if a > 0 else 'forward'} about the flange's {axis} axis"
-             for a, axis in ((tx, "x"), (ty, "y")) if abs(a) > threshold_deg]
-    return Orientation(tx, ty, False, "; ".join(parts) + ", then check again", method, scatter_deg)
+    turns = tuple(screw_turns(tx, ty, screws, threshold_deg))
+    parts = [f"{t.text()} to take {abs(t.tilt_change_deg):.3f}° out about {t.axis}" for t in turns]
+    return Orientation(tx, ty, False, "; ".join(parts) + ", then check again", method, scatter_deg, turns)
 
 
 def check_orientation_two_heights(robot: Robot, probe: ImageProbe, over_dot: Pose, rise_mm: float = 10.0,
-                                  threshold_deg: float = DEFAULT_THRESHOLD_DEG) -> Orientation:
+                                  threshold_deg: float = DEFAULT_THRESHOLD_DEG,
+                                  screws: MountScrews = MountScrews()) -> Orientation:
     """Thesis §4.1: the view's shift between two heights over one dot."""
     robot.move_to(over_dot)
     low = probe.measure()
@@ -92,12 +105,13 @@ def check_orientation_two_heights(robot: Robot, probe: ImageProbe, over_dot: Pos
     lean = -np.array([high.dx_mm - low.dx_mm, high.dy_mm - low.dy_mm]) / rise_mm   # optical axis, per mm down
     fx, fy = rot2(-over_dot.r_deg) @ lean                                           # in flange axes
     return verdict(float(np.degrees(np.arcsin(np.clip(fy, -1, 1)))),
-                    float(np.degrees(-np.arcsin(np.clip(fx, -1, 1)))), threshold_deg, TWO_HEIGHTS)
+                    float(np.degrees(-np.arcsin(np.clip(fx, -1, 1)))), threshold_deg, TWO_HEIGHTS,
+                    screws=screws)
 
 
 def check_orientation(robot: Robot, probe: ImageProbe, over_cell_centre: Pose,
                       threshold_deg: float = DEFAULT_THRESHOLD_DEG, min_frames: int = 3,
-                      max_frames: int = 40) -> Orientation:
+                      max_frames: int = 40, screws: MountScrews = MountScrews()) -> Orientation:
     """From the perspective of the four dots around the image centre, averaged over frames until
     the average's own scatter (σ/√n between them) is a third of the threshold, or `max_frames`."""
     robot.move_to(over_cell_centre)
@@ -113,7 +127,8 @@ def check_orientation(robot: Robot, probe: ImageProbe, over_cell_centre: Pose,
         if len(tilts) >= min_frames and scatter is not None and 3 * scatter <= threshold_deg:
             break
     n = np.mean(normals, axis=0)
-    return verdict(*mount_tilt_deg(n / np.linalg.norm(n)), threshold_deg, DOT_PATTERN, _scatter_of_mean(tilts))
+    return verdict(*mount_tilt_deg(n / np.linalg.norm(n)), threshold_deg, DOT_PATTERN, _scatter_of_mean(tilts),
+                   screws)
 
 
 def _scatter_of_mean(tilts_deg: list) -> float | None:

@@ -62,7 +62,8 @@ def orient(session: Journal) -> Verdict | None:
     if o.ok:
         return Verdict(WARN, figure, threshold, source, "The check cannot tell it from square: go on, or o again "
                        "over a cleaner part of the board.")
-    return Verdict(FAIL, figure, threshold, source, "Adjust the mount as the log says, then o to check again.")
+    todo = (o.advice[0].upper() + o.advice[1:]).removesuffix(", then check again") if o.advice else "Adjust the mount"
+    return Verdict(FAIL, figure, threshold, source, f"{todo}; then o to check again.")
 
 
 def tcp(session: Journal) -> Verdict | None:

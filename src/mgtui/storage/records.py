@@ -303,6 +303,8 @@ class Orientation(Record):
     ok: bool = _value(_flag)
     scatter_deg: float | None = _value(_number, optional=True)
     """σ of the tilt between the frames the check averaged."""
+    advice: str | None = _value(_text, optional=True)
+    """Which screws to turn, which way and how far (None: square, nothing to turn)."""
 
 
 @record

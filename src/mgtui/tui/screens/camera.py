@@ -14,7 +14,7 @@ from mgtui.tui.screens.base import StepScreen
 
 class OrientScreen(StepScreen):
     STEP, TITLE = "orient", "square the camera to the board"
-    KEYS = "o run the check · adjust the mount as it says · o again until square"
+    KEYS = "o run the check · turn the screws it names · o again until square"
     HELP = f"""\
 Is the camera's optical axis square to the board (thesis §4.1)? With an image camera the check
 reads the perspective of the four dots around the middle of a cell, averaging frames (3 to 40)
@@ -22,14 +22,17 @@ until the average scatters by a third of the threshold; when the vision software
 circle only (DVS), it compares two heights over one dot.
 
 It reports the mount's tilt about the flange's x and y axes, the average's own scatter (±, σ/√n
-over its frames), and which way to turn the mount. ✓ the tilt is under the threshold
+over its frames), and which screw to turn, which way and how far (from the station file's
+[camera] mount_* keys: the screws' pitch, where they sit, pull or push; docs/station.md).
+✓ the tilt is under the threshold
 ({orientation.DEFAULT_THRESHOLD_DEG:g}°) and the check resolves it; ⚠ over it, but within twice the check's scatter: the
 check cannot tell it from square (no chasing noise; finer images tell more: the simulator's
-4 × 4 binning scatters more than the threshold allows); ✗ over it: turn the mount as the log
-says and check again.
+4 × 4 binning scatters more than the threshold allows); ✗ over it: turn the screws as it says
+and press o again.
 
-On the simulator its technician jogs over a cell; on a real cell put the camera over the middle
-of a cell (over a dot for two heights) on the jog screen first.
+On the simulator its technician jogs over a cell, and turns the screws (by hand, a little off)
+when you press o after a ✗; on a real cell put the camera over the middle of a cell (over a dot
+for two heights) on the jog screen first, and turn the screws yourself before o.
 
 Keys: o run the check; F1 this help; [ ] steps."""
     BINDINGS = [Binding("o", "check", "Check")]
@@ -49,7 +52,8 @@ Keys: o run the check; F1 this help; [ ] steps."""
 
     def action_check(self) -> None:
         def work():
-            o = orientation.run(self.bench.job(self._cancel, self.progress))
+            o = orientation.run(self.bench.job(self._cancel, self.progress), screws=self.bench.station.camera.screws,
+                                adjusted=True)
             self.post_message(JobDone(f"tilt {o.tilt_x_deg:+.3f}°, {o.tilt_y_deg:+.3f}°: {o.advice}"))
         self.run_job(work)
 

@@ -26,6 +26,21 @@ def test_repeatability_is_held_against_the_datasheet_once_every_point_is_returne
     assert "at most 0.05 mm" in v.threshold and v.source.startswith("MG400 datasheet") and v.todo
 
 
+@pytest.mark.parametrize("held_mm, mark", [(0.05, PASS), (0.08, WARN), (0.2, FAIL)])
+def test_a_written_profile_is_held_against_the_gatherings_repeatability(small_session, held_mm, mark):
+    from types import SimpleNamespace
+
+    session, _ = small_session
+    _repeat_all(session, 0.03)                                         # mean miss 0.03 mm: 2× is 0.06
+    auto = SimpleNamespace(method="hybrid", meta={"selection": {"held_out_mean_mm": {"hybrid": held_mm,
+                                                                                     "bilinear": 0.3}}})
+    v = verdicts.fit(auto, session)
+    assert v.mark == mark and f"held-out mean {held_mm:.3f} mm, {held_mm / 0.03:.2f}×" in v.figure
+    assert "0.030 mm" in v.threshold and "thesis" in v.source
+    by_hand = verdicts.fit(SimpleNamespace(method="bilinear", meta={}), None)
+    assert by_hand.mark == WARN and "not judged" in by_hand.figure and "±0.05 mm" in by_hand.threshold
+
+
 def test_gather_and_frame_verdicts_and_a_frame_off_by_more_than_a_quarter_pitch(small_session):
     session, _ = small_session
     assert verdicts.gather(session).mark == PASS and "all 24 points" in verdicts.gather(session).figure

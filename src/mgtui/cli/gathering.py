@@ -8,7 +8,7 @@ from pathlib import Path
 from mgtui.cli import options
 from mgtui.cli.progress import StderrProgress
 from mgtui.escaping import one_line
-from mgtui.procedures import frame, gather, moved_board, repeatability
+from mgtui.procedures import frame, gather, moved_board, repeatability, verify
 from mgtui.procedures.job import Job
 
 
@@ -65,7 +65,8 @@ def register(sub) -> None:
     options.add_cell(v)
     v.add_argument("profile", type=Path)
     v.add_argument("--session", type=Path, help="where to journal it (default sessions/verify-PROFILE-TIME)")
-    v.add_argument("--dots", type=options.whole(1, 100), default=9, help="about this many dots (default 9)")
+    v.add_argument("--dots", type=options.whole(1, 100), default=verify.DOTS,
+                   help=f"about this many dots (default {verify.DOTS})")
     v.add_argument("--camera", type=options.whole(0, 8), default=0, metavar="BINNING",
                    help="simulator: measure from rendered camera images at this binning, as the gathering did "
                         "(default 0, the direct probe)")
@@ -112,7 +113,6 @@ EXIT_NO_LONGER_HOLDS = 3
 
 def cmd_verify(args) -> int:
     from mgtui.errors import MgtuiError
-    from mgtui.procedures import verify
     from mgtui.runtime import load_profile
     from mgtui.storage.session import new_session_path
 

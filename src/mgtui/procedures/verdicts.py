@@ -140,10 +140,7 @@ def moved_board(session: Journal, phase: str) -> Verdict | None:
         return None
     mean = error_table(corrected).total.mean
     before = f" (uncorrected {error_table(plain).total.mean:.3f} mm)" if plain else ""
-    reps = session.records(Repeat, phase=TRAIN, pass_no=1)
-    floor = (float(np.mean(np.linalg.norm([r.displacement_mm for r in reps], axis=1))) if reps
-             else MG400_REPEATABILITY_MM)
-    floor_from = "the mean repeatability miss" if reps else "the MG400's ±0.05 mm"
+    floor, floor_from = _floor(session)
     ratio = mean / floor
     figure = f"corrected {mean:.3f} mm{before}, {ratio:.2f}× {floor_from} ({floor:.3f} mm)"
     threshold = f"at most {MOVED_BOARD_RATIO_PASS:g}×, {MOVED_BOARD_RATIO_WARN:g}× warns"
@@ -153,6 +150,33 @@ def moved_board(session: Journal, phase: str) -> Verdict | None:
     mark = WARN if ratio <= MOVED_BOARD_RATIO_WARN else FAIL
     return Verdict(mark, figure, threshold, MOVED_BOARD_SOURCE, "Check the moved board's frame dots and that it "
                    "lies flat, then test again; if it stays, fit another method.")
+
+
+def _floor(session: Journal | None) -> tuple[float, str]:
+    """What no correction beats, and what it is: the session's mean repeatability miss, else the datasheet's."""
+    reps = session.records(Repeat, phase=TRAIN, pass_no=1) if session is not None else []
+    if reps:
+        return float(np.mean(np.linalg.norm([r.displacement_mm for r in reps], axis=1))), "the mean repeatability miss"
+    return MG400_REPEATABILITY_MM, f"the MG400's ±{MG400_REPEATABILITY_MM:g} mm"
+
+
+def fit(profile, session: Journal | None) -> Verdict:
+    """A written profile (runtime.Profile): the model's mean error on the held-out points between
+    those it was fitted on (auto measures it while choosing), against the gathering's repeatability."""
+    sel, method = profile.meta.get("selection"), profile.method
+    floor, floor_from = _floor(session)
+    threshold = f"at most {MOVED_BOARD_RATIO_PASS:g}× {floor_from} ({floor:.3f} mm), {MOVED_BOARD_RATIO_WARN:g}× warns"
+    if not sel or method not in sel.get("held_out_mean_mm", {}):
+        return Verdict(WARN, f"{method}, chosen by hand: not judged on held-out points", threshold,
+                       MOVED_BOARD_SOURCE, "Write it with auto (m) to have it judged, or go on to test.")
+    held = sel["held_out_mean_mm"][method]
+    ratio = held / floor
+    figure = f"{method}: held-out mean {held:.3f} mm, {ratio:.2f}× {floor_from}"
+    if ratio <= MOVED_BOARD_RATIO_PASS:
+        return Verdict(PASS, figure, threshold, MOVED_BOARD_SOURCE, "Go on to test it on a moved board.")
+    mark = WARN if ratio <= MOVED_BOARD_RATIO_WARN else FAIL
+    return Verdict(mark, figure, threshold, MOVED_BOARD_SOURCE, "Points the model misses: c compare to see which "
+                   "axis; gather planes for z, or redo the points fit refuses, then w again.")
 
 
 def last_moved_board(session: Journal) -> Verdict | None:

@@ -32,6 +32,8 @@ from mgtui.storage.records import Point, Repeat
 from mgtui.storage.session import Journal, current_points
 
 VERIFY = "verify"
+DOTS = 9
+"""How many dots a verification lands on, by default."""
 """The journal phase of a verification."""
 MEAN_FACTOR, POINT_FACTOR = 2.0, 4.0
 
@@ -79,7 +81,7 @@ def spread_dots(cols: int, rows: int, n: int = 9) -> list[tuple[int, int]]:
     return [(c, r) for r in rs for c in cs]
 
 
-def run(job: Job, profile: Profile, n_dots: int = 9) -> Verdict:
+def run(job: Job, profile: Profile, n_dots: int = DOTS) -> Verdict:
     """Verify `profile` on the job's cell (its session a gathering made by `settings_for`); resumes."""
     s = job.settings
     frame = profile.gathering_frame
@@ -129,7 +131,7 @@ def run(job: Job, profile: Profile, n_dots: int = 9) -> Verdict:
     return verdict(profile, [points[d] for d in dots], [repeats[d] for d in dots])
 
 
-def recorded(session: Journal, profile: Profile, n_dots: int = 9) -> Verdict | None:
+def recorded(session: Journal, profile: Profile, n_dots: int = DOTS) -> Verdict | None:
     """The verdict a verification `session` reached (None while it is not finished)."""
     g = session.manifest.needs_gather()
     dots = spread_dots(g.cols, g.rows, n_dots)

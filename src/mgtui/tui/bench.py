@@ -20,6 +20,8 @@ from mgtui.devices.protocols import RobotState
 from mgtui.errors import MgtuiError
 from mgtui.escaping import one_line
 from mgtui.procedures import verdicts, verify
+from mgtui.procedures.comparator import plan, teach_steps
+from mgtui.procedures.tcp import TCP_PLACES
 from mgtui.procedures.job import Job, ProgressFn, no_progress
 from mgtui.runtime import load_profile
 from mgtui.station import Station, load_station
@@ -71,6 +73,8 @@ class Workbench:
         self.known_sessions: list[SessionInfo] = []
         self.comparator_on_disk: verdicts.Verdict | None = None
         """The dial test's verdict as its session on disk holds it (`look`), while it is not open."""
+        self.fit_verdict: verdicts.Verdict | None = None
+        """The written profile's verdict (held-out error against the repeatability)."""
         self.last_verify: verdicts.Verdict | None = None
         """The verdict of the latest finished verification of this session's profile."""
         self.exported = False
@@ -194,7 +198,9 @@ class Workbench:
         if self.profile_path is None and mine.exists():
             self.profile_path = mine
         self.exported = self.project_dir() is not None and (self.project_dir() / "global.lua").exists()
-        self.last_verify = self._verified_on_disk()
+        profile = self._profile_on_disk()
+        self.fit_verdict = verdicts.fit(profile, self.session) if profile is not None else None
+        self.last_verify = self._verified_on_disk(profile)
         self.comparator_on_disk = None
         if self.comparator_session is None and (self.comparator_dir / MANIFEST).exists():
             try:
@@ -212,13 +218,18 @@ class Workbench:
         """A new verification's session: beside the gathering, one no run has used."""
         return new_session_path(self.session_dir.parent, f"{self.session_dir.name}-verify")
 
-    def _verified_on_disk(self) -> verdicts.Verdict | None:
-        """The latest verification beside the gathering, judged again with the profile (None: none finished)."""
-        if self.profile_path is None or not self.session_dir.parent.is_dir():
+    def _profile_on_disk(self):
+        """The session's profile as written (None: none, or one that does not read)."""
+        if self.profile_path is None:
             return None
         try:
-            profile = load_profile(self.profile_path)
+            return load_profile(self.profile_path)
         except MgtuiError:
+            return None
+
+    def _verified_on_disk(self, profile) -> verdicts.Verdict | None:
+        """The latest verification beside the gathering, judged again with `profile` (None: none finished)."""
+        if profile is None or not self.session_dir.parent.is_dir():
             return None
         for folder in reversed(verifications(self.session_dir, profile)):
             try:
@@ -295,7 +306,7 @@ class Workbench:
         for step in verdicts.GATHERING:
             v = self.verdict(step)
             out[step] = StepState(v.mark if v is not None else "")
-        out["fit"] = StepState(verdicts.PASS if self.profile_path is not None else "")
+        out["fit"] = StepState(self.fit_verdict.mark if self.fit_verdict is not None else "")
         dial = self.verdict("comparator")
         out["comparator"] = StepState(dial.mark if dial is not None else "")
         out["export"] = StepState(verdicts.PASS if self.exported else "")
@@ -309,6 +320,8 @@ class Workbench:
             return verdicts.comparator(c) if c is not None else self.comparator_on_disk
         if step == "verify":
             return self.last_verify
+        if step == "fit":
+            return self.fit_verdict
         s = self.session
         judge = verdicts.GATHERING.get(step)
         if judge is None or s is None or s.manifest.gather is None:
@@ -342,12 +355,34 @@ class Workbench:
         if step == "station":
             return f"{self.cell.label}: connected" if self.cell is not None else "c connects the cell"
         if step == "fit":
-            return f"{self.profile_path} written" if self.profile_path else "c compares, w writes the profile"
+            return f"{self.profile_path} written" if self.profile_path else "c compares, w writes the profile (no robot)"
         if step == "export":
-            return "the profile's project is written" if self.exported else "l writes the profile's project"
+            return ("the profile's project is written" if self.exported
+                    else "l writes the profile's project (no robot)")
         if step == "jog":
             return "whenever a pose is needed (o/x take the frame poses)"
-        return "not run yet — its key runs it (F1 says how)"
+        landings = self._landings(step, g, points)
+        if landings is None:
+            return "not run yet — its key runs it (F1 says how)"
+        return f"not run yet — {landings} landings, {_robot_time(landings, pace)}"
+
+    def _landings(self, step: str, g: GatherSettings, points: int) -> int | None:
+        """About how many landings a step makes (None: none to count)."""
+        frame = 2 * g.frame_approaches
+        if step == "orient":
+            return 1
+        if step == "tcp":
+            return frame + len(TCP_PLACES) * 3               # five places, three turns each
+        if step == "frame":
+            return frame
+        if step == "test":
+            return frame + 2 * (points or g.total_points)
+        if step == "comparator":
+            plate = self.station.plate_spec()
+            return len(teach_steps(plate)) + len(plan(plate, ["uncorrected", "profile"]))
+        if step == "verify":
+            return frame + verify.DOTS
+        return None
 
     def summary(self) -> str:
         if self.session is None:

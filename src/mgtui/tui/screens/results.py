@@ -20,7 +20,7 @@ from mgtui.deploy.merge import block_tool, merge_into, merge_summary
 from mgtui.deploy.project import check_files, holds_program, project_files, write_project
 from mgtui.errors import MgtuiError, OutputExists
 from mgtui.escaping import file_name
-from mgtui.procedures import moved_board
+from mgtui.procedures import moved_board, verdicts
 from mgtui.procedures.export import AUTO, compare, export_profile
 from mgtui.procedures.job import Eta
 from mgtui.report import moved_board_tables, profile_summary
@@ -133,6 +133,7 @@ Keys: c compare; ↑↓ scroll the table; m next model; tab to the name; w write
                 self.app.call_from_thread(self.ask_then, f"{path} exists. Replace it?", lambda: work(replace=True))
                 return
             self.bench.profile_path = path
+            self.bench.fit_verdict = verdicts.fit(profile, self.bench.session)
             self.written = _chosen(profile)
             self.post_message(JobDone(f"{'replaced' if replace else 'wrote'} {path}: {profile_summary(profile)}"))
         self.run_job(work)

@@ -255,7 +255,7 @@ async def test_the_whole_workflow_on_the_simulator_with_typed_readings(tmp_path)
             assert app.bench.status()[step].done, step
             if step == "gather":
                 assert "points 48 of 48" in str(app.screen.query_one("#facts").render())
-                assert "██" in str(app.screen.query_one("#heatmap").render())
+                assert "total 0 ░▒▓█" in str(app.screen.query_one("#heatmap").render())
             if step == "repeatability":
                 assert "over 48 of 48 points" in str(app.screen.query_one("#facts").render())
         await go(app, pilot, "fit")
@@ -650,3 +650,22 @@ async def test_a_dial_session_opened_from_the_list_is_refused_by_name_and_a_prof
         assert (tmp_path / "sessions" / "s").is_dir()
         await pilot.press("enter", "ctrl+q")
     app.bench.close()
+
+
+def test_the_heat_map_reads_in_sixteen_colours_or_none():
+    """Each cell's glyph is its size in quarters of the scale and its colour its sign, with a legend
+    saying so: a 16-colour terminal (or none) shows eight levels, not four shades of a gradient."""
+    from rich.console import Console
+
+    from mgtui.tui.widgets import heat_text
+
+    values = [-1.0, -0.7, -0.45, -0.2, 0.2, 0.45, 0.7, 1.0]
+    points = [(0, (col, 0), (0.5 * v, 0.0, 0.0)) for col, v in enumerate(values)]
+    console = Console(color_system="standard", width=80, record=True, force_terminal=True)
+    console.print(heat_text(len(values), 1, points, "x"))
+    ansi = console.export_text(styles=True, clear=False)
+    shown = console.export_text()
+    assert shown.splitlines()[0] == "".join(2 * g for g in "█▓▒░░▒▓█") + " x -0.50 █▓▒░░▒▓█ +0.50 mm"
+    assert "\x1b[94m" in ansi and "\x1b[91m" in ansi              # bright blue and bright red: 16-colour codes
+    console.print(heat_text(2, 1, [(0, (0, 0), (0.1, 0.0, 0.0)), (0, (1, 0), (0.0, 0.0, -0.4))], "total"))
+    assert console.export_text() == "░░██ total 0 ░▒▓█ 0.40 mm\n"       # the total: size only, 0 to its largest

@@ -6,7 +6,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from rich.style import Style
 from rich.text import Text
 from textual.widgets import RichLog, Static
 
@@ -71,47 +70,72 @@ class StepBar(Static):
 
 
 class Heatmap(Static):
-    """The gathered corrections (commanded − desired) of one plane as coloured cells, one axis at a
-    time on one scale shared by x, y and z, so the axes compare at a glance (the total on its own,
-    0 to its largest)."""
+    """The gathered corrections (commanded − desired) of one plane as cells, one axis at a time on one
+    scale shared by x, y and z, so the axes compare at a glance (the total on its own, 0 to its largest).
+    A cell's glyph says its size in quarters of the scale (░ ▒ ▓ █) and its colour its sign (blue −,
+    red +), so the map and its legend read the same in 16 colours or none."""
 
     DEFAULT_CSS = "Heatmap { height: auto; }"
     AXES = ("total", "x", "y", "z")
 
     def show(self, cols: int, rows: int, points: list, axis: str) -> None:
         """`points`: (plane, (col, row), correction xyz) of one plane."""
-        if not points:
-            self.update(Text("the map fills in as the dots are gathered", style="dim"))
-            return
-        c = np.array([p[2] for p in points])
-        values = np.linalg.norm(c, axis=1) if axis == "total" else c[:, "xyz".index(axis)]
-        scale = float(values.max() if axis == "total" else np.abs(c).max()) or 1.0
-        grid: dict = {p[1]: v for p, v in zip(points, values)}
-        text = Text()
-        for row in range(rows):
-            if row:
-                text.append("\n")
-            for col in range(cols):
-                v = grid.get((col, row))
-                if v is None:
-                    text.append("· ", style="dim")
-                else:
-                    text.append("██", style=Style(color=_colour(v / scale, axis == "total")))
-            if row == 0:
-                text.append(f" {axis} {'0' if axis == 'total' else f'{-scale:+.2f}'}…{scale:+.2f} mm")
-            elif row == 1:
-                text.append(" one scale for x, y, z")
-            elif row == 2:
-                text.append(" a: next axis")
-        self.update(text)
+        self.update(heat_text(cols, rows, points, axis))
 
 
-def _colour(u: float, sequential: bool) -> str:
-    """-1…1 → blue…white…red (0…1 → white…red for the total)."""
-    u = max(-1.0, min(1.0, u))
-    if sequential or u >= 0:
-        return f"rgb({255},{int(255 * (1 - abs(u)))},{int(255 * (1 - abs(u)))})"
-    return f"rgb({int(255 * (1 + u))},{int(255 * (1 + u))},255)"
+def heat_text(cols: int, rows: int, points: list, axis: str) -> Text:
+    """The map of `points` (as `Heatmap.show`'s) for one axis, its legend beside the first row."""
+    if not points:
+        return Text("the map fills in as the dots are gathered", style="dim")
+    c = np.array([p[2] for p in points])
+    values = np.linalg.norm(c, axis=1) if axis == "total" else c[:, "xyz".index(axis)]
+    scale = float(values.max() if axis == "total" else np.abs(c).max()) or 1.0
+    grid: dict = {p[1]: v for p, v in zip(points, values)}
+    text = Text()
+    for row in range(rows):
+        if row:
+            text.append("\n")
+        for col in range(cols):
+            v = grid.get((col, row))
+            if v is None:
+                text.append("· ", style="dim")
+            else:
+                glyph, colour = _cell(v / scale)
+                text.append(glyph * 2, style=colour)
+        if row == 0:
+            text.append_text(_legend(axis, scale))
+        elif row == 1:
+            text.append(" one scale for x, y, z" if axis != "total" else " the total on its own")
+        elif row == 2:
+            text.append(" a: next axis")
+    return text
+
+
+SHADES = "░▒▓█"
+"""A cell's size in quarters of the scale."""
+NEGATIVE, POSITIVE = "bright_blue", "bright_red"
+"""Colours every 16-colour terminal has."""
+
+
+def _cell(u: float) -> tuple[str, str]:
+    """-1…1 → (glyph for |u| in quarters, blue below 0, red above)."""
+    level = min(len(SHADES), max(1, math.ceil(abs(u) * len(SHADES) - 1e-9)))
+    return SHADES[level - 1], NEGATIVE if u < 0 else POSITIVE
+
+
+def _legend(axis: str, scale_mm: float) -> Text:
+    """` x −0.52 █▓▒░░▒▓█ +0.52 mm` (the total: ` total 0 ░▒▓█ 0.52 mm`)."""
+    text = Text(f" {axis} ")
+    if axis == "total":
+        text.append("0 ")
+        text.append(SHADES, style=POSITIVE)
+        text.append(f" {scale_mm:.2f} mm")
+        return text
+    text.append(f"{-scale_mm:+.2f} ")
+    text.append(SHADES[::-1], style=NEGATIVE)
+    text.append(SHADES, style=POSITIVE)
+    text.append(f" {scale_mm:+.2f} mm")
+    return text
 
 
 def dot_view(m: DotMeasurement | None, verdict: str, dot_radius_mm: float = 3.0) -> Text:

@@ -12,6 +12,7 @@ from __future__ import annotations
 import base64
 import io
 import re
+from typing import Callable
 from pathlib import Path
 
 import matplotlib
@@ -99,8 +100,10 @@ def _png(fig) -> bytes:
     return buf.getvalue()
 
 
-def pictures(session: Journal) -> tuple[list[tuple[str, str, bytes]], list[str]]:
-    """(file name, caption, PNG) for each picture, and the ISO 9283 lines."""
+def pictures(session: Journal, progress: Callable[[int, int, str], None] | None = None
+             ) -> tuple[list[tuple[str, str, bytes]], list[str]]:
+    """(file name, caption, PNG) for each picture, and the ISO 9283 lines; `progress(done, total,
+    what)` after each picture."""
     g = session.manifest.gather
     if g is None:
         return [], []                                  # a dial test: its tables and verdict are the record
@@ -109,14 +112,18 @@ def pictures(session: Journal) -> tuple[list[tuple[str, str, bytes]], list[str]]
         raise MgtuiError(f"{session.path}: no gathered points yet", "gather the grid first")
     out: list[tuple[str, str, bytes]] = []
     iso: list[str] = []
+    tests = sorted({r.phase for r in session.records(BoardLanding)})
+    total = 1 + 3 * len(tests)
+    tell = progress or (lambda done, total, what: None)
     gathered = _grid([(p.dot, np.subtract(p.commanded_mm, p.desired_mm)) for p in pts], g.cols, g.rows)
     out.append(("gathered.png", "The arm's error at every dot: the command each needed minus where it was",
                 _heat_maps("gathered: command needed − desired (plane 0)", {"gathered": gathered}, g.pitch_mm)))
+    tell(1, total, "picture 1: the gathered map")
     misses = [float(np.linalg.norm(r.displacement_mm)) for r in session.records(Repeat, phase=TRAIN)]
     if len(misses) > 1:
         iso.append(f"RP = l̄ + 3·S = {rp_mm(misses):.3f} mm over {len(misses)} returns to the gathered points "
                    f"(mean miss {np.mean(misses):.3f} mm)")
-    for k, phase in enumerate(sorted({r.phase for r in session.records(BoardLanding)}), start=1):
+    for k, phase in enumerate(tests, start=1):
         name = phase.removeprefix("test:")
         drawn = plot_text(name)
         recs = [r for r in session.records(BoardLanding, phase=phase) if r.displacement_mm is not None]
@@ -135,6 +142,7 @@ def pictures(session: Journal) -> tuple[list[tuple[str, str, bytes]], list[str]]
                                g.pitch_mm)))
         out.append((f"moved-{k}-histogram.png", f"Test {name!r}: how the errors spread",
                     _histogram(f"test {drawn}", totals)))
+        tell(1 + 3 * k, total, f"pictures of test {k} of {len(tests)}")
         for m, t in totals.items():
             iso.append(f"AP, test {name}, {m}: mean {t.mean():.3f} mm, max {t.max():.3f} mm over {len(t)} dots "
                        "(one landing each: AP per dot is its miss)")
@@ -164,13 +172,13 @@ def _replaceable(folder: Path) -> str | None:
 
 
 def write_html_report(session: Journal, folder: str | Path, replace: bool = False, profile: Profile | None = None,
-                      comparator: Path | None = None) -> Path:
+                      comparator: Path | None = None, progress: Callable[[int, int, str], None] | None = None) -> Path:
     """The commissioning record: the PNGs and `index.html` as the folder `folder`, written whole (an
     earlier report there only with `replace`); the path of index.html. With `profile`: its identity
     and its verifications; the dial test from `comparator` (default: NAME-comparator beside). File
     names are numbered, never made of test names."""
     folder = check_output(folder, [session.path], replace, folder=True, owned=_replaceable)
-    figures, iso = pictures(session)
+    figures, iso = pictures(session, progress)
     title = "commissioning record" if profile is not None else "report"
     parts = [f"<h1>mgtui {title}: session {html_text(session.name)}</h1>",
              f"<p>{html_text(session.manifest.robot.name)}, created {html_text(session.manifest.created)}</p>",

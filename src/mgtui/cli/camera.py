@@ -44,7 +44,7 @@ def cmd_camera(args) -> int:
     with options.open_cell_for(args, station, camera_binning=args.binning, camera_mount_mm=args.mount,
                                camera_tilt_deg=args.tilt) as cell, \
             cell.session(args.session, args.command, gather=settings) as session:
-        job = Job(cell, session, progress=StderrProgress("tcp"))
+        job = Job(cell, session, progress=StderrProgress(args.step))
         if args.step == "orient":
             o = orientation.run(job, args.threshold, station.camera.screws)
             scatter = f" ±{o.scatter_deg:.3f}°" if o.scatter_deg is not None else ""

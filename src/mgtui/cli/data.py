@@ -111,11 +111,14 @@ def _source_options(p: argparse.ArgumentParser) -> None:
 
 
 def cmd_fit(args) -> int:
+    from mgtui.cli.progress import StderrProgress
     from mgtui.procedures.export import export_profile
+    from mgtui.procedures.job import counted
     from mgtui.report import profile_summary
 
     profile = export_profile(args.source, args.output, args.method, plane=args.plane,
-                             height_band_mm=args.height_band, tool=args.tool, r_deg=args.r_deg, replace=args.replace)
+                             height_band_mm=args.height_band, tool=args.tool, r_deg=args.r_deg, replace=args.replace,
+                             progress=counted(StderrProgress("fit")))
     print(one_line(f"wrote {args.output}: {profile_summary(profile)}"))
     if "selection" in profile.meta:
         print(profile.meta["selection"]["report"])
@@ -123,10 +126,12 @@ def cmd_fit(args) -> int:
 
 
 def cmd_compare(args) -> int:
+    from mgtui.cli.progress import StderrProgress
     from mgtui.correction.compare import subsample_study
     from mgtui.procedures.export import compare, load_source
+    from mgtui.procedures.job import counted
 
-    print(compare(args.source, args.plane, args.tool, args.r_deg, args.stride))
+    print(compare(args.source, args.plane, args.tool, args.r_deg, args.stride, counted(StderrProgress("compare"))))
     if args.study:
         src = load_source(args.source, args.plane, args.tool, args.r_deg)
         print("\nmean held-out error (mm) against the points trained on:")
@@ -249,11 +254,14 @@ def cmd_report(args) -> int:
     with Session.read(args.session) as session:
         written = None
         if args.html is not None:                   # first: a refused output prints nothing else
+            from mgtui.cli.progress import StderrProgress
+            from mgtui.procedures.job import counted
             from mgtui.report_pictures import write_html_report
             from mgtui.runtime import load_profile
 
             profile = load_profile(args.profile) if args.profile is not None else None
-            written = write_html_report(session, args.html, args.replace, profile, args.comparator)
+            written = write_html_report(session, args.html, args.replace, profile, args.comparator,
+                                        counted(StderrProgress("report")))
         print(session_report(session))
         if written is not None:
             print(one_line(f"wrote {written}"))

@@ -53,6 +53,18 @@ class Eta:
         return Progress(done, self.total, message, eta)
 
 
+def counted(progress: ProgressFn) -> Callable[[int, int, str], None]:
+    """A `(done, total, what)` callback, as the fitting and the report pictures take, that reports to
+    `progress` with a count and, after the first item, the time left."""
+    eta: Eta | None = None
+
+    def report(done: int, total: int, what: str) -> None:
+        nonlocal eta
+        eta = eta or Eta(total)
+        progress(eta.report(done, what))
+    return report
+
+
 @dataclass
 class Job:
     """One run of a step: the cell it moves, the session it journals into, who to ask for what

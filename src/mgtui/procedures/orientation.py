@@ -21,7 +21,7 @@ from mgtui.core.kinematics import Pose
 from mgtui.core.mount_screws import MountScrews, ScrewTurn, screw_turns
 from mgtui.devices.protocols import ImageProbe, Robot
 from mgtui.errors import ProcedureError
-from mgtui.procedures.job import Job, image_probe, ready_probe
+from mgtui.procedures.job import Eta, Job, ProgressFn, image_probe, no_progress, ready_probe
 from mgtui.storage.records import Orientation as OrientationRecord
 from mgtui.vision.tilt import board_normal_in_camera, mount_tilt_deg
 
@@ -63,7 +63,7 @@ def run(job: Job, threshold_deg: float = DEFAULT_THRESHOLD_DEG, screws: MountScr
         ready_probe(job, pose)
         o = check_orientation_two_heights(robot, probe, pose, threshold_deg=threshold_deg, screws=screws)
     else:
-        o = check_orientation(robot, probe, pose, threshold_deg, screws=screws)
+        o = check_orientation(robot, probe, pose, threshold_deg, screws=screws, progress=job.progress)
     job.session.append(OrientationRecord(camera=probe.name, method=method, tilt_x_deg=o.tilt_x_deg,
                                          tilt_y_deg=o.tilt_y_deg, threshold_deg=threshold_deg, ok=o.ok,
                                          scatter_deg=o.scatter_deg, advice=None if o.ok else o.advice))
@@ -111,11 +111,13 @@ def check_orientation_two_heights(robot: Robot, probe: ImageProbe, over_dot: Pos
 
 def check_orientation(robot: Robot, probe: ImageProbe, over_cell_centre: Pose,
                       threshold_deg: float = DEFAULT_THRESHOLD_DEG, min_frames: int = 3,
-                      max_frames: int = 40, screws: MountScrews = MountScrews()) -> Orientation:
+                      max_frames: int = 40, screws: MountScrews = MountScrews(),
+                      progress: ProgressFn = no_progress) -> Orientation:
     """From the perspective of the four dots around the image centre, averaged over frames until
     the average's own scatter (σ/√n between them) is a third of the threshold, or `max_frames`."""
     robot.move_to(over_cell_centre)
     normals, tilts = [], []
+    eta = Eta(max_frames)
     while len(normals) < max_frames:
         dots = probe.dots_in_view()
         if len(dots) < 4:
@@ -124,6 +126,8 @@ def check_orientation(robot: Robot, probe: ImageProbe, over_cell_centre: Pose,
         normals.append(board_normal_in_camera(dots, probe.pitch_mm, probe.model, probe.dot_radius_mm))
         tilts.append(mount_tilt_deg(normals[-1] / np.linalg.norm(normals[-1])))
         scatter = _scatter_of_mean(tilts)
+        said = f", scatter ±{scatter:.3f}° (stops at {threshold_deg / 3:.3f}°)" if scatter is not None else ""
+        progress(eta.report(len(tilts), f"frame {len(tilts)} of at most {max_frames}{said}"))
         if len(tilts) >= min_frames and scatter is not None and 3 * scatter <= threshold_deg:
             break
     n = np.mean(normals, axis=0)

@@ -22,7 +22,7 @@ from mgtui.errors import MgtuiError, OutputExists
 from mgtui.escaping import file_name
 from mgtui.procedures import moved_board, verdicts
 from mgtui.procedures.export import AUTO, compare, export_profile
-from mgtui.procedures.job import Eta
+from mgtui.procedures.job import counted
 from mgtui.report import moved_board_tables, profile_summary
 from mgtui.runtime import Tool, load_profile
 from mgtui.storage.records import BoardLanding, moved_board_phase
@@ -101,19 +101,9 @@ Keys: c compare; ↑↓ scroll the table; m next model; tab to the name; w write
         self.model = (self.model + 1) % len(self.models)
         self.refresh_view()
 
-    def _methods_progress(self):
-        """A progress callback for comparing the methods: a count and, after the first, an ETA."""
-        eta = None
-
-        def report(done: int, total: int, what: str) -> None:
-            nonlocal eta
-            eta = eta or Eta(total)
-            self.progress(eta.report(done, what))
-        return report
-
     def action_compare(self) -> None:
         def work():
-            self.scores = compare(self.bench.session_dir, progress=self._methods_progress()) + "\n" + THESIS
+            self.scores = compare(self.bench.session_dir, progress=counted(self.progress)) + "\n" + THESIS
         self.run_job(work)
 
     def action_write(self) -> None:
@@ -128,7 +118,7 @@ Keys: c compare; ↑↓ scroll the table; m next model; tab to the name; w write
         def work(replace: bool = False):
             try:
                 profile = export_profile(self.bench.session_dir, path, method, replace=replace,
-                                         progress=self._methods_progress())
+                                         progress=counted(self.progress))
             except OutputExists:
                 self.app.call_from_thread(self.ask_then, f"{path} exists. Replace it?", lambda: work(replace=True))
                 return
@@ -415,7 +405,8 @@ project; i merge; r report; c/s copy; tab to the fields, Enter or Esc back to th
 
             try:
                 profile = load_profile(self.bench.profile_path) if self.bench.profile_path else None
-                page = write_html_report(self.bench.reading(), folder, replace, profile, self.bench.comparator_dir)
+                page = write_html_report(self.bench.reading(), folder, replace, profile, self.bench.comparator_dir,
+                                         counted(self.progress))
             except OutputExists:
                 self.app.call_from_thread(self.ask_then, f"{folder} holds a report. Write it again?",
                                           lambda: work(replace=True))

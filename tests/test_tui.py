@@ -669,3 +669,52 @@ def test_the_heat_map_reads_in_sixteen_colours_or_none():
     assert "\x1b[94m" in ansi and "\x1b[91m" in ansi              # bright blue and bright red: 16-colour codes
     console.print(heat_text(2, 1, [(0, (0, 0), (0.1, 0.0, 0.0)), (0, (1, 0), (0.0, 0.0, -0.4))], "total"))
     assert console.export_text() == "░░██ total 0 ░▒▓█ 0.40 mm\n"       # the total: size only, 0 to its largest
+
+
+async def test_esc_in_an_export_field_says_and_does_back_to_the_keys(tmp_path):
+    from textual.widgets import Footer, Input
+
+    app = app_on(tmp_path, step="export")
+    async with app.run_test(size=(80, 24)) as pilot:
+        await settle(app, pilot)
+        app.screen.query_one(Footer)
+        shown = {b.binding.description for b in app.screen.active_bindings.values() if b.enabled}
+        assert "Back to keys" not in shown and "Stop" not in shown                # nothing to stop or leave
+        await pilot.press("tab")
+        await pilot.pause()
+        assert isinstance(app.focused, Input)
+        shown = {b.binding.description for b in app.screen.active_bindings.values() if b.enabled}
+        assert "Back to keys" in shown and "Stop" not in shown
+        await pilot.press("escape")
+        await pilot.pause()
+        assert not isinstance(app.focused, Input)
+        await pilot.press("ctrl+q")
+    app.bench.close()
+
+
+async def test_the_export_step_says_when_the_report_is_older_than_what_it_records(tmp_path):
+    import os
+
+    from conftest import gather_board, sim_session
+
+    cell, session = sim_session(tmp_path / "sessions" / "s", SMALL)
+    gather_board(cell, session)
+    session.close()
+    cell.close()
+    app = app_on(tmp_path, step="export")
+    async with app.run_test(size=(80, 24)) as pilot:
+        await settle(app, pilot)
+        await pilot.press("r")
+        await settle(app, pilot)
+        facts = " ".join(str(app.screen.query_one("#facts").render()).split())
+        assert "s-report/index.html" in facts and "older" not in facts
+        journal = tmp_path / "sessions" / "s" / "journal.jsonl"
+        later = (tmp_path / "sessions" / "s-report" / "index.html").stat().st_mtime + 5
+        os.utime(journal, (later, later))                              # e.g. a verify or a test since
+        await go(app, pilot, "verify")
+        await go(app, pilot, "export")
+        await settle(app, pilot)
+        facts = " ".join(str(app.screen.query_one("#facts").render()).split())
+        assert "older than what it records — r writes it again" in facts
+        await pilot.press("ctrl+q")
+    app.bench.close()

@@ -26,6 +26,8 @@ from mgtui.procedures.job import counted
 from mgtui.report import moved_board_tables, profile_summary
 from mgtui.runtime import Tool, load_profile
 from mgtui.storage.records import BoardLanding, moved_board_phase
+from mgtui.storage.session import JOURNAL
+from mgtui.tui.bench import companions
 from mgtui.tui.dialogs import ErrorDialog
 from mgtui.tui.messages import JobDone, Refresh
 from mgtui.tui.screens.base import StepScreen
@@ -203,7 +205,7 @@ Keys: t test (or go on); x origin only / with x axis; F1 this help."""
 
 class ExportScreen(StepScreen):
     STEP, TITLE = "export", "hand the profile on"
-    KEYS = "l project · k check · i merge into the folder below · r report · c/s copy"
+    KEYS = "l Lua project · k check · i merge into the folder below · r report · c/s copy path"
     HELP = """\
 Where the results go: the profile (profiles/NAME.toml) a Python pallet program loads with
 mgtui.runtime.load_profile, and for the robot a DobotStudio Pro (2.6 or later) project:
@@ -230,7 +232,9 @@ Keys: l Lua project (over a project already there: update only its correction); 
 project; i merge; r report; c/s copy; tab to the fields, Enter or Esc back to the keys; F1."""
     BINDINGS = [Binding("l", "lua", "Project"), Binding("k", "check", "Check"),
                 Binding("i", "into", "Merge"), Binding("r", "report", "Report"),
-                Binding("c", "copy('profile')", "Copy profile"), Binding("s", "copy('session')", "Copy session")]
+                Binding("c", "copy('profile')", "Copy path"),
+                Binding("s", "copy('session')", "Copy session", show=False),
+                Binding("escape", "keys", "Back to keys")]
     DEFAULT_CSS = StepScreen.DEFAULT_CSS + """
     ExportScreen .field { height: 1; padding: 0 1; }
     ExportScreen .field Label { width: 16; color: $text-muted; }
@@ -260,19 +264,31 @@ project; i merge; r report; c/s copy; tab to the fields, Enter or Esc back to th
         """In a thread: which folders are written, and for which tool (read from their global.lua)."""
         self._folders = {key: self._written(self.bench.project_dir(suffix), key)
                          for key, suffix in (("l", ""), ("k", "-check"))}
+        self._folders["r"] = self._report_state()
         self.bench.exported = not self._folders["l"].startswith("not written")
         self.post_message(Refresh())
 
     def facts(self) -> str:
         b = self.bench
         p = b.profile_path
-        report = self._report_dir()
         return (f"profile {p.absolute() if p else 'none yet — write one in the fit step'}\n"
                 f"tool    {self._tool_text()}\n"
                 f"lua     {self._folders.get('l', 'not written (l)')}\n"
                 f"check   {self._folders.get('k', 'not written (k)')}\n"
-                f"report  {report / 'index.html' if (report / 'index.html').exists() else 'not written (r)'}\n"
+                f"report  {self._folders.get('r', 'not written (r)')}\n"
                 f"dial    {self._comparator()}")
+
+    def _report_state(self) -> str:
+        """Whether the report is written, and whether anything it records has changed since."""
+        page = self._report_dir() / "index.html"
+        if not page.exists():
+            return "not written (r)"
+        sources = [self.bench.session_dir / JOURNAL, *(c / JOURNAL for c in companions(self.bench.session_dir)),
+                   *([self.bench.profile_path] if self.bench.profile_path else [])]
+        newest = max((f.stat().st_mtime for f in sources if f.exists()), default=0.0)
+        if newest > page.stat().st_mtime:
+            return f"{page.absolute()}, older than what it records — r writes it again"
+        return str(page.absolute())
 
     @staticmethod
     def _written(folder: Path | None, key: str) -> str:
@@ -386,16 +402,13 @@ project; i merge; r report; c/s copy; tab to the fields, Enter or Esc back to th
         return isinstance(self.focused, Input) and self.focused.id != "answer"
 
     def check_action(self, action: str, parameters: tuple) -> bool | None:
-        if action == "cancel" and not self.busy and self._in_field():
-            return True
+        if action == "keys":
+            return not self.busy and self._in_field()
         return super().check_action(action, parameters)
 
-    def action_cancel(self) -> None:
-        """Esc: out of a field back to the keys, or stop the running job."""
-        if not self.busy and self._in_field():
-            self.query_one("#log").focus()
-            return
-        super().action_cancel()
+    def action_keys(self) -> None:
+        """Esc in a field: back to the keys."""
+        self.query_one("#log").focus()
 
     def action_report(self) -> None:
         folder = self._report_dir()
@@ -411,6 +424,7 @@ project; i merge; r report; c/s copy; tab to the fields, Enter or Esc back to th
                 self.app.call_from_thread(self.ask_then, f"{folder} holds a report. Write it again?",
                                           lambda: work(replace=True))
                 return
+            self._look_at_folders()
             self.post_message(JobDone(f"wrote {page}"))
         self.run_job(work)
 

@@ -718,3 +718,20 @@ async def test_the_export_step_says_when_the_report_is_older_than_what_it_record
         assert "older than what it records — r writes it again" in facts
         await pilot.press("ctrl+q")
     app.bench.close()
+
+
+async def test_the_session_not_yet_written_is_listed_and_renamed_without_a_folder(tmp_path):
+    app = app_on(tmp_path)
+    async with app.run_test(size=(80, 24)) as pilot:
+        await settle(app, pilot)
+        [first] = app.bench.known_sessions
+        assert first.path.name == "s" and first.holds.startswith("new")
+        await pilot.press("d")                                              # nothing to delete: said, not asked
+        await pilot.pause()
+        assert not isinstance(app.screen, ConfirmDialog)
+        await pilot.press("n", *"day2", "enter")
+        await settle(app, pilot)
+        assert app.bench.session_dir.name == "day2" and not (tmp_path / "sessions").exists()
+        assert [i.path.name for i in app.bench.known_sessions] == ["day2"]
+        await pilot.press("ctrl+q")
+    app.bench.close()

@@ -58,6 +58,9 @@ class SessionInfo(NamedTuple):
     holds: str
 
 
+NOT_WRITTEN = "new: made when a step first writes"
+
+
 class Workbench:
     def __init__(self, target: Target, station: Station, session_dir: Path, settings: GatherSettings,
                  person: TuiPerson, profiles_dir: Path) -> None:
@@ -114,8 +117,13 @@ class Workbench:
 
     def rename_session(self, path: Path, to: Path) -> None:
         """Rename the session at `path` and the folders the app keeps beside it (this one too:
-        closed, renamed, opened again)."""
+        closed, renamed, opened again); one not written yet just takes the new name."""
         path, to = Path(path), Path(to)
+        if path.absolute() == self.session_dir.absolute() and not self.session_on_disk():
+            if os.path.lexists(to):
+                raise MgtuiError(f"{one_line(to.name)}: already exists", "choose another name (nothing was changed)")
+            self.use_session(to)
+            return
         profile = self.profiles_dir / f"{path.name}.toml"
         if profile.exists():
             raise MgtuiError(f"{one_line(path.name)}: its profile {one_line(profile)} is named after it, and pallet "
@@ -194,6 +202,8 @@ class Workbench:
         """Read the robot's state, list the sessions, find the session's profile if one was written."""
         self.robot_state = self.cell.state() if self.cell is not None else None
         self.known_sessions = self.sessions()
+        if not self.session_on_disk():                 # the one worked on, before a step first writes it
+            self.known_sessions.insert(0, SessionInfo(self.session_dir, "", NOT_WRITTEN))
         mine = self.profiles_dir / f"{self.session_dir.name}.toml"
         if self.profile_path is None and mine.exists():
             self.profile_path = mine

@@ -12,6 +12,7 @@ from mgtui.errors import MgtuiError
 from mgtui.escaping import file_name
 from mgtui.station import DEFAULT_PATH, keep_station
 from mgtui.storage.session import new_session_path
+from mgtui.tui.bench import NOT_WRITTEN
 from mgtui.tui.dialogs import ErrorDialog
 from mgtui.tui.messages import JobDone
 from mgtui.tui.screens.base import StepScreen
@@ -167,6 +168,9 @@ session is made when a step first writes into it; the app reopens the one writte
         if chosen is None:
             return
         path = chosen.path
+        if chosen.holds == NOT_WRITTEN:
+            self.app.notify(f"{path.name}: nothing written yet, nothing to delete", severity="warning")
+            return
 
         def work():
             aside = self.bench.delete_session(path)
@@ -222,7 +226,7 @@ session is made when a step first writes into it; the app reopens the one writte
         self.run_job(self._with_state(lambda: self.bench.use_session(path)))
 
 
-NEW_SESSION = "new session: a name (in the sessions folder) — Enter makes it"
+NEW_SESSION = "new session: a name (in the sessions folder) — Enter works on it"
 
 
 def _rename_prompt(path) -> str:

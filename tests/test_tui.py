@@ -735,3 +735,31 @@ async def test_the_session_not_yet_written_is_listed_and_renamed_without_a_folde
         assert [i.path.name for i in app.bench.known_sessions] == ["day2"]
         await pilot.press("ctrl+q")
     app.bench.close()
+
+
+async def test_b_at_the_first_reading_after_the_zero_types_the_zero_again(tmp_path):
+    from mgtui.storage.records import DialZero
+
+    app = app_on(tmp_path, Simulator(seed=0), station=Station(plate=PlateConfig(cols=2, rows=1)), step="comparator")
+    typed = ["0.2", "b", "0", "1.5"]                    # a wrong zero, back, the zero again, the first reading
+    prompts = []
+    async with app.run_test(size=(80, 24)) as pilot:
+        await settle(app, pilot)
+        await pilot.press("m", "k")
+        while typed:
+            await pilot.pause(0.01)
+            if app.screen.has_class("asking"):
+                prompts.append(str(app.screen.query_one("#question-text", Label).render()))
+                app.screen.query_one("#answer", Input).value = typed.pop(0)
+                await pilot.press("enter")
+        while not app.screen.has_class("asking"):
+            await pilot.pause(0.05)
+        await pilot.press("escape")
+        await settle(app, pilot)
+        assert "again, the zero" in prompts[2] and "was 0.2" in prompts[2], prompts
+        assert "the zero now 0" in prompts[3], prompts
+        s = app.bench.comparator_session
+        assert [z.raw_mm for z in s.records(DialZero)] == [0.2, 0.0]
+        first = s.records(Reading)[0]
+        assert first.zero_mm == 0.0 and first.pressed_mm == pytest.approx(1.5)
+    app.bench.close()

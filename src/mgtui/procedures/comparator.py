@@ -82,8 +82,8 @@ class _Presser:
         self.mount = mount
         self._tool: Tool | None = None
         self._zero = 0.0
-        self.last: Reading | None = None
-        """The last reading journaled (`b` at a typed reading types it again)."""
+        self.last: Reading | DialZero | None = None
+        """The last reading or zero journaled (`b` at a typed reading types it again)."""
 
     def press(self, base: Reading, kind: str, frame: UserFrame, p_plate: np.ndarray, d_plate: np.ndarray,
               command: np.ndarray, uncorrected: np.ndarray) -> Reading:
@@ -131,10 +131,18 @@ class _Presser:
                 ask = f"{self._re_enter_last()}; now {what}"
 
     def _re_enter_last(self) -> str:
-        """Type the last reading again; what became of it."""
+        """Type the last reading (or the zero, read since) again; what became of it."""
         last = self.last
         if last is None:
             return "no reading before this one"
+        if isinstance(last, DialZero):
+            try:
+                raw = self.dial.read_mm(f"again, the zero ({last.tool} mounting, was {last.raw_mm:g})")
+            except (ReEnterLast, DeviceError):
+                return f"the zero kept at {last.raw_mm:g}"
+            self.last = self.session.append(DialZero(tool=last.tool, raw_mm=raw))
+            self._zero = raw
+            return f"the zero now {raw:g}"
         if last.raw_mm is None:
             return f"{_label(last)} was skipped: it is asked again when the test resumes"
         try:
@@ -149,7 +157,7 @@ class _Presser:
         free = frame.to_base(np.array([0.0, 0.0, self.settings.clearance_mm + self.settings.standoff_mm]))
         self.robot.move_to(Pose(*free, r_deg))
         zero = self._read(f"the zero ({kind} mounting), plunger free above spot (0, 0)")
-        self.session.append(DialZero(tool=kind, raw_mm=zero))
+        self.last = self.session.append(DialZero(tool=kind, raw_mm=zero))
         return zero
 
 

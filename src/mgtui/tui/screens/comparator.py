@@ -31,7 +31,7 @@ error. The table fills in as the readings arrive, one row per method (the thesis
 Typed readings (m): before each one the line at the bottom says which spot, face and axis is
 read, or that it is the gauge's zero; type what the gauge shows and Enter. Empty or `s REASON`
 skips it (a skipped reading is asked again when the test goes on), `b` goes back one reading
-to type it again (the new value replaces it). On the simulator the prompt shows the simulated
+to type it again (the new value replaces it; the zero too, at the first reading after it). On the simulator the prompt shows the simulated
 gauge's value, to practise the flow. On a cell you are asked to mount the gauge when its
 mounting changes (three times in all).
 

@@ -103,6 +103,7 @@ def image_probe(job: Job) -> ImageProbe:
     probe = job.cell.probe
     if not isinstance(probe, ImageProbe):
         raise MgtuiError(f"{probe.name}: camera set-up needs the dot's place in the image",
-                         "use a camera back-end, or a DVS flow that reports x, y, radius in pixels "
-                         "(on the simulator: rendered camera images, binning 1 or more)")
+                         "use a camera back-end (station file [camera] backend), or a vision flow that reports "
+                         "the circle's x, y, radius in pixels; on the simulator, start it with --camera 2 or any "
+                         "binning 1–8 (0 is the direct probe, which sees no image)")
     return probe

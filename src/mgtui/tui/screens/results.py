@@ -86,8 +86,13 @@ Keys: c compare; ↑↓ scroll the table; m next model; tab to the name; w write
         p = self.bench.profile_path
         written = f"written {p}" if p else "no profile written yet"
         models = self.models
+        try:
+            file_name(self._profile_name(), "the profile name")
+            target = f"{self._path()}"
+        except MgtuiError as exc:
+            target = f"not a name w can write: {exc.what}"
         return (f"model   {models[self.model % len(models)]} (m changes it: {len(models) - 1} fit these planes)\n"
-                f"profile {self._path()}; {written}" + (f"\n        {self.written}" if self.written else ""))
+                f"profile {target}; {written}" + (f"\n        {self.written}" if self.written else ""))
 
     def _profile_name(self) -> str:
         return self.query_one("#name", Input).value.strip() or self.bench.session_dir.name
@@ -441,4 +446,5 @@ project; i merge; r report; c/s copy; tab to the fields, Enter or Esc back to th
             self.app.notify("no profile yet: write one in the fit step", severity="warning")
             return
         self.app.copy_to_clipboard(str(path.absolute()))
-        self.query_one("#log").write(f"copied {path.absolute()}")
+        self.query_one("#log").write(f"the {what}'s path went to the terminal's clipboard (OSC 52; if nothing pastes, "
+                                     f"the terminal does not allow it — copy it from here): {path.absolute()}")

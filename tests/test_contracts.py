@@ -67,7 +67,9 @@ def test_a_robot_lands_on_the_commanded_pose_as_it_reports_it(make_robot):
     robot = make_robot()
     robot.enable()
     robot.set_tool(TOOL)
+    before = robot.motion_s
     robot.move_to(Pose(330.0, 10.0, -20.0, 5.0))
+    assert robot.motion_s > before                                  # its clock counts the move's time
     assert robot.tool == TOOL
     assert tuple(robot.pose()) == pytest.approx((330.0, 10.0, -20.0, 5.0), abs=1e-5)
     assert len(robot.joints()) == 4

@@ -58,6 +58,11 @@ class Robot(Protocol):
     def tool(self) -> Tool:
         """The active TCP offset."""
 
+    @property
+    def motion_s(self) -> float:
+        """Seconds the arm has spent on moves (each from its command to its arrival) since it was
+        built, by the controller's clock or the simulator's motion model: a step's robot time."""
+
     def connect(self) -> object: ...
 
     def enable(self) -> None: ...

@@ -83,6 +83,7 @@ def gather_grid(robot: Robot, probe: DotProbe, session: Journal, cancel: threadi
         dz = s.planes_dz_mm[plane]
         desired = frame.to_base(np.array([dot[0] * s.pitch_mm, dot[1] * s.pitch_mm, dz]))
         start = desired + _predicted_correction(done, key)
+        clock = robot.motion_s
         c = centre_on_dot(robot, probe, start, rec.r_deg, centring, rec.height_ref_mm + dz, cancel,
                           on_iteration=iteration_journal(session, TRAIN, dot, plane=plane),
                           max_first_offset_mm=s.pitch_mm / 3.0)
@@ -90,7 +91,8 @@ def gather_grid(robot: Robot, probe: DotProbe, session: Journal, cancel: threadi
         session.append(Point(phase=TRAIN, plane=plane, dot=dot, desired_mm=tuple(float(v) for v in desired),
                              commanded_mm=c.commanded_mm, last_sent_mm=c.last_sent_mm, residual_mm=c.residual_mm,
                              joints_deg=tuple(float(v) for v in joints), moves=len(c.iterations),
-                             converged=c.converged, height_method=c.height_method))
+                             converged=c.converged, height_method=c.height_method,
+                             robot_s=round(robot.motion_s - clock, 3)))
         done[key] = np.array(c.commanded_mm) - desired
         moves.append(len(c.iterations))
         failed += not c.converged

@@ -14,6 +14,30 @@ from mgtui.storage.records import TRAIN, Repeat
 from mgtui.storage.session import Journal, current_points
 
 
+def passes(session: Journal) -> dict[int, list[Repeat]]:
+    """The gathering's repeatability passes: their records by pass number."""
+    out: dict[int, list[Repeat]] = {}
+    for r in session.records(Repeat, phase=TRAIN):
+        out.setdefault(r.pass_no, []).append(r)
+    return dict(sorted(out.items()))
+
+
+def pass_to_run(session: Journal) -> int:
+    """The pass `r` works on: the last one while it is unfinished, a new one once it is done."""
+    found = passes(session)
+    if not found:
+        return 1
+    last = max(found)
+    return last if len(found[last]) < len(current_points(session, TRAIN)) else last + 1
+
+
+def judged(session: Journal) -> list[Repeat]:
+    """The records of the latest finished pass (none: no pass is finished yet)."""
+    points = len(current_points(session, TRAIN))
+    done = [reps for reps in passes(session).values() if points and len(reps) >= points]
+    return done[-1] if done else []
+
+
 def run(job: Job, pass_no: int = 1) -> int:
     """Return to every gathered point (those not yet measured in this pass); how many are measured."""
     job.cell.ready()

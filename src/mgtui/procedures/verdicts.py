@@ -15,8 +15,9 @@ import numpy as np
 
 from mgtui.core.stats import error_table, rp_mm
 from mgtui.procedures import orientation, verify
+from mgtui.procedures import repeatability as repeat_step
 from mgtui.procedures.comparator import AS_DRAWN, UNCORRECTED, comparator_complete, comparator_tables
-from mgtui.storage.records import TRAIN, BoardLanding, Frame, Orientation, Repeat, TcpMeasured
+from mgtui.storage.records import TRAIN, BoardLanding, Frame, Orientation, TcpMeasured
 from mgtui.storage.session import Journal, current_points
 
 PASS, WARN, FAIL = "✓", "⚠", "✗"
@@ -110,17 +111,18 @@ def gather(session: Journal) -> Verdict | None:
 
 
 def repeatability(session: Journal) -> Verdict | None:
-    """Once every gathered point has been returned to. A miss is the distance between two landings,
-    each scattered about the arm's mean as much as the other, so the ISO 9283 RP (about the mean)
-    is the misses' RP over √2."""
-    reps = session.records(Repeat, phase=TRAIN, pass_no=1)
-    points = len(current_points(session, TRAIN))
-    if len(reps) < max(points, 2):
+    """Once every gathered point has been returned to (the latest finished pass). A miss is the
+    distance between two landings, each scattered about the arm's mean as much as the other, so the
+    ISO 9283 RP (about the mean) is the misses' RP over √2."""
+    reps = repeat_step.judged(session)
+    if len(reps) < 2:
         return None
     misses = rp_mm(np.linalg.norm([r.displacement_mm for r in reps], axis=1))
     rp = misses / math.sqrt(2)
     warn = REPEATABILITY_WARN_FACTOR * MG400_REPEATABILITY_MM
-    figure = f"RP {rp:.3f} mm over {len(reps)} points (the misses' {misses:.3f} ÷ √2: a miss spans two landings)"
+    which = f"pass {reps[0].pass_no}, " if reps[0].pass_no > 1 else ""
+    figure = (f"RP {rp:.3f} mm over {which}{len(reps)} points (the misses' {misses:.3f} ÷ √2: a miss spans two "
+              "landings)")
     threshold = f"at most {MG400_REPEATABILITY_MM:g} mm, {warn:g} warns"
     if rp <= MG400_REPEATABILITY_MM:
         return Verdict(PASS, figure, threshold, SPEC, "The arm repeats as specified: go on to fit.")
@@ -154,7 +156,7 @@ def moved_board(session: Journal, phase: str) -> Verdict | None:
 
 def _floor(session: Journal | None) -> tuple[float, str]:
     """What no correction beats, and what it is: the session's mean repeatability miss, else the datasheet's."""
-    reps = session.records(Repeat, phase=TRAIN, pass_no=1) if session is not None else []
+    reps = repeat_step.judged(session) if session is not None else []
     if reps:
         return float(np.mean(np.linalg.norm([r.displacement_mm for r in reps], axis=1))), "the mean repeatability miss"
     return MG400_REPEATABILITY_MM, f"the MG400's ±{MG400_REPEATABILITY_MM:g} mm"

@@ -238,6 +238,8 @@ class Point(Record):
     moves: int = _value(_integer)
     converged: bool = _value(_flag)
     height_method: str = _value(_text)
+    robot_s: float | None = _value(_number, optional=True)
+    """The arm's time on this point's moves, by its own clock (Robot.motion_s; None in older sessions)."""
 
     @property
     def key(self) -> tuple[int, int, int]:

@@ -10,7 +10,6 @@ import os
 import re
 import threading
 from dataclasses import replace
-from datetime import datetime
 from pathlib import Path
 from typing import NamedTuple
 
@@ -19,10 +18,10 @@ from mgtui.commissioning import verifications
 from mgtui.devices.protocols import RobotState
 from mgtui.errors import MgtuiError
 from mgtui.escaping import one_line
-from mgtui.procedures import verdicts, verify
+from mgtui.procedures import repeatability, verdicts, verify
 from mgtui.procedures.comparator import plan, teach_steps
-from mgtui.procedures.tcp import TCP_PLACES
 from mgtui.procedures.job import Job, ProgressFn, no_progress
+from mgtui.procedures.tcp import TCP_PLACES
 from mgtui.runtime import load_profile
 from mgtui.station import Station, load_station
 from mgtui.storage.manifest import GatherSettings, RobotIdentity
@@ -78,6 +77,8 @@ class Workbench:
         """The dial test's verdict as its session on disk holds it (`look`), while it is not open."""
         self.fit_verdict: verdicts.Verdict | None = None
         """The written profile's verdict (held-out error against the repeatability)."""
+        self.last_verification: tuple[Path, verify.Verdict] | None = None
+        """The latest finished verification beside the gathering, as last looked for: its folder and findings."""
         self.last_verify: verdicts.Verdict | None = None
         """The verdict of the latest finished verification of this session's profile."""
         self.exported = False
@@ -210,7 +211,8 @@ class Workbench:
         self.exported = self.project_dir() is not None and (self.project_dir() / "global.lua").exists()
         profile = self._profile_on_disk()
         self.fit_verdict = verdicts.fit(profile, self.session) if profile is not None else None
-        self.last_verify = self._verified_on_disk(profile)
+        self.last_verification = self._verified_on_disk(profile)
+        self.last_verify = verdicts.verified(self.last_verification[1]) if self.last_verification else None
         self.comparator_on_disk = None
         if self.comparator_session is None and (self.comparator_dir / MANIFEST).exists():
             try:
@@ -237,8 +239,9 @@ class Workbench:
         except MgtuiError:
             return None
 
-    def _verified_on_disk(self, profile) -> verdicts.Verdict | None:
-        """The latest verification beside the gathering, judged again with `profile` (None: none finished)."""
+    def _verified_on_disk(self, profile) -> tuple[Path, verify.Verdict] | None:
+        """The latest finished verification beside the gathering, judged again with `profile`: its
+        folder and what it found (None: none finished)."""
         if profile is None or not self.session_dir.parent.is_dir():
             return None
         for folder in reversed(verifications(self.session_dir, profile)):
@@ -248,7 +251,7 @@ class Workbench:
             except MgtuiError:
                 continue
             if found is not None:
-                return verdicts.verified(found)
+                return folder, found
         return None
 
     def comparator_holds(self) -> str | None:
@@ -354,12 +357,14 @@ class Workbench:
         s = self.session
         g = s.manifest.gather if s is not None and s.manifest.gather else self.settings
         points = len(current_points(s, TRAIN)) if s is not None else 0
-        pace = _seconds_per(s.records(Point, phase=TRAIN)) if s is not None else None
+        gathered = s.records(Point, phase=TRAIN) if s is not None else []
+        pace = _seconds_per_landing(gathered)
         if step == "gather":
             left = g.total_points - points
-            return f"{left} of {g.total_points} points to gather (g), {_robot_time(left, pace)}"
+            per_point = sum(p.moves for p in gathered) / len(gathered) if gathered else 2.0
+            return f"{left} of {g.total_points} points to gather (g), {_robot_time(round(left * per_point), pace)}"
         if step == "repeatability":
-            done = len(s.records(Repeat, phase=TRAIN, pass_no=1)) if s is not None else 0
+            done = len(repeatability.passes(s).get(repeatability.pass_to_run(s), [])) if s is not None else 0
             left = max(points, 1) - done if points else 0
             return f"{left} returns left (r), {_robot_time(left, pace)}" if points else "gather first, then r"
         if step == "station":
@@ -371,6 +376,8 @@ class Workbench:
                     else "l writes the profile's project (no robot)")
         if step == "jog":
             return "whenever a pose is needed (o/x take the frame poses)"
+        if step == "orient":
+            return "not run yet — one pose, 3 to 40 frames (o)"
         landings = self._landings(step, g, points)
         if landings is None:
             return "not run yet — its key runs it (F1 says how)"
@@ -379,8 +386,6 @@ class Workbench:
     def _landings(self, step: str, g: GatherSettings, points: int) -> int | None:
         """About how many landings a step makes (None: none to count)."""
         frame = 2 * g.frame_approaches
-        if step == "orient":
-            return 1
         if step == "tcp":
             return frame + len(TCP_PLACES) * 3               # five places, three turns each
         if step == "frame":
@@ -408,12 +413,11 @@ def companions(path: Path) -> list[Path]:
     return sorted(p for p in path.parent.iterdir() if name.fullmatch(p.name)) if path.parent.is_dir() else []
 
 
-def _seconds_per(records) -> float | None:
-    """The robot time per record of a kind, from their journal times (None with fewer than two)."""
-    times = [datetime.fromisoformat(r.at) for r in records if r.at]
-    if len(times) < 2 or times[-1] <= times[0]:
-        return None
-    return (times[-1] - times[0]).total_seconds() / (len(times) - 1)
+def _seconds_per_landing(points) -> float | None:
+    """The arm's time per landing over the gathered points, by its own clock (None: no point says
+    it, as in older sessions)."""
+    clocked = [p for p in points if p.robot_s is not None and p.moves > 0]
+    return sum(p.robot_s for p in clocked) / sum(p.moves for p in clocked) if clocked else None
 
 
 def _robot_time(items: int, seconds_each: float | None) -> str:
@@ -421,7 +425,10 @@ def _robot_time(items: int, seconds_each: float | None) -> str:
         return "none left"
     if seconds_each is None:
         return "robot time not known until a few are done"
-    return f"about {items * seconds_each / 60:.0f} min of robot time at this cell's pace"
+    minutes = items * seconds_each / 60
+    if minutes < 1:
+        return "under a minute of robot time at this cell's pace"
+    return f"about {minutes:.0f} min of robot time at this cell's pace"
 
 
 def holds(session: Session) -> str:

@@ -204,6 +204,7 @@ class MG400:
         self.motion = _CommandPort(self.name, "motion", host, ports.motion, timeout_s, connect, clock)
         self.feedback_port = _FeedbackPort(self.name, "feedback", host, ports.feedback, timeout_s, connect, clock)
         self._tool = Tool()
+        self._motion_s = 0.0
 
     @property
     def envelope(self) -> Envelope:
@@ -325,6 +326,7 @@ class MG400:
         here = self.feedback_port.check().pose          # the arm stands still between moves
         self._envelope.check_move(target, self._tool, Pose(*here), desired, self.name)
         self._raise_if_alarm()
+        started = self.clock.monotonic()
         r = self.motion.call(command("MovL", *target))
         if r.error_id != 0:
             raise DeviceError(f"{self.name}: MovL refused ({r.error_id}: {error_meaning(r.error_id)})",
@@ -341,6 +343,12 @@ class MG400:
             raise DeviceError(f"{self.name}: Sync() failed ({done.error_id}: {error_meaning(done.error_id)}), "
                               "the move may not have finished", "check the robot, then resume the session")
         self._await_arrival(target, after)
+        self._motion_s += self.clock.monotonic() - started
+
+    @property
+    def motion_s(self) -> float:
+        """Time from each MovL to its arrival on the feedback port, by this computer's clock."""
+        return self._motion_s
 
     def _await_arrival(self, target: Pose, fb: Feedback) -> None:
         """The feedback port's pose, in a packet sent after Sync() answered (`fb` the first), must

@@ -27,6 +27,13 @@ class SimFaults:
     """Drop the link on this move number; every later call raises LinkLost."""
 
 
+MOVE_SETTLE_S = 1.0
+LINEAR_MM_S = 100.0
+"""The simulated arm's time for one move: MOVE_SETTLE_S (accelerating, settling, Sync() and the
+feedback packet on target) plus its length at LINEAR_MM_S (an MG400's linear moves at the 10 %
+speed a gathering uses). A model, not a measurement: a real cell's sessions carry its own clock."""
+
+
 class SimRobot:
     """The controller computes joints with the nominal model; the arm lands where its truth says.
 
@@ -49,6 +56,7 @@ class SimRobot:
         self._backlash_side = np.zeros(3)
         self._scatter_unit = rng.standard_normal(3)
         self._moves = 0
+        self._motion_s = 0.0
         self._alarm: RobotAlarm | None = None
         self._link_up = True
 
@@ -95,8 +103,14 @@ class SimRobot:
         keep = self.model.scatter_keep(move_mm)
         self._scatter_unit = keep * self._scatter_unit + math.sqrt(1.0 - keep * keep) * self._rng.standard_normal(3)
         self._q_cmd = q
+        self._motion_s += MOVE_SETTLE_S + move_mm / LINEAR_MM_S
         if self.seconds_per_move:
             time.sleep(self.seconds_per_move)
+
+    @property
+    def motion_s(self) -> float:
+        """The motion model's time (see MOVE_SETTLE_S), whatever `seconds_per_move` sleeps."""
+        return self._motion_s
 
     def pose(self) -> Pose:
         self._check_link()

@@ -220,6 +220,9 @@ gathered. Shown: the mean and max miss, and the ISO 9283 figure RP = l̄ + 3·S 
 (l the miss at each point, the gathered landing taken as the reference), always with the count
 of points it is based on. A corrected point cannot land closer than this.
 
+Once a pass is done, r runs another (after the arm has warmed up, say); the verdict judges the
+latest finished pass.
+
 Keys: r run (or go on); Esc stops after the current move (r goes on); F1 this help."""
     BINDINGS = [Binding("r", "run_pass", "Run")]
     DEFAULT_CSS = StepScreen.DEFAULT_CSS + "RepeatabilityScreen #points { height: 7; }"
@@ -235,8 +238,10 @@ Keys: r run (or go on); Esc stops after the current move (r goes on); F1 this he
         return {"run_pass"}
 
     def _repeats(self) -> list[Repeat]:
+        """The pass in view: the one running or last run."""
         s = self.bench.session
-        return s.records(Repeat, phase=TRAIN, pass_no=1) if s is not None else []
+        found = repeatability.passes(s) if s is not None else {}
+        return found[max(found)] if found else []
 
     def facts(self) -> str:
         reps = self._repeats()
@@ -246,8 +251,10 @@ Keys: r run (or go on); Esc stops after the current move (r goes on); F1 this he
                 "nothing gathered yet — gather first, then r returns to every point"
         t = error_table([r.displacement_mm for r in reps])
         rp = rp_mm(np.linalg.norm([r.displacement_mm for r in reps], axis=1))
-        return (f"miss   mean {t.total.mean:.3f} mm, max {t.total.max:.3f} mm (x {t.x.mean:.3f}, y {t.y.mean:.3f}, "
-                f"z {t.z.mean:.3f})\nISO    RP = l̄ + 3·S = {rp:.3f} mm, over {len(reps)} of {points} points")
+        which = f"pass {reps[0].pass_no}: " if reps[0].pass_no > 1 else ""
+        return (f"miss   {which}mean {t.total.mean:.3f} mm, max {t.total.max:.3f} mm (x {t.x.mean:.3f}, "
+                f"y {t.y.mean:.3f}, z {t.z.mean:.3f})\n"
+                f"ISO    RP = l̄ + 3·S = {rp:.3f} mm, over {len(reps)} of {points} points")
 
     def update_body(self) -> None:
         """The table gains the points measured since it was last drawn (newest in view)."""
@@ -266,6 +273,8 @@ Keys: r run (or go on); Esc stops after the current move (r goes on); F1 this he
 
     def action_run_pass(self) -> None:
         def work():
-            n = repeatability.run(self.bench.job(self._cancel, self.progress))
-            self.post_message(JobDone(f"repeatability pass: {n} points"))
+            job = self.bench.job(self._cancel, self.progress)
+            pass_no = repeatability.pass_to_run(job.session)
+            n = repeatability.run(job, pass_no)
+            self.post_message(JobDone(f"repeatability pass {pass_no}: {n} points"))
         self.run_job(work)

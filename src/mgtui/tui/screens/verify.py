@@ -52,14 +52,16 @@ Keys: v verify (or go on); Esc stops after the current move (v goes on); F1 this
         p = self.bench.profile_path
         head = f"profile {p or 'none yet — write one in the fit step (or open a session that has one)'}"
         if self.result is None:
-            last = "the last verification below" if self.bench.last_verify else "not verified yet"
-            return head + f"\n{last} — v verifies it now"
+            last = self.bench.last_verification
+            said = f"the last verification, {last[0]}, below" if last else "not verified yet"
+            return head + f"\n{said} — v verifies it now"
         return head + f"\nsession {self.journal_dir}"
 
     def update_body(self) -> None:
         table = self.query_one("#dots", DataTable)
         table.clear()
-        for d in self.result.dots if self.result else []:
+        shown = self.result or (self.bench.last_verification[1] if self.bench.last_verification else None)
+        for d in shown.dots if shown else []:
             off = sum(v * v for v in d.residual_mm) ** 0.5
             table.add_row(str(d.dot), *(f"{v:+.3f}" for v in d.residual_mm), f"{off:.3f}", f"{d.miss_mm:.3f}")
 
@@ -79,6 +81,7 @@ Keys: v verify (or go on); Esc stops after the current move (v goes on); F1 this
             with cell.session(folder, "tui", gather=settings) as journal:
                 result = verify.run(Job(cell, journal, self._cancel, self.progress), profile)
             self.result = result
+            self.bench.last_verification = (folder, result)
             self.bench.last_verify = verdicts.verified(result)
             self.post_message(JobDone(result.text))
         self.result = None

@@ -18,7 +18,10 @@ bites, gradients, vignetting, clutter, a dot by the border, JPEG, paper texture,
 board, heavy defocus, an overexposed board, marks that are no dot, blank and broken frames),
 each measured / refused / wrong with the centre and radius errors (`conditions`). Photographs:
 crops of photograph-like circle-grid frames, as a hand label would cut them (`photographs`).
-Both beside OpenCV's Otsu + fitEllipse.
+Both beside OpenCV's Otsu + fitEllipse. Gathering frames: what the camera-measured accuracy
+bench's probe sees (the simulated flange camera at 2 × binning over random dots of a board, the
+arm's own error in the pose): the nearest dot's centre against the renderer's truth and the height
+as the probe takes it, against the true distance (`gathering_frames`).
 """
 
 from __future__ import annotations
@@ -131,6 +134,7 @@ def main() -> int:
         **tcp_over_robots(),
         **tilt_figures(rng),
         "tilt_scatter_by_binning": tilt_scatter(),
+        "gathering_frames": gathering_frames(),
     }
     print(json.dumps(doc, indent=None if args.json else 2))
     return 0
@@ -166,6 +170,50 @@ def tcp_figures(seed: int = 0) -> dict:
             "tcp_two_pose_err_mm": round(float(np.hypot(*(np.asarray(res.two_pose_mm) - seen))), 4),
             "tcp_condition": round(on_grid.fit.condition, 1),
             "tcp_residual_mm_max": round(float(on_grid.fit.residual_mm.max()), 4)}
+
+
+def gathering_frames(frames: int = 60, binning: int = 2, seed: int = 1) -> dict:
+    """The frames a camera-measured gathering sees, rendered as SimCamera renders them: the nearest
+    dot's centre against the truth (px) and the height as CameraProbe takes it (the spacing of the
+    whole dots in view, the radius when one is alone) against the true distance (mm)."""
+    from mgtui.core.camera import camera_pose
+
+    cell = SimCell.create(0)
+    model, mount = CameraModel().binned(binning), Mount((59.45, 4.905, 0.0))
+    cell.robot.set_tool(Tool(59.45, 4.905))
+    rng = np.random.default_rng(seed)
+    nominal = model.f_px * DOT_RADIUS_MM / model.focus_distance_mm
+    radius_range = (0.6 * nominal, 1.6 * nominal)
+    board, spec = cell.board, cell.board.spec
+    centre_err, height_err, methods = [], [], {"spacing": 0, "radius": 0}
+    for _ in range(frames):
+        c, r = int(rng.integers(0, spec.cols)), int(rng.integers(0, spec.rows))
+        d = board.dot_mm(c, r)
+        cell.robot.move_to(Pose(d[0] + rng.normal(0, 0.05), d[1] + rng.normal(0, 0.05), -20.0, 0.0))
+        R, t = camera_pose(*cell.robot.true_flange(), mount)
+        near = [(cc, rr) for cc in range(max(0, c - 2), min(spec.cols, c + 3))
+                for rr in range(max(0, r - 2), min(spec.rows, r + 3))]
+        dots = [Dot(cc, rr, R.T @ (board.dot_mm(cc, rr) - t), float(board.radii_mm[cc, rr])) for cc, rr in near]
+        img, truth = render(model, dots, R.T @ board.T_base_board[:3, 2], Look(), rng)
+        me = next(x for x in truth if (x.col, x.row) == (c, r))
+        det = detect_nearest(img, radius_range)
+        if not det.ok:
+            continue
+        centre_err.append(np.subtract((det.dot.u_px, det.dot.v_px), me.image_centre_px))
+        whole = [x for x in detect_all(img, radius_range) if x.ok]
+        if len(whole) >= 2:
+            centres = np.array([[x.dot.u_px, x.dot.v_px] for x in whole])
+            scale, method = px_per_mm_from_grid(centres, PITCH_MM), "spacing"
+        else:
+            scale, method = det.dot.radius_px / float(board.radii_mm[c, r]), "radius"
+        methods[method] += 1
+        height_err.append(model.f_px / scale - me.distance_mm)
+    e = np.array(centre_err)
+    return {"frames": frames, "measured": len(e), "binning": binning,
+            "centre_err_px_mean": [round(float(v), 4) for v in e.mean(axis=0)],
+            "centre_err_px_sd": [round(float(v), 4) for v in e.std(axis=0)],
+            "height_err_mm_mean": round(float(np.mean(height_err)), 5),
+            "height_err_mm_sd": round(float(np.std(height_err)), 5), "height_by": methods}
 
 
 def printed_board(cam: CameraModel, rng, ref, ref_spacing: float, frames: int = 12) -> dict:

@@ -1,5 +1,7 @@
 """The comparator test on the simulated cell: teaching, readings, resume, tables."""
 
+import base64
+import re
 import threading
 
 import pytest
@@ -133,13 +135,20 @@ def test_the_commissioning_record_holds_every_section_and_a_dial_test_reports_on
     assert main(["comparator", "--sim", "--session", str(tmp_path / "day1-comparator"), "--profile",
                  f"bil={profile_path}"]) == 0
     assert main(["verify", str(profile_path), "--sim", "--session", str(tmp_path / "day1-verify-1")]) in (0, 3)
+    assert main(["test", "--sim", "--session", str(gathering), "--profile", str(profile_path), "--name", "slid"]) == 0
     assert main(["report", str(gathering), "--html", str(tmp_path / "rec"), "--profile", str(profile_path)]) == 0
     page = (tmp_path / "rec" / "index.html").read_text()
     for section in ("mgtui commissioning record", "<h2>Profile</h2>", profile.meta["profile"]["checksum"],
-                    "<h2>Verdicts</h2>", "<b>repeatability</b>: ", "<h2>Dial-gauge test</h2>", "Error tot (mm)",
-                    "<h2>Verifications</h2>", "day1-verify-1: ", "<h2>Sign-off</h2>", "<h2>ISO 9283</h2>",
-                    "gathered.png"):
+                    "<h2>Verdicts</h2>", "<b>repeatability</b>: ", "<b>fit</b>: ⚠", "<b>moved-board test</b>: ",
+                    "<h2>Dial-gauge test</h2>", "Error tot (mm)", "<h2>Verifications</h2>", "day1-verify-1: ",
+                    "<h2>Sign-off</h2>", "<h2>ISO 9283</h2>", "AP, test slid, corrected", "<h2>Tables</h2>"):
         assert section in page, section
+    pictures = ["gathered.png", "moved-1.png", "moved-1-after.png", "moved-1-histogram.png"]
+    embedded = re.findall(r'<img alt="[^"]+" src="data:image/png;base64,([^"]+)"><figcaption>[^<]+\(([^)]+)\)', page)
+    assert [name for _, name in embedded] == pictures                   # every picture, in the page and beside it
+    for data, name in embedded:
+        png = base64.b64decode(data)
+        assert png.startswith(b"\x89PNG") and (tmp_path / "rec" / name).read_bytes() == png, name
     assert "<b>frame</b>: ✓" in page and "the profile" in page.split("<h2>Verifications</h2>")[1]
     capsys.readouterr()
     assert main(["report", str(tmp_path / "day1-comparator"), "--html", str(tmp_path / "dial")]) == 0   # was exit 1

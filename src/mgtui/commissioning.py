@@ -49,8 +49,11 @@ def sections(session: Journal, profile: Profile | None, comparator: Path | None 
                      f"<li>robot {html_text(session.manifest.robot.name)}, gathered "
                      f"{html_text(session.manifest.created)}</li></ul>")
     if session.manifest.gather is not None:
-        parts.append("<h2>Verdicts</h2><ul>" + "".join(_item(LABELS.get(step, step), judge(session))
-                                                       for step, judge in verdicts.GATHERING.items()) + "</ul>")
+        judged = [(LABELS.get(step, step), judge(session)) for step, judge in verdicts.GATHERING.items()]
+        if profile is not None:
+            judged.insert(judged.index(next(j for j in judged if j[0] == "repeatability")) + 1,
+                          ("fit", verdicts.fit(profile, session)))
+        parts.append("<h2>Verdicts</h2><ul>" + "".join(_item(step, v) for step, v in judged) + "</ul>")
     comparator = comparator or (comparator_beside(session) if session.manifest.gather is not None else None)
     if session.manifest.comparator is not None:
         parts += _dial(session)

@@ -136,3 +136,39 @@ def test_a_frame_taught_on_the_wrong_dot_is_refused(tmp_path):
         frame.run(Job(cell, session, technician=WrongDot(cell)))
     assert not Session.open(tmp_path / "s").records(Frame)
     assert SMALL.frame_dots == ((0, 0), (5, 0))
+
+
+def test_a_subset_gathering_keeps_its_plan_resumes_and_regathers(tmp_path):
+    """Every 2nd dot of a 7 × 5 board: the manifest keeps the plan, a cancelled run resumes with the
+    planned dots only, --redo takes a planned dot again and refuses one the plan leaves out, and the
+    profile is fitted from the 4 × 3 lattice at twice the pitch."""
+    from dataclasses import replace
+
+    from mgtui.procedures import gather
+    from mgtui.procedures.export import export_profile
+
+    settings = replace(SMALL, cols=7, rows=5, every=gather.steps_for(7, 5, 12))
+    assert settings.every == (2, 2) and settings.total_points == 12
+    cell, session = sim_session(tmp_path / "s", settings)
+    stop = threading.Event()
+
+    def after_five(p):
+        if p.done >= 5:
+            stop.set()
+    with cell, session:
+        frame.run(Job(cell, session))
+        with pytest.raises(Cancelled):
+            gather.run(Job(cell, session, stop, after_five))
+        assert 5 <= len(dots(session)) < 12
+    cell, session = sim_session(tmp_path / "s")
+    with cell, session:
+        assert session.manifest.gather.every == (2, 2)
+        gather.run(Job(cell, session))
+        assert sorted(dots(session)) == [(c, r) for c in (0, 2, 4, 6) for r in (0, 2, 4)]
+        assert all(p.robot_s > 0 for p in session.records(Point, phase=TRAIN))        # the arm's clock kept
+        assert gather.redo(session, [(4, 2)], "test") == 1
+        with pytest.raises(ProcedureError, match=r"not one this gathering takes \(every 2nd dot: 4 × 3"):
+            gather.redo(session, [(3, 2)], "test")
+        assert gather.run(Job(cell, session)).gathered_now == 1
+    profile = export_profile(tmp_path / "s", tmp_path / "p.toml")
+    assert profile.meta["gathered"]["points"] == 12 and profile.model.area.extent_mm == pytest.approx((90.0, 60.0))

@@ -113,6 +113,12 @@ def test_bad_gathering_settings_are_named(tmp_path):
     m.write_text(text.replace('kind = "sim"', 'kind = "sim"\nseeed = 1').replace("seed = 0\n", ""))
     with pytest.raises(FileFormatError, match="robot.seed: missing"):
         Session.open(tmp_path / "s")
+    m.write_text(text.replace("every = [\n    1,\n    1,\n]\n", ""))            # written before subsets
+    with Session.read(tmp_path / "s") as s:
+        assert s.manifest.gather.every == (1, 1)
+    m.write_text(text.replace("every = [\n    1,\n    1,\n]", "every = [0, 1]"))
+    with pytest.raises(FileFormatError, match=r"gather.every: expected two whole numbers 1–1000"):
+        Session.open(tmp_path / "s")
 
 
 def test_a_complete_but_damaged_last_line_is_an_error_not_a_silent_loss(tmp_path):

@@ -7,6 +7,7 @@ import numpy as np
 from mgtui.core.stats import ErrorTable, error_table, rp_mm
 from mgtui.escaping import one_line
 from mgtui.procedures.moved_board import METHODS as TEST_METHODS
+from mgtui.procedures.gather import plan_text
 from mgtui.storage.records import TRAIN, BoardLanding, PlateFrame, Repeat
 from mgtui.storage.session import Journal, current_points
 
@@ -18,7 +19,7 @@ def gathering_summary(session: Journal) -> str:
     planes = g.planes_dz_mm
     on = f" on {len(planes)} planes ({', '.join(f'{d:+g}' for d in planes)} mm)" if len(planes) > 1 else ""
     lines = [f"session {one_line(session.name)}: {one_line(m.robot.name)}, created {one_line(m.created)}",
-             f"gathered {len(pts)} of {g.total_points} dots ({g.cols} × {g.rows} at {g.pitch_mm:g} mm{on}), "
+             f"gathered {len(pts)} of {g.total_points} dots ({plan_text(g)}{on}), "
              f"threshold {g.threshold_mm:g} mm"]
     if pts:
         moves = [p.moves for p in pts]

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import sys
 import threading
+from dataclasses import replace
 from pathlib import Path
 
 from mgtui.cli import options
@@ -27,6 +29,12 @@ def register(sub) -> None:
     g.add_argument("--max-moves", type=options.whole(1), default=6, help="landings per dot at most")
     g.add_argument("--planes", type=options.heights, default=(0.0,), metavar="DZ,DZ,...",
                    help="heights above the taught plane to gather at, mm (e.g. 0,10,20; default 0)")
+    subset = g.add_mutually_exclusive_group()
+    subset.add_argument("--every", type=options.whole(1, 1000), metavar="K",
+                        help="a new session: gather every K-th dot of each row and column from dot (0, 0) "
+                             "(a lattice K pitches apart; default 1, every dot)")
+    subset.add_argument("--dots", type=options.whole(1, 100_000), metavar="N",
+                        help="a new session: gather a well-spread lattice of about N dots")
     g.add_argument("--redo", type=options.dot, action="append", metavar="COL,ROW",
                    help="gather this dot again (every plane), e.g. one `fit` refused as an outlier; repeat for more")
     g.add_argument("--repeatability", action="store_true", help="then return to every point (thesis §4.4.2)")
@@ -81,7 +89,12 @@ def cmd_gather(args) -> int:
     settings = station.gather_settings(cols=args.cols, rows=args.rows, pitch_mm=args.pitch,
                                        threshold_mm=args.threshold, max_moves=args.max_moves,
                                        planes_dz_mm=args.planes, camera_binning=args.camera, tool=args.tool)
+    if args.every is not None or args.dots is not None:
+        every = (args.every, args.every) if args.every is not None else \
+            gather.steps_for(settings.cols, settings.rows, args.dots)
+        settings = replace(settings, every=every)
     with options.open_cell_for(args, station) as cell, cell.session(args.session, args.command, gather=settings) as session:
+        print(one_line(f"{session.path}: {gather.plan_text(session.manifest.needs_gather())}"), file=sys.stderr)
         job = Job(cell, session, threading.Event(), StderrProgress("gathering"))
         if args.redo:
             gather.redo(session, args.redo, "asked for with --redo")

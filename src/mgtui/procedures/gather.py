@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import threading
 from dataclasses import replace
 from typing import NamedTuple
@@ -51,13 +52,45 @@ def set_planes(session: Journal, planes_dz_mm: tuple[float, ...]) -> None:
     session.update_manifest(replace(session.manifest, gather=g))
 
 
-def serpentine(cols: int, rows: int) -> list[tuple[int, int]]:
-    """Row by row, alternating direction, so each move is one pitch long."""
+def serpentine(cols, rows) -> list[tuple[int, int]]:
+    """Row by row, alternating direction, so each move is one step long: `cols` and `rows` are
+    counts (the whole board) or the column and row numbers to visit."""
+    cols = range(cols) if isinstance(cols, int) else list(cols)
+    rows = range(rows) if isinstance(rows, int) else list(rows)
     order = []
-    for row in range(rows):
-        cs = range(cols) if row % 2 == 0 else range(cols - 1, -1, -1)
-        order.extend((c, row) for c in cs)
+    for k, row in enumerate(rows):
+        order.extend((c, row) for c in (cols if k % 2 == 0 else cols[::-1]))
     return order
+
+
+def steps_for(cols: int, rows: int, dots: int) -> tuple[int, int]:
+    """The steps (every k-th column, every l-th row from dot (0, 0)) whose lattice has about `dots`
+    dots, well spread: its count near `dots` (relative), its cells near square and its span near
+    the board's (a tenth as much each)."""
+    def score(kx: int, ky: int) -> float:
+        nc, nr = len(range(0, cols, kx)), len(range(0, rows, ky))
+        cover = ((nc - 1) * kx / max(cols - 1, 1) + (nr - 1) * ky / max(rows - 1, 1)) / 2
+        return abs(nc * nr - dots) / dots + 0.1 * abs(math.log(kx / ky)) - 0.1 * cover
+    return min(((kx, ky) for kx in range(1, cols + 1) for ky in range(1, rows + 1)), key=lambda k: score(*k))
+
+
+def plan_text(g) -> str:
+    """What a gathering plans, e.g. "every 3rd dot: 9 × 4 = 36 dots at 45 × 45 mm, over 360 × 135 mm
+    of the board's 375 × 150 mm"."""
+    nc, nr = len(g.planned_cols), len(g.planned_rows)
+    if g.every == (1, 1):
+        return f"every dot: {nc} × {nr} = {nc * nr} dots at {g.pitch_mm:g} mm"
+    kx, ky = g.every
+    step = _every(kx, "dot") if kx == ky else f"{_every(kx, 'column')}, {_every(ky, 'row')}"
+    span = ((nc - 1) * kx * g.pitch_mm, (nr - 1) * ky * g.pitch_mm)
+    board = ((g.cols - 1) * g.pitch_mm, (g.rows - 1) * g.pitch_mm)
+    over = "" if span == board else f", over {span[0]:g} × {span[1]:g} mm of the board's {board[0]:g} × {board[1]:g} mm"
+    return f"{step}: {nc} × {nr} = {nc * nr} dots at {kx * g.pitch_mm:g} × {ky * g.pitch_mm:g} mm{over}"
+
+
+def _every(k: int, what: str) -> str:
+    """"every dot", "every 2nd row", "every 5th column"."""
+    return f"every {what}" if k == 1 else f"every {({2: '2nd', 3: '3rd'}).get(k, f'{k}th')} {what}"
 
 
 def gather_grid(robot: Robot, probe: DotProbe, session: Journal, cancel: threading.Event | None = None,
@@ -71,7 +104,7 @@ def gather_grid(robot: Robot, probe: DotProbe, session: Journal, cancel: threadi
     tool = s.tool
     robot.set_tool(tool)
     done = {p.key: np.array(p.commanded_mm) - np.array(p.desired_mm) for p in current_points(session, TRAIN)}
-    order = [(k, *dot) for k in range(len(s.planes_dz_mm)) for dot in serpentine(s.cols, s.rows)]
+    order = [(k, *dot) for k in range(len(s.planes_dz_mm)) for dot in serpentine(s.planned_cols, s.planned_rows)]
     eta = Eta(len(order), len(done))
     centring = s.centring
     moves, failed = [], 0
@@ -112,6 +145,9 @@ def redo(session: Journal, dots, reason: str) -> int:
         if not (0 <= dot[0] < s.cols and 0 <= dot[1] < s.rows):
             raise ProcedureError(f"dot {dot} is not on the {s.cols} × {s.rows} grid",
                                  f"give COL,ROW with COL 0–{s.cols - 1} and ROW 0–{s.rows - 1}")
+        if not s.planned(dot):
+            raise ProcedureError(f"dot {dot} is not one this gathering takes ({plan_text(s)})",
+                                 "give one of its dots: columns and rows that are multiples of its steps")
         if not any((plane, *dot) in held for plane in range(len(s.planes_dz_mm))):
             raise ProcedureError(f"dot {dot} has not been gathered: there is nothing to gather again",
                                  "gather the grid (it takes every dot not gathered yet)")

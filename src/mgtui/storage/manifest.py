@@ -61,6 +61,8 @@ class GatherSettings:
     camera_binning: int = 0
     """Simulator: 0 measures with the direct probe; n ≥ 1 renders images with n × n binning
     and measures them with the detector (1: the full 2592 × 1944 sensor)."""
+    every: tuple[int, int] = (1, 1)
+    """The dots planned: every k-th column and row from dot (0, 0) ((1, 1): the whole board)."""
 
     def __post_init__(self) -> None:
         if not self.planes_dz_mm or any(b <= a for a, b in zip(self.planes_dz_mm, self.planes_dz_mm[1:])):
@@ -69,6 +71,9 @@ class GatherSettings:
         for name in ("cols", "rows", "max_moves", "frame_approaches"):
             if getattr(self, name) < 1:
                 raise MgtuiError(f"{name} = {getattr(self, name)}: must be 1 or more", "give a positive count")
+        if len(self.every) != 2 or not all(1 <= k <= n for k, n in zip(self.every, (self.cols, self.rows))):
+            raise MgtuiError(f"every {list(self.every)}: each step must be 1 to the board's columns and rows "
+                             f"({self.cols} × {self.rows})", "give a smaller step (1: every dot)")
         if self.total_points > MAX_DOTS or len(self.planes_dz_mm) > MAX_PLANES:
             raise MgtuiError(f"{self.cols} × {self.rows} dots on {len(self.planes_dz_mm)} plane(s): over {MAX_DOTS} "
                              f"dots or {MAX_PLANES} planes", "give the board's real size (a typo, or a forged file)")
@@ -86,8 +91,21 @@ class GatherSettings:
         return ((0, 0), (self.cols - 1, 0))
 
     @property
+    def planned_cols(self) -> range:
+        return range(0, self.cols, self.every[0])
+
+    @property
+    def planned_rows(self) -> range:
+        return range(0, self.rows, self.every[1])
+
+    def planned(self, dot) -> bool:
+        """Whether the gathering takes `dot` (col, row)."""
+        return dot[0] % self.every[0] == 0 and dot[1] % self.every[1] == 0 and 0 <= dot[0] < self.cols \
+            and 0 <= dot[1] < self.rows
+
+    @property
     def total_points(self) -> int:
-        return self.cols * self.rows * len(self.planes_dz_mm)
+        return len(self.planned_cols) * len(self.planned_rows) * len(self.planes_dz_mm)
 
     def to_table(self) -> dict:
         t = self.tool
@@ -95,7 +113,8 @@ class GatherSettings:
                 "max_moves": self.max_moves, "max_step_mm": self.max_step_mm, "approach_mm": self.approach_mm,
                 "tool_x_mm": t.x_mm, "tool_y_mm": t.y_mm, "tool_z_mm": t.z_mm,
                 "frame_approaches": self.frame_approaches, "plane_z_mm": self.plane_z_mm, "r_deg": self.r_deg,
-                "planes_dz_mm": list(self.planes_dz_mm), "camera_binning": self.camera_binning}
+                "planes_dz_mm": list(self.planes_dz_mm), "camera_binning": self.camera_binning,
+                "every": list(self.every)}
 
     @classmethod
     def from_table(cls, t: "_Table") -> "GatherSettings":
@@ -107,7 +126,8 @@ class GatherSettings:
                    max_step_mm=t.number("max_step_mm"), approach_mm=t.number("approach_mm"),
                    tool=Tool(t.number("tool_x_mm"), t.number("tool_y_mm"), t.number("tool_z_mm")),
                    frame_approaches=t.integer("frame_approaches"), plane_z_mm=t.number("plane_z_mm"),
-                   r_deg=t.number("r_deg"), planes_dz_mm=planes, camera_binning=t.integer("camera_binning"))
+                   r_deg=t.number("r_deg"), planes_dz_mm=planes, camera_binning=t.integer("camera_binning"),
+                   every=t.whole_pair("every", default=(1, 1)))
 
 
 @dataclass(frozen=True)
@@ -278,6 +298,15 @@ class _Table:
         if not isinstance(v, str):
             raise self.bad(key, f"expected text, found {v!r}")
         return v
+
+    def whole_pair(self, key: str, default: tuple[int, int]) -> tuple[int, int]:
+        """Two whole numbers 1–1000 (`default` when the key is absent: written before it existed)."""
+        if key not in self.doc:
+            return default
+        v = self.doc[key]
+        if not (isinstance(v, list) and len(v) == 2 and all(is_whole_number(x) and 1 <= x <= 1000 for x in v)):
+            raise self.bad(key, f"expected two whole numbers 1–1000, found {v!r:.40}")
+        return (int(v[0]), int(v[1]))
 
     def numbers(self, key: str, n: int | None = None) -> tuple[float, ...]:
         v = self._get(key)

@@ -121,7 +121,8 @@ a heat map axis; tab the heights field; F1 this help."""
         pts = current_points(s, TRAIN)
         planes = _planes(g)
         speed = self.bench.cell.envelope.default_speed_percent if self.bench.cell is not None else "?"
-        line = (f"grid   {g.cols} × {g.rows} at {g.pitch_mm:g} mm{planes}; threshold {g.threshold_mm:g} mm; "
+        grid = f"{g.cols} × {g.rows} at {g.pitch_mm:g} mm" if g.every == (1, 1) else gather.plan_text(g)
+        line = (f"grid   {grid}{planes}; threshold {g.threshold_mm:g} mm; "
                 f"speed {speed} %\npoints {len(pts)} of {g.total_points}")
         if pts:
             moves = [p.moves for p in pts]

@@ -152,7 +152,7 @@ def test_camera_commands_journal_the_tilt_and_set_the_measured_tool(tmp_path, ca
     (0.04, 0.01, True, "within 0.05°"),                      # square, and the check resolves it
     (0.06, 0.01, True, "own scatter"),                       # over, but not by more than the check can tell
     (0.20, 0.01, False, "turn the x-tilt screw"),
-    (0.04, 0.15, True, "finer images"),                      # the check cannot tell 0.05° apart: it says so
+    (0.04, 0.15, True, "cannot confirm it"),                 # the check cannot tell 0.05° apart: it says so
 ])
 def test_the_orientation_verdict_weighs_the_checks_own_scatter(tilt_deg, scatter_deg, ok, says):
     from mgtui.procedures.orientation import verdict
@@ -164,9 +164,10 @@ def test_the_orientation_verdict_weighs_the_checks_own_scatter(tilt_deg, scatter
 def test_turning_the_screws_as_the_check_says_squares_the_camera(tmp_path):
     """The screw, the way and the turns the check names, turned by the simulated technician's hand
     (a little off), take the tilt the simulated camera really has under the threshold in a few rounds."""
+    from conftest import sim_session
+
     from mgtui.procedures import orientation
     from mgtui.procedures.job import Job
-    from conftest import sim_session
 
     cell, session = sim_session(tmp_path / "s", camera_binning=2, camera_tilt_deg=(0.35, -0.25))
     with cell, session:

@@ -296,6 +296,10 @@ async def test_the_whole_workflow_on_the_simulator_with_typed_readings(tmp_path)
         assert str(written.absolute()) in str(app.screen.query_one("#facts").render())
         await pilot.press("l")                                   # the DobotStudio Pro project
         await settle(app, pilot)
+        assert str(app.screen.query_one("#verdict").render()).startswith("⚠ project written, no first-contact")
+        await pilot.press("k")                                   # its first-contact check
+        await settle(app, pilot)
+        assert str(app.screen.query_one("#verdict").render()).startswith("✓ project and first-contact check")
         await pilot.press("r")                                   # the report with pictures
         await settle(app, pilot)
         facts = str(app.screen.query_one("#facts").render())
@@ -666,7 +670,7 @@ def test_the_heat_map_reads_in_sixteen_colours_or_none():
     ansi = console.export_text(styles=True, clear=False)
     shown = console.export_text()
     assert shown.splitlines()[0] == "".join(2 * g for g in "█▓▒░░▒▓█") + " x -0.50 █▓▒░░▒▓█ +0.50 mm"
-    assert "\x1b[94m" in ansi and "\x1b[91m" in ansi              # bright blue and bright red: 16-colour codes
+    assert "\x1b[94m" in ansi and "\x1b[31m" in ansi              # bright blue and red: 16-colour codes
     console.print(heat_text(2, 1, [(0, (0, 0), (0.1, 0.0, 0.0)), (0, (1, 0), (0.0, 0.0, -0.4))], "total"))
     assert console.export_text() == "░░██ total 0 ░▒▓█ 0.40 mm\n"       # the total: size only, 0 to its largest
 

@@ -31,6 +31,11 @@ def verifications(gathering: Path, profile: Profile) -> list[Path]:
     return sorted(p for p in found if p.is_dir())
 
 
+def project_dir(profile_path: Path, suffix: str = "") -> Path:
+    """Where the app writes a profile's DobotStudio Pro project (`-check`: its first-contact check): beside it."""
+    return profile_path.with_name(profile_path.stem + "-dobot" + suffix)
+
+
 def _item(label: str, v: verdicts.Verdict | None) -> str:
     said = html_text(v.text()) if v is not None else "not run"
     return f"<li><b>{html_text(label)}</b>: {said}</li>"
@@ -53,6 +58,9 @@ def sections(session: Journal, profile: Profile | None, comparator: Path | None 
         if profile is not None:
             judged.insert(judged.index(next(j for j in judged if j[0] == "repeatability")) + 1,
                           ("fit", verdicts.fit(profile, session)))
+            if profile.path is not None:
+                written = [(project_dir(profile.path, suffix) / "global.lua").exists() for suffix in ("", "-check")]
+                judged.append(("export", verdicts.exported(*written)))
         parts.append("<h2>Verdicts</h2><ul>" + "".join(_item(step, v) for step, v in judged) + "</ul>")
     comparator = comparator or (comparator_beside(session) if session.manifest.gather is not None else None)
     if session.manifest.comparator is not None:

@@ -6,8 +6,8 @@ import numpy as np
 
 from mgtui.core.stats import ErrorTable, error_table, rp_mm
 from mgtui.escaping import one_line
-from mgtui.procedures.moved_board import METHODS as TEST_METHODS
 from mgtui.procedures.gather import plan_text
+from mgtui.procedures.moved_board import METHODS as TEST_METHODS
 from mgtui.storage.records import TRAIN, BoardLanding, PlateFrame, Repeat
 from mgtui.storage.session import Journal, current_points
 

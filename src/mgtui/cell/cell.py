@@ -24,11 +24,17 @@ from mgtui.storage.session import MANIFEST, Session
 class Cell:
     """Open with `open_cell`; `with` closes it. The probe and the dial are opened when first used."""
 
-    def __init__(self, target: Target, station: Station, fixture: str = BOARD, person: Person | None = None) -> None:
+    def __init__(self, target: Target, station: Station, fixture: str = BOARD, person: Person | None = None,
+                 new_gather: GatherSettings | None = None) -> None:
         self.target, self.station, self.fixture = target, station, fixture
-        """`fixture`: what lies on the table (`BOARD` or `PLATE`); it sets the envelope's floor."""
+        """`fixture`: what lies on the table (`BOARD` or `PLATE`); it sets the envelope's floor.
+        `new_gather`: the gathering a new session on it will have, so that before any session is
+        open a simulator already measures as that session will (its camera binning)."""
         self._person = person or Person()
-        self._parts: Parts = build(target, station, fixture, self._person)
+        binding = None
+        if isinstance(target, Simulator) and target.camera_binning is None and new_gather is not None:
+            binding = SimBinding(target.seed or 0, 0, new_gather.camera_binning)
+        self._parts: Parts = build(target, station, fixture, self._person, binding)
         self._probe: DotProbe | None = None
         self._dial: Dial | None = None
 
@@ -176,7 +182,7 @@ class Cell:
 
 
 def open_cell(target: Target, station: Station | None = None, *, fixture: str = BOARD,
-              person: Person | None = None) -> Cell:
-    """Build the cell `target` names from the station file and connect it."""
-    return Cell(target, station or Station(), fixture, person).open()
+              person: Person | None = None, new_gather: GatherSettings | None = None) -> Cell:
+    """Build the cell `target` names from the station file and connect it (`new_gather`: see Cell)."""
+    return Cell(target, station or Station(), fixture, person, new_gather).open()
 

@@ -28,6 +28,8 @@ class Score(NamedTuple):
     train_points: int
     problem: str | None = None
     """Why the method could not be scored, if it could not."""
+    outside_points: int = 0
+    """Points neither trained on nor tested: beyond the last trained row or column (off the trained map)."""
 
 
 def split(layout: PlanarLayout, stride: int) -> tuple[np.ndarray, np.ndarray]:
@@ -57,16 +59,19 @@ def cross_validate(points: GatheredPoints, ctx: FitContext, methods: list[str] |
     methods = methods or applicable(layout)
     train, test = split(layout, stride)
     train_pts, test_pts = subset(points, train), subset(points, test)
-    scores = [Score(UNCORRECTED, error_table(test_pts.desired_mm - test_pts.commanded_mm), 0.0, train_pts.count)]
+    outside = int((~train & ~test).sum())
+    scores = [Score(UNCORRECTED, error_table(test_pts.desired_mm - test_pts.commanded_mm), 0.0, train_pts.count,
+                    outside_points=outside)]
     for k, m in enumerate(methods):
         if progress is not None:
             progress(k, len(methods), f"fitting {m} on {train_pts.count} points ({k + 1} of {len(methods)})")
         try:
             fitted = fit(m, train_pts, ctx)
             predicted = test_pts.desired_mm + fitted.model.evaluate(test_pts.desired_mm, False, ctx.lookup)
-            scores.append(Score(m, error_table(predicted - test_pts.commanded_mm), fitted.seconds, train_pts.count))
+            scores.append(Score(m, error_table(predicted - test_pts.commanded_mm), fitted.seconds, train_pts.count,
+                                outside_points=outside))
         except MgtuiError as exc:
-            scores.append(Score(m, None, 0.0, train_pts.count, exc.what))
+            scores.append(Score(m, None, 0.0, train_pts.count, exc.what, outside))
     return scores
 
 
@@ -96,17 +101,22 @@ def subsample_study(points: GatheredPoints, ctx: FitContext, methods: list[str] 
 def format_scores(scores: list[Score], stride: int) -> str:
     """The thesis table side by side per method: mean/std/max per axis and total, and fit time."""
     ok = [s for s in scores if s.table is not None]
-    lines = [f"trained on the {ok[0].train_points} points whose row and column are multiples of {stride}, "
-             f"tested on the rest" if ok else "no method could be scored"]
+    if ok:
+        beyond = (f" (the {ok[0].outside_points} beyond the last trained row or column lie off the trained map)"
+                  if ok[0].outside_points else "")
+        lines = [f"trained on the {ok[0].train_points} points whose row and column are multiples of {stride}, "
+                 f"tested on the {ok[0].table.n} between them{beyond}"]
+    else:
+        lines = ["no method could be scored"]
     if ok:
         widths = [max(9, len(s.method) + 1) for s in ok]          # each column its own: the table fits 80 columns
-        lines.append(f"{'Error (mm)':<12}" + "".join(f"{s.method:>{w}}" for s, w in zip(ok, widths)))
+        lines.append(f"{'Error (mm)':<13}" + "".join(f"{s.method:>{w}}" for s, w in zip(ok, widths)))
         for axis in ("total", "x", "y", "z"):
             for stat, label in (("mean", "Average"), ("std", "Std"), ("max", "Max")):
-                lines.append(f"{axis.capitalize() + ' ' + label:<12}" + "".join(
+                lines.append(f"{axis.capitalize() + ' ' + label:<13}" + "".join(
                     f"{getattr(getattr(s.table, axis), stat):>{w}.3f}" for s, w in zip(ok, widths)))
-        lines.append(f"{'Fit (s)':<12}" + "".join(f"{s.fit_s:>{w}.2f}" for s, w in zip(ok, widths)))
-        lines.append(f"{'Test points':<12}" + "".join(f"{s.table.n:>{w}d}" for s, w in zip(ok, widths)))
+        lines.append(f"{'Fit (s)':<13}" + "".join(f"{s.fit_s:>{w}.2f}" for s, w in zip(ok, widths)))
+        lines.append(f"{'Test points':<13}" + "".join(f"{s.table.n:>{w}d}" for s, w in zip(ok, widths)))
     for s in scores:
         if s.table is None:
             lines.append(f"{s.method}: not scored — {s.problem}")

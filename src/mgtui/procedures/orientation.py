@@ -26,6 +26,9 @@ from mgtui.storage.records import Orientation as OrientationRecord
 from mgtui.vision.tilt import board_normal_in_camera, mount_tilt_deg
 
 DEFAULT_THRESHOLD_DEG = 0.05
+MIN_FRAMES, MAX_FRAMES = 3, 120
+"""The check averages this many frames at least and at most (a coarse camera needs about 120 to
+resolve 0.05°: the simulator's 4 × 4 binning scatters about 0.18° a frame)."""
 DOT_PATTERN, TWO_HEIGHTS = "dot pattern", "two heights"
 
 
@@ -82,9 +85,10 @@ def verdict(tx: float, ty: float, threshold_deg: float, method: str, scatter_deg
     turns that take out each tilt over the threshold."""
     worst = max(abs(tx), abs(ty))
     coarse = "" if resolves(threshold_deg, scatter_deg) else \
-        f"; the check's scatter (±{scatter_deg:.3f}°) is over half the threshold: finer images tell more"
+        f", but the check's own scatter (±{scatter_deg:.3f}°) is over half of it, so it cannot confirm it"
     if worst <= threshold_deg:
-        return Orientation(tx, ty, True, f"square to the board within {threshold_deg:g}°{coarse}", method, scatter_deg)
+        return Orientation(tx, ty, True, f"under {threshold_deg:g}°{coarse}" if coarse else
+                           f"square to the board within {threshold_deg:g}°", method, scatter_deg)
     if scatter_deg is not None and worst - 2 * scatter_deg <= threshold_deg:
         return Orientation(tx, ty, True, f"at the {threshold_deg:g}° threshold within the check's own scatter "
                            f"(±{scatter_deg:.3f}°): no adjustment can do better{coarse}", method, scatter_deg)
@@ -110,8 +114,8 @@ def check_orientation_two_heights(robot: Robot, probe: ImageProbe, over_dot: Pos
 
 
 def check_orientation(robot: Robot, probe: ImageProbe, over_cell_centre: Pose,
-                      threshold_deg: float = DEFAULT_THRESHOLD_DEG, min_frames: int = 3,
-                      max_frames: int = 40, screws: MountScrews = MountScrews(),
+                      threshold_deg: float = DEFAULT_THRESHOLD_DEG, min_frames: int = MIN_FRAMES,
+                      max_frames: int = MAX_FRAMES, screws: MountScrews = MountScrews(),
                       progress: ProgressFn = no_progress) -> Orientation:
     """From the perspective of the four dots around the image centre, averaged over frames until
     the average's own scatter (σ/√n between them) is a third of the threshold, or `max_frames`."""

@@ -61,8 +61,9 @@ def orient(session: Journal) -> Verdict | None:
     if worst <= o.threshold_deg and orientation.resolves(o.threshold_deg, o.scatter_deg):
         return Verdict(PASS, figure, threshold, source, "The camera is square: go on to tcp.")
     if o.ok:
-        return Verdict(WARN, figure, threshold, source, "The check cannot tell it from square: go on, or o again "
-                       "over a cleaner part of the board.")
+        return Verdict(WARN, figure, threshold, source, "The check's own scatter is too large to confirm the tilt "
+                       "is under the threshold (nor that it is over): go on, or o again; a finer camera (less "
+                       "binning) tells more.")
     todo = (o.advice[0].upper() + o.advice[1:]).removesuffix(", then check again") if o.advice else "Adjust the mount"
     return Verdict(FAIL, figure, threshold, source, f"{todo}; then o to check again.")
 
@@ -135,16 +136,20 @@ def repeatability(session: Journal) -> Verdict | None:
 
 def moved_board(session: Journal, phase: str) -> Verdict | None:
     """The test `phase`: the corrected landings' mean error against the repeatability gathered."""
-    landed = [r for r in session.records(BoardLanding, phase=phase) if r.displacement_mm is not None]
+    records = session.records(BoardLanding, phase=phase)
+    landed = [r for r in records if r.displacement_mm is not None]
     corrected = [r.displacement_mm for r in landed if r.method == "corrected"]
     plain = [r.displacement_mm for r in landed if r.method == "uncorrected"]
     if not corrected:
         return None
     mean = error_table(corrected).total.mean
+    off_map = sum(1 for r in records if r.method == "corrected" and r.skipped is not None)
+    untested = f", {off_map} off the profile's map untested" if off_map else ""
     before = f" (uncorrected {error_table(plain).total.mean:.3f} mm)" if plain else ""
     floor, floor_from = _floor(session)
     ratio = mean / floor
-    figure = f"corrected {mean:.3f} mm{before}, {ratio:.2f}× {floor_from} ({floor:.3f} mm)"
+    figure = (f"corrected {mean:.3f} mm over {len(corrected)} dots{untested}{before}, {ratio:.2f}× {floor_from} "
+              f"({floor:.3f} mm)")
     threshold = f"at most {MOVED_BOARD_RATIO_PASS:g}×, {MOVED_BOARD_RATIO_WARN:g}× warns"
     if ratio <= MOVED_BOARD_RATIO_PASS:
         return Verdict(PASS, figure, threshold, MOVED_BOARD_SOURCE, "The profile carries to a moved board: go on "
@@ -190,6 +195,20 @@ def last_moved_board(session: Journal) -> Verdict | None:
 GATHERING = {"orient": orient, "tcp": tcp, "frame": frame, "gather": gather, "repeatability": repeatability,
              "test": last_moved_board}
 """The steps whose verdict the gathering session holds, by the app's step names."""
+
+
+def exported(project: bool, check: bool) -> Verdict | None:
+    """The export step: whether the profile's DobotStudio Pro project and its first-contact check are
+    written (what runs on the controller is judged there, by the check project's log)."""
+    if not project:
+        return None
+    threshold, source = "the check project's log says PASSED", "the first-contact check on the controller"
+    if check:
+        return Verdict(PASS, "project and first-contact check written", threshold, source,
+                       "Run the check project on the controller and read PASSED in its log before any corrected "
+                       "pallet; then verify.")
+    return Verdict(WARN, "project written, no first-contact check", threshold, source,
+                   "k writes the check project: run it on the controller before any corrected pallet.")
 
 
 def comparator(session: Journal) -> Verdict | None:

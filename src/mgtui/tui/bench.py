@@ -14,11 +14,11 @@ from pathlib import Path
 from typing import NamedTuple
 
 from mgtui.cell import BOARD, PLATE, Cell, Target, open_cell
-from mgtui.commissioning import verifications
+from mgtui.commissioning import project_dir, verifications
 from mgtui.devices.protocols import RobotState
 from mgtui.errors import MgtuiError
 from mgtui.escaping import one_line
-from mgtui.procedures import repeatability, verdicts, verify
+from mgtui.procedures import orientation, repeatability, verdicts, verify
 from mgtui.procedures.comparator import plan, teach_steps
 from mgtui.procedures.job import Job, ProgressFn, no_progress
 from mgtui.procedures.tcp import TCP_PLACES
@@ -83,6 +83,8 @@ class Workbench:
         """The verdict of the latest finished verification of this session's profile."""
         self.exported = False
         """Whether the profile's DobotStudio Pro project is written (`look`, and the export step)."""
+        self.check_written = False
+        """Whether its first-contact check project is written (its global.lua there)."""
         self._lock = threading.Lock()
 
     # --- in workers ---------------------------------------------------------------------------
@@ -95,7 +97,8 @@ class Workbench:
         with self._lock:
             if not (self.cell is not None and self.cell.fixture == fixture and self.cell.state().connected):
                 self._close_all()
-                self.cell = open_cell(self.target, self.station, fixture=fixture, person=self.person)
+                self.cell = open_cell(self.target, self.station, fixture=fixture, person=self.person,
+                                      new_gather=self.settings)
             if with_session and self.session is None and (create or self.session_on_disk()):
                 self.session = self.cell.session(self.session_dir, "tui", gather=self.settings)
                 if self.session.manifest.gather is None:            # a dial test opened from the list
@@ -209,6 +212,7 @@ class Workbench:
         if self.profile_path is None and mine.exists():
             self.profile_path = mine
         self.exported = self.project_dir() is not None and (self.project_dir() / "global.lua").exists()
+        self.check_written = self.project_dir() is not None and (self.project_dir("-check") / "global.lua").exists()
         profile = self._profile_on_disk()
         self.fit_verdict = verdicts.fit(profile, self.session) if profile is not None else None
         self.last_verification = self._verified_on_disk(profile)
@@ -223,8 +227,7 @@ class Workbench:
 
     def project_dir(self, suffix: str = "") -> Path | None:
         """The profile's DobotStudio Pro project (`-check`: its first-contact check), beside it."""
-        p = self.profile_path
-        return p.with_name(p.stem + "-dobot" + suffix) if p else None
+        return project_dir(self.profile_path, suffix) if self.profile_path else None
 
     def verify_dir(self) -> Path:
         """A new verification's session: beside the gathering, one no run has used."""
@@ -322,7 +325,8 @@ class Workbench:
         out["fit"] = StepState(self.fit_verdict.mark if self.fit_verdict is not None else "")
         dial = self.verdict("comparator")
         out["comparator"] = StepState(dial.mark if dial is not None else "")
-        out["export"] = StepState(verdicts.PASS if self.exported else "")
+        judged = self.verdict("export")
+        out["export"] = StepState(judged.mark if judged is not None else "")
         out["verify"] = StepState(self.last_verify.mark if self.last_verify is not None else "")
         return out
 
@@ -335,6 +339,8 @@ class Workbench:
             return self.last_verify
         if step == "fit":
             return self.fit_verdict
+        if step == "export":
+            return verdicts.exported(self.exported, self.check_written)
         s = self.session
         judge = verdicts.GATHERING.get(step)
         if judge is None or s is None or s.manifest.gather is None:
@@ -377,7 +383,7 @@ class Workbench:
         if step == "jog":
             return "whenever a pose is needed (o/x take the frame poses)"
         if step == "orient":
-            return "not run yet — one pose, 3 to 40 frames (o)"
+            return f"not run yet — one pose, {orientation.MIN_FRAMES} to {orientation.MAX_FRAMES} frames (o)"
         landings = self._landings(step, g, points)
         if landings is None:
             return "not run yet — its key runs it (F1 says how)"

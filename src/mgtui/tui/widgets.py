@@ -15,7 +15,9 @@ from mgtui.procedures import verdicts
 
 UNTICKED = ("jog", "export", "verify")
 """Steps used whenever needed, never "done": the bar does not point at them as next."""
-MARK_STYLES = {verdicts.PASS: "green", verdicts.WARN: "yellow", verdicts.FAIL: "red"}
+MARK_STYLES = {verdicts.PASS: "#00ff00", verdicts.WARN: "#ffff00", verdicts.FAIL: "#ff0000"}
+"""As colours, not ANSI names: the theme turns a named yellow orange, which a 16-colour terminal shows
+red like a failure; these come down to bright green, yellow and red there."""
 
 
 class PlainText(Static):
@@ -64,7 +66,7 @@ class StepBar(Static):
             else:
                 style = "dim" if name in UNTICKED else ""
             line.append(label + mark, style=style)
-            if k < len(steps) - 1:
+            if k < len(steps) - 1 and not mark:             # a mark parts two labels: every step fits 80 columns
                 line.append(" ")
         self.update(line)
 
@@ -113,8 +115,9 @@ def heat_text(cols: int, rows: int, points: list, axis: str) -> Text:
 
 SHADES = "░▒▓█"
 """A cell's size in quarters of the scale."""
-NEGATIVE, POSITIVE = "bright_blue", "bright_red"
-"""Colours every 16-colour terminal has."""
+NEGATIVE, POSITIVE = "#5c5cff", "#ff0000"
+"""Blue and red that come down to bright blue and bright red in 16 colours (named ANSI colours go
+through the theme, which turned red into magenta)."""
 
 
 def _cell(u: float) -> tuple[str, str]:

@@ -17,17 +17,17 @@ class OrientScreen(StepScreen):
     KEYS = "o run the check · turn the screws it names · o again until square"
     HELP = f"""\
 Is the camera's optical axis square to the board (thesis §4.1)? With an image camera the check
-reads the perspective of the four dots around the middle of a cell, averaging frames (3 to 40)
+reads the perspective of the four dots around the middle of a cell, averaging frames (3 to 120)
 until the average scatters by a third of the threshold; when the vision software reports one
 circle only (DVS), it compares two heights over one dot.
 
 It reports the mount's tilt about the flange's x and y axes, the average's own scatter (±, σ/√n
 over its frames), and which screw to turn, which way and how far (from the station file's
 [camera] mount_* keys: the screws' pitch, where they sit, pull or push; docs/station.md).
-✓ the tilt is under the threshold
-({orientation.DEFAULT_THRESHOLD_DEG:g}°) and the check resolves it; ⚠ over it, but within twice the check's scatter: the
-check cannot tell it from square (no chasing noise; finer images tell more: the simulator's
-4 × 4 binning scatters more than the threshold allows); ✗ over it: turn the screws as it says
+✓ the tilt is under the threshold ({orientation.DEFAULT_THRESHOLD_DEG:g}°) and the check's scatter is at most half of it;
+⚠ the check's scatter is too large to tell: under the threshold but the scatter over half of it,
+or over the threshold by less than twice the scatter (no chasing noise; finer images tell more:
+even 120 frames at the simulator's 4 × 4 binning may not); ✗ over it: turn the screws as it says
 and press o again.
 
 On the simulator its technician jogs over a cell, and turns the screws (by hand, a little off)

@@ -17,7 +17,7 @@ from mgtui.core.stats import error_table, rp_mm
 from mgtui.errors import MgtuiError
 from mgtui.procedures import frame, gather, repeatability
 from mgtui.report import position_errors
-from mgtui.storage.records import TRAIN, Frame, Repeat
+from mgtui.storage.records import TRAIN, Frame, Repeat, TcpMeasured
 from mgtui.storage.session import current_points
 from mgtui.tui.dialogs import ErrorDialog
 from mgtui.tui.messages import JobDone, WorkProgress
@@ -129,6 +129,10 @@ a heat map axis; tab the heights field; F1 this help."""
             t = position_errors(s)
             line += (f"; {np.mean(moves):.2f} landings each, {sum(not p.converged for p in pts)} not converged; "
                      f"error mean {t.total.mean:.3f} mm, max {t.total.max:.3f} mm")
+        elif not s.records(TcpMeasured):
+            tool = g.tool
+            line += (f"\ntool   {tool.x_mm:g}, {tool.y_mm:g}, {tool.z_mm:g} mm, not measured in this session: "
+                     "the tcp step measures it (every point is gathered with it)")
         return line
 
     def update_body(self) -> None:
@@ -217,9 +221,9 @@ class RepeatabilityScreen(StepScreen):
     HELP = """\
 The repeatability pass (thesis §4.4.2): the robot returns to every gathered command, from its
 approach, and the camera measures how far it lands from where it landed when the point was
-gathered. Shown: the mean and max miss, and the ISO 9283 figure RP = l̄ + 3·S over the points
-(l the miss at each point, the gathered landing taken as the reference), always with the count
-of points it is based on. A corrected point cannot land closer than this.
+gathered. Shown: the mean and max miss, and the ISO 9283 figure RP: l̄ + 3·S of the misses (l the
+miss at each point) over √2, since a miss spans two landings each scattered about the arm's mean;
+always with the count of points it is based on. A corrected point cannot land closer than this.
 
 Once a pass is done, r runs another (after the arm has warmed up, say); the verdict judges the
 latest finished pass.
@@ -251,11 +255,12 @@ Keys: r run (or go on); Esc stops after the current move (r goes on); F1 this he
             return f"not run yet — r returns to the {points} gathered points" if points else \
                 "nothing gathered yet — gather first, then r returns to every point"
         t = error_table([r.displacement_mm for r in reps])
-        rp = rp_mm(np.linalg.norm([r.displacement_mm for r in reps], axis=1))
+        misses = rp_mm(np.linalg.norm([r.displacement_mm for r in reps], axis=1))
         which = f"pass {reps[0].pass_no}: " if reps[0].pass_no > 1 else ""
         return (f"miss   {which}mean {t.total.mean:.3f} mm, max {t.total.max:.3f} mm (x {t.x.mean:.3f}, "
                 f"y {t.y.mean:.3f}, z {t.z.mean:.3f})\n"
-                f"ISO    RP = l̄ + 3·S = {rp:.3f} mm, over {len(reps)} of {points} points")
+                f"ISO    RP {misses / math.sqrt(2):.3f} mm (the misses' l̄ + 3·S {misses:.3f} ÷ √2), "
+                f"over {len(reps)} of {points} points")
 
     def update_body(self) -> None:
         """The table gains the points measured since it was last drawn (newest in view)."""

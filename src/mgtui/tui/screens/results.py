@@ -48,7 +48,8 @@ held-out mean and keeps the reason in the profile. The profile is written to the
 folder; an existing one is never replaced without asking.
 
 Models: {', '.join(KINDS)}, and auto; m offers those that can fit the session's planes (trilinear
-and the joint-space models need several: the gather step's planes).
+needs several, bilinear one: the gather step's planes). c judges every model; w writes the one
+chosen and gives the step its verdict: its held-out mean against the gathering's repeatability.
 {THESIS}.
 
 Keys: c compare; ↑↓ scroll the table; m next model; tab to the name; w write; F1 this help."""
@@ -271,6 +272,7 @@ project; i merge; r report; c/s copy; tab to the fields, Enter or Esc back to th
                          for key, suffix in (("l", ""), ("k", "-check"))}
         self._folders["r"] = self._report_state()
         self.bench.exported = not self._folders["l"].startswith("not written")
+        self.bench.check_written = not self._folders["k"].startswith("not written")
         self.post_message(Refresh())
 
     def facts(self) -> str:

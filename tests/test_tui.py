@@ -10,6 +10,8 @@ from textual.widgets import Input, Label, RichLog
 from mgtui.cell import FakeCell, Simulator
 from mgtui.devices.mg400.fake import FakeFaults
 from mgtui.devices.sim import SimFaults
+from mgtui.errors import MgtuiError
+from mgtui.procedures import gather
 from mgtui.runtime import load_profile
 from mgtui.station import ComparatorConfig, PlateConfig, Station
 from mgtui.storage.manifest import GatherSettings
@@ -533,12 +535,9 @@ async def test_the_gather_step_takes_several_planes_and_the_fit_step_then_offers
         await pilot.press("g")
         await settle(app, pilot)
         assert len(app.bench.session.records(Point)) == 60
-        field.focus()
-        field.value = "0"                                           # now fixed
-        await pilot.press("enter")
-        await settle(app, pilot)
-        assert isinstance(app.screen, ErrorDialog) and "fixed now" in str(app.screen.query_one("#text").render())
-        await pilot.press("escape")
+        assert not field.display                                    # now fixed: the field is gone
+        with pytest.raises(MgtuiError, match="fixed now"):
+            gather.set_plan(app.bench.session, planes_dz_mm=(0.0,))
         await go(app, pilot, "fit")
         assert "trilinear" in app.screen.models and "bilinear" not in app.screen.models
         await pilot.press("ctrl+q")
@@ -766,4 +765,30 @@ async def test_b_at_the_first_reading_after_the_zero_types_the_zero_again(tmp_pa
         assert [z.raw_mm for z in s.records(DialZero)] == [0.2, 0.0]
         first = s.records(Reading)[0]
         assert first.zero_mm == 0.0 and first.pressed_mm == pytest.approx(1.5)
+    app.bench.close()
+
+
+async def test_the_gather_step_takes_a_subset_of_the_dots(tmp_path):
+    app = app_on(tmp_path, settings=GatherSettings(cols=7, rows=5, frame_approaches=1), step="gather")
+    async with app.run_test(size=(80, 24)) as pilot:
+        await settle(app, pilot)
+        field = app.screen.query_one("#dots", Input)
+        for typed, said in (("every x", "not a plan"), ("every 9", "each step must be 1 to the board's")):
+            field.focus()
+            field.value = typed
+            await pilot.press("enter")
+            await pilot.pause()
+            assert isinstance(app.screen, ErrorDialog) and said in str(app.screen.query_one("#text").render())
+            await pilot.press("escape")
+        field.focus()
+        field.value = "12"                                           # about 12: every 2nd dot, 4 × 3
+        await pilot.press("enter")
+        await settle(app, pilot)
+        assert "every 2nd dot: 4 × 3 = 12 dots at 30 × 30 mm" in str(app.screen.query_one("#facts").render())
+        await pilot.press("g")
+        await settle(app, pilot)
+        assert sorted(p.dot for p in app.bench.session.records(Point)) == [(c, r) for c in (0, 2, 4, 6)
+                                                                          for r in (0, 2, 4)]
+        assert "all 12 points gathered" in str(app.screen.query_one("#verdict").render())
+        await pilot.press("ctrl+q")
     app.bench.close()

@@ -41,15 +41,28 @@ def run(job: Job) -> GatherSummary:
     return gather_grid(job.cell.robot, probe, job.session, job.cancel, job.progress)
 
 
-def set_planes(session: Journal, planes_dz_mm: tuple[float, ...]) -> None:
-    """Gather on these heights above the taught plane (mm) from now on — only while no point is in:
-    the points of a gathering are planned on its planes once."""
+def set_plan(session: Journal, **changes) -> None:
+    """Gather with these changes to the plan from now on (`planes_dz_mm`: heights above the taught
+    plane, mm; `every`: the dots' steps) — only while no point is in: a gathering is planned once."""
     held = len(session.records(Point, phase=TRAIN))
     if held:
-        raise ProcedureError(f"the session holds {held} points gathered on its planes: they are fixed now",
-                             "to gather other planes, name a new session in the station step")
-    g = replace(session.manifest.needs_gather(), planes_dz_mm=tuple(float(v) for v in planes_dz_mm))
+        raise ProcedureError(f"the session holds {held} points gathered on its plan: it is fixed now",
+                             "to gather other planes or dots, name a new session in the station step")
+    g = replace(session.manifest.needs_gather(), **changes)
     session.update_manifest(replace(session.manifest, gather=g))
+
+
+def parse_plan(text: str, cols: int, rows: int) -> tuple[int, int]:
+    """The steps a typed plan names: "all", "every K" or a number of dots (about that many)."""
+    words = text.strip().lower().split()
+    if words == ["all"]:
+        return (1, 1)
+    if len(words) == 2 and words[0] == "every" and words[1].isdigit() and int(words[1]) >= 1:
+        return (int(words[1]), int(words[1]))
+    if len(words) == 1 and words[0].isdigit() and int(words[0]) >= 1:
+        return steps_for(cols, rows, int(words[0]))
+    raise ProcedureError(f"{text.strip()[:40]!r} is not a plan", "type all, every K (e.g. every 3) or a number of "
+                         "dots (e.g. 36)")
 
 
 def serpentine(cols, rows) -> list[tuple[int, int]]:

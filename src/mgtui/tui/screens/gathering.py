@@ -17,7 +17,7 @@ from mgtui.core.stats import error_table, rp_mm
 from mgtui.errors import MgtuiError
 from mgtui.procedures import frame, gather, repeatability
 from mgtui.report import position_errors
-from mgtui.storage.records import TRAIN, Frame, Repeat, TcpMeasured
+from mgtui.storage.records import TRAIN, Frame, Point, Repeat, TcpMeasured
 from mgtui.storage.session import current_points
 from mgtui.tui.dialogs import ErrorDialog
 from mgtui.tui.messages import JobDone, WorkProgress
@@ -87,8 +87,10 @@ dot, dust): what the fit step refuses. Their first points stay in the journal as
 
 Planes: tab to the heights field and type the heights above the taught plane to gather on, in
 mm from the lowest up (0 for one plane; e.g. 0,10,20 for three, as `gather --planes`), Enter.
-They can be changed until the first point is gathered; several planes let the fit step offer
-trilinear and the joint-space models.
+Dots: tab on to the dots field: all, every K (every K-th column and row from dot (0, 0), as
+`gather --every`) or a number N (a well-spread lattice of about N dots, as `gather --dots`), Enter.
+Both can be changed until the first point is gathered (then the fields go); several planes let the fit step offer
+trilinear; fewer dots take less robot time (the moved-board test still lands on every dot).
 
 Keys: g gather or go on; o outliers again; Esc stops after the landing under way (g goes on);
 a heat map axis; tab the heights field; F1 this help."""
@@ -104,6 +106,8 @@ a heat map axis; tab the heights field; F1 this help."""
     def compose_body(self) -> ComposeResult:
         yield Input(placeholder="planes: heights in mm, 0 or e.g. 0,10,20 — Enter, before the first point",
                     id="planes", compact=True)
+        yield Input(placeholder="dots: all, every K (e.g. every 3) or about N (e.g. 36) — Enter",
+                    id="dots", compact=True)
         yield Heatmap(id="heatmap")
 
     def job_actions(self) -> set[str]:
@@ -115,7 +119,7 @@ a heat map axis; tab the heights field; F1 this help."""
             if self.bench.session_on_disk():
                 return f"{self.bench.summary()} — see the station step"
             g = self.bench.settings
-            return (f"grid   {g.cols} × {g.rows} at {g.pitch_mm:g} mm{_planes(g)}, {g.total_points} points: g "
+            return (f"grid   {gather.plan_text(g)}{_planes(g)}, {g.total_points} points: g "
                     f"gathers them\n{self.bench.summary()}")
         g = s.manifest.gather
         pts = current_points(s, TRAIN)
@@ -137,6 +141,9 @@ a heat map axis; tab the heights field; F1 this help."""
 
     def update_body(self) -> None:
         s = self.bench.session
+        held = bool(s is not None and s.manifest.gather is not None and s.records(Point, phase=TRAIN))
+        for field in self.query(Input):
+            field.display = not held                                   # the plan is fixed once a point is in
         if s is None or s.manifest.gather is None:
             return
         g = s.manifest.gather
@@ -165,9 +172,33 @@ a heat map axis; tab the heights field; F1 this help."""
             return
 
         def work():
-            gather.set_planes(self.bench.job().session, planes)
+            gather.set_plan(self.bench.job().session, planes_dz_mm=planes)
             self.bench.settings = settings
             self.post_message(JobDone(f"planes {_heights(planes)} mm: g gathers on them"))
+        self.run_job(work)
+
+    @on(Input.Submitted, "#dots")
+    def dots_submitted(self, event: Input.Submitted) -> None:
+        g = self.bench.settings
+        try:
+            every = gather.parse_plan(event.value, g.cols, g.rows)
+            settings = replace(g, every=every)                                      # checked against the board
+        except MgtuiError as exc:
+            field = event.input
+            self.app.push_screen(ErrorDialog("gather: check the dots", f"{exc.what} — {exc.todo}"),
+                                 lambda _: field.focus())
+            return
+        event.input.value = ""
+        self.query_one("#log").focus()
+        if self.bench.session is None and not self.bench.session_on_disk():
+            self.bench.settings = settings
+            self.refresh_view()
+            return
+
+        def work():
+            gather.set_plan(self.bench.job().session, every=every)
+            self.bench.settings = settings
+            self.post_message(JobDone(f"{gather.plan_text(settings)}: g gathers them"))
         self.run_job(work)
 
     def on_work_progress(self, m: WorkProgress) -> None:

@@ -8,8 +8,9 @@ first board's, and where each lies in the first board's frame is known from the 
 simulator's truth); the offset all test dots share (the test board's frame taught with the arm's
 own error, which a moved board's counter-correction takes out) is left out. For each plan of
 `gather --dots N` (N = 9, 18, 36, 72, 143, 286: a lattice of every k-th column and row,
-procedures.gather.steps_for) the plan's dots are taken out of the first gathering, every method is fitted on them, and each is judged on the test dots inside every plan's
-map (the same test points for all): the mean distance between the command it predicts and the one
+procedures.gather.steps_for) the plan's dots are taken out of the first gathering, every method
+is fitted on them, and each is judged on the test dots inside every plan's map (the same test
+points for all): the mean distance between the command it predicts and the one
 the test gathering found (which holds the arm's scatter twice: the floor is about the mean
 repeatability miss). `auto` is what the fit step's auto picks from the plan's dots alone (lowest mean
 held-out error, training on every second row and column of the plan); where the plan is too small

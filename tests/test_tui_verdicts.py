@@ -8,6 +8,7 @@ its step is judged on, and opens the app on that step."""
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 from test_tui_snapshots import finish
 
@@ -16,7 +17,7 @@ from mgtui.cli import main
 from mgtui.core.mount_screws import MountScrews
 from mgtui.procedures.orientation import verdict
 from mgtui.station import Station
-from mgtui.storage.records import TRAIN, BoardLanding, Orientation, Repeat, TcpMeasured, moved_board_phase
+from mgtui.storage.records import TRAIN, BoardLanding, Frame, Orientation, Repeat, TcpMeasured, moved_board_phase
 from mgtui.storage.session import Session, current_points
 from mgtui.tui.app import MgtuiApp
 
@@ -38,6 +39,7 @@ def commissioned(tmp_path_factory):
     assert main(["comparator", "--sim", "--session", str(s / "s-comparator"), "--profile",
                  f"s={base / 'profiles' / 's.toml'}"]) == 0
     assert main(["verify", str(base / "profiles" / "s.toml"), "--sim", "--session", str(s / VERIFIED)]) == 0
+    assert main(["fit", str(s / "s"), "-o", str(base / "auto.toml"), "--method", "auto"]) == 0   # beside, for fit
     return base
 
 
@@ -86,6 +88,32 @@ def _second_pass(miss_mm: float):
     return change
 
 
+def _stretched_frame(journal):
+    """The frame taught with its x dot 5 mm further out: the wrong dot, most likely."""
+    f = journal.records(Frame, phase=TRAIN)[-1]
+    o, x = np.array(f.origin_mm), np.array(f.x_point_mm)
+    x = o + (x - o) * (1 + 5.0 / np.linalg.norm((x - o)[:2]))
+    journal.append(Frame(phase=TRAIN, dots=f.dots, origin_mm=f.origin_mm, x_point_mm=tuple(float(v) for v in x),
+                         angle_deg=f.angle_deg, r_deg=f.r_deg, height_ref_mm=f.height_ref_mm))
+
+
+def _auto_profile(then=None):
+    """The profile written with auto (it is judged on held-out points); then `then`."""
+    def change(journal):
+        shutil.copy(HERE / "auto.toml", HERE / "profiles" / "s.toml")
+        if then is not None:
+            then(journal)
+    return change
+
+
+def _exported(check: bool):
+    def change(journal):
+        assert main(["export-lua", "profiles/s.toml", "-o", "profiles/s-dobot"]) == 0
+        if check:
+            assert main(["export-lua", "profiles/s.toml", "--check", "-o", "profiles/s-dobot-check"]) == 0
+    return change
+
+
 def _moved_board(corrected_mm: float):
     def change(journal):
         for p in current_points(journal, TRAIN):
@@ -101,13 +129,20 @@ CASES = {
     "orient-fail": ("orient", _orientation(0.303, -0.212, 0.016)),
     "tcp-pass": ("tcp", _tcp(0.011)),
     "tcp-warn": ("tcp", _tcp(0.35)),
+    "frame-pass": ("frame", None),
+    "frame-warn": ("frame", _stretched_frame),
     "gather-pass": ("gather", None),
-    "repeat-pass": ("repeatability", None),
+    "repeat-pass": ("repeatability", _second_pass(0.02)),
+    "repeat-warn": ("repeatability", None),
     "repeat-fail": ("repeatability", _second_pass(0.3)),
     "fit-by-hand": ("fit", None),
+    "fit-pass": ("fit", _auto_profile()),
+    "fit-fail": ("fit", _auto_profile(_second_pass(0.005))),       # a profile far off an arm that repeats so well
     "test-pass": ("test", None),
     "test-fail": ("test", _moved_board(0.4)),
     "dial": ("comparator", None),
+    "export-warn": ("export", _exported(check=False)),
+    "export-pass": ("export", _exported(check=True)),
     "verify-pass": ("verify", None),
 }
 

@@ -211,7 +211,7 @@ Keys: t test (or go on); x origin only / with x axis; F1 this help."""
 
 class ExportScreen(StepScreen):
     STEP, TITLE = "export", "hand the profile on"
-    KEYS = "l Lua project · k check · i merge into the folder below · r report · c/s copy path"
+    KEYS = "l Lua project · k check · i merge into the folder below · r report · c/s copy"
     HELP = """\
 Where the results go: the profile (profiles/NAME.toml) a Python pallet program loads with
 mgtui.runtime.load_profile, and for the robot a DobotStudio Pro (2.6 or later) project:

@@ -144,3 +144,19 @@ def test_only_methods_that_can_fit_the_planes_are_offered_and_auto_never_picks_t
             self.total = type("A", (), {"mean": mean})()
     scores = [Score(UNCORRECTED, T(0.001), 0.0, 10), Score("bilinear", T(0.02), 0.1, 10)]
     assert best(scores).method == "bilinear"
+
+
+def test_auto_takes_the_arms_structure_when_too_few_dots_are_left_to_hold_out(tmp_path):
+    """A 3 × 3 lattice trains the held-out split on 4 points: too few to identify the arm, so auto
+    does not fall back on the grid the split could score; it says why, and the fit verdict says it
+    was not judged on held-out points."""
+    from mgtui.procedures import verdicts
+
+    cell, session = sim_session(tmp_path / "s", GatherSettings(cols=3, rows=3, frame_approaches=1))
+    with cell, session:
+        gather_board(cell, session)
+    profile = export_profile(tmp_path / "s", tmp_path / "p.toml", "auto")
+    sel = profile.meta["selection"]
+    assert profile.method == "hybrid" and "too few to score it" in sel["by"] and "hybrid" not in sel["held_out_mean_mm"]
+    v = verdicts.fit(profile, None)
+    assert v.mark == verdicts.WARN and "too few dots to hold any out" in v.figure

@@ -26,6 +26,10 @@ from mgtui.storage.session import Session, gathered_points
 
 AUTO = "auto"
 AUTO_STRIDE = 2
+STRUCTURE = "hybrid"
+"""What auto takes when the held-out split leaves too few points to identify the arm's structure: on 10
+simulated robots from 9 dots it lands 0.045 mm from new points where bilinear, the only grid the split
+could score, lands 0.073 (bench/few_points.py)."""
 
 
 class Source(NamedTuple):
@@ -102,10 +106,18 @@ def export_profile(source: str | Path, out: str | Path, method: str = "bilinear"
     selection = None
     if method == AUTO:
         scores = cross_validate(src.points, src.ctx, stride=AUTO_STRIDE, layout=src.layout, progress=progress)
-        method = best(scores).method
         nth = {2: "second", 3: "third"}.get(AUTO_STRIDE, f"{AUTO_STRIDE}th")
-        selection = {"chosen": method, "by": f"lowest mean held-out error, training on every {nth} "
-                     "row and column and testing on the points in between",
+        structure = next((sc for sc in scores if sc.method == STRUCTURE and sc.table is None), None)
+        if structure is not None:                # too few points in the split to identify the arm's structure
+            method = STRUCTURE
+            by = (f"the arm's structure: training on every {nth} row and column leaves {structure.train_points} "
+                  f"points, too few to score it ({structure.problem}); from so few dots it beats a grid "
+                  "(bench/few_points.py), so it is not judged on held-out points")
+        else:
+            method = best(scores).method
+            by = (f"lowest mean held-out error, training on every {nth} row and column and testing on the points "
+                  "in between")
+        selection = {"chosen": method, "by": by,
                      "held_out_mean_mm": {s.method: s.table.total.mean for s in scores
                                           if s.table is not None and s.method != UNCORRECTED},
                      "report": format_scores(scores, AUTO_STRIDE)}

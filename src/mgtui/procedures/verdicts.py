@@ -173,9 +173,12 @@ def fit(profile, session: Journal | None) -> Verdict:
     sel, method = profile.meta.get("selection"), profile.method
     floor, floor_from = _floor(session)
     threshold = f"at most {MOVED_BOARD_RATIO_PASS:g}× {floor_from} ({floor:.3f} mm), {MOVED_BOARD_RATIO_WARN:g}× warns"
-    if not sel or method not in sel.get("held_out_mean_mm", {}):
+    if not sel:
         return Verdict(WARN, f"{method}, chosen by hand: not judged on held-out points", threshold,
                        MOVED_BOARD_SOURCE, "Write it with auto (m) to have it judged, or go on to test.")
+    if method not in sel.get("held_out_mean_mm", {}):
+        return Verdict(WARN, f"{method}, auto's pick for too few dots to hold any out: not judged on held-out "
+                       "points", threshold, MOVED_BOARD_SOURCE, "Test it on a moved board: that judges it.")
     held = sel["held_out_mean_mm"][method]
     ratio = held / floor
     figure = f"{method}: held-out mean {held:.3f} mm, {ratio:.2f}× {floor_from}"

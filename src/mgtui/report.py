@@ -25,7 +25,20 @@ def gathering_summary(session: Journal) -> str:
         moves = [p.moves for p in pts]
         lines.append(f"landings per dot: mean {np.mean(moves):.2f}, max {max(moves)}; "
                      f"not converged: {sum(not p.converged for p in pts)}")
+        said = robot_time(pts)
+        if said:
+            lines.append(said)
     return "\n".join(lines)
+
+
+def robot_time(points) -> str:
+    """The arm's time on gathered points, by its clock (Point.robot_s), e.g. "robot time 20.0 min over
+    286 points (4.2 s a point)"; "" when no point says it (sessions from before it was kept)."""
+    clocked = [p.robot_s for p in points if p.robot_s is not None]
+    if not clocked:
+        return ""
+    total = float(sum(clocked))
+    return f"robot time {total / 60:.1f} min over {len(clocked)} points ({total / len(clocked):.1f} s a point)"
 
 
 def position_errors(session: Journal) -> ErrorTable | None:

@@ -23,10 +23,10 @@ from mgtui.escaping import file_name
 from mgtui.procedures import moved_board, verdicts
 from mgtui.procedures.export import AUTO, compare, export_profile
 from mgtui.procedures.job import counted
-from mgtui.report import moved_board_tables, profile_summary
+from mgtui.report import moved_board_tables, profile_summary, robot_time
 from mgtui.runtime import Tool, load_profile
-from mgtui.storage.records import BoardLanding, moved_board_phase
-from mgtui.storage.session import JOURNAL
+from mgtui.storage.records import TRAIN, BoardLanding, moved_board_phase
+from mgtui.storage.session import JOURNAL, current_points
 from mgtui.tui.bench import companions
 from mgtui.tui.dialogs import ErrorDialog
 from mgtui.tui.messages import JobDone, Refresh
@@ -92,8 +92,11 @@ Keys: c compare; ↑↓ scroll the table; m next model; tab to the name; w write
             target = f"{self._path()}"
         except MgtuiError as exc:
             target = f"not a name w can write: {exc.what}"
+        s = self.bench.session
+        gathered = robot_time(current_points(s, TRAIN)) if s is not None and s.manifest.gather else ""
         return (f"model   {models[self.model % len(models)]} (m changes it: {len(models) - 1} fit these planes)\n"
-                f"profile {target}; {written}" + (f"\n        {self.written}" if self.written else ""))
+                f"profile {target}; {written}" + (f"\n        {self.written}" if self.written else "")
+                + (f"\npoints  {gathered}" if gathered else ""))
 
     def _profile_name(self) -> str:
         return self.query_one("#name", Input).value.strip() or self.bench.session_dir.name

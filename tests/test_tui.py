@@ -301,7 +301,7 @@ async def test_the_whole_workflow_on_the_simulator_with_typed_readings(tmp_path)
         assert str(app.screen.query_one("#verdict").render()).startswith("⚠ project written, no first-contact")
         await pilot.press("k")                                   # its first-contact check
         await settle(app, pilot)
-        assert str(app.screen.query_one("#verdict").render()).startswith("✓ project and first-contact check")
+        assert str(app.screen.query_one("#verdict").render()).startswith("✓ project and its first-contact check")
         await pilot.press("r")                                   # the report with pictures
         await settle(app, pilot)
         facts = str(app.screen.query_one("#facts").render())
@@ -316,7 +316,7 @@ async def test_the_whole_workflow_on_the_simulator_with_typed_readings(tmp_path)
         await pilot.press("v")
         await settle(app, pilot)
         verdict = str(app.screen.query_one("#verdict").render())
-        assert verdict.startswith("✓ ") and "The profile still holds." in verdict, verdict
+        assert verdict.startswith("✓ ") and "The profile still holds (r on the export step" in verdict, verdict
         assert app.screen.query_one("#dots").row_count == 9
         bar = str(app.screen.query_one("#steps").render())
         assert "export✓" in bar and "verify✓" in bar and "dial" in bar, bar

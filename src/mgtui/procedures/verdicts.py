@@ -31,8 +31,7 @@ a camera as here, showed 0.066 mm mean misses (RP about 0.11 mm)."""
 THESIS_DIAL_BEST_MM = 0.275
 """The thesis's best corrected mean error on the dial-gauge plate (its network 3, §5.12)."""
 MOVED_BOARD_RATIO_PASS, MOVED_BOARD_RATIO_WARN = 2.0, 3.0
-MOVED_BOARD_SOURCE = ("the thesis reached 1.7–2.3× the same way; published calibrations 1.5–1.9× their arm's "
-                      "specified repeatability")
+MOVED_BOARD_SOURCE = "the thesis reached 1.7–2.3×; published calibrations 1.5–1.9× their arm's repeatability"
 
 
 class Verdict(NamedTuple):
@@ -54,9 +53,9 @@ def orient(session: Journal) -> Verdict | None:
         return None
     o = checks[-1]
     worst = max(abs(o.tilt_x_deg), abs(o.tilt_y_deg))
-    figure = f"tilt {worst:.3f}° at most (x {o.tilt_x_deg:+.3f}°, y {o.tilt_y_deg:+.3f}°)"
-    scatter = f", the check's own scatter ±{o.scatter_deg:.3f}°" if o.scatter_deg is not None else ""
-    threshold = f"at most {o.threshold_deg:g}°{scatter}"
+    scatter = f" ±{o.scatter_deg:.3f}° (the check's own scatter)" if o.scatter_deg is not None else ""
+    figure = f"tilt {worst:.3f}°{scatter} at most (x {o.tilt_x_deg:+.3f}°, y {o.tilt_y_deg:+.3f}°)"
+    threshold = f"at most {o.threshold_deg:g}°"
     source = f"the check's threshold, default {orientation.DEFAULT_THRESHOLD_DEG:g}°"
     if worst <= o.threshold_deg and orientation.resolves(o.threshold_deg, o.scatter_deg):
         return Verdict(PASS, figure, threshold, source, "The camera is square: go on to tcp.")
@@ -128,8 +127,10 @@ def repeatability(session: Journal) -> Verdict | None:
     if rp <= MG400_REPEATABILITY_MM:
         return Verdict(PASS, figure, threshold, SPEC, "The arm repeats as specified: go on to fit.")
     if rp <= warn:
+        single = float(np.mean(np.linalg.norm([r.displacement_mm for r in reps], axis=1))) / math.sqrt(2)
         return Verdict(WARN, figure, threshold, SPEC + "; the thesis's MG400 about 0.11", "No profile lands closer "
-                       "than this: go on to fit, or let the arm warm up and r again.")
+                       f"than the arm's own scatter (about {single:.3f} mm mean a landing): go on to fit, or let the "
+                       "arm warm up and r again.")
     return Verdict(FAIL, figure, threshold, SPEC, "Check the base and the camera mount are tight and the speed is as "
                    "in production, let the arm warm up, then r again.")
 
@@ -205,9 +206,10 @@ def exported(project: bool, check: bool) -> Verdict | None:
     written (what runs on the controller is judged there, by the check project's log)."""
     if not project:
         return None
-    threshold, source = "the check project's log says PASSED", "the first-contact check on the controller"
+    threshold = "written; what runs on the controller is judged there"
+    source = "the check project's log must say PASSED"
     if check:
-        return Verdict(PASS, "project and first-contact check written", threshold, source,
+        return Verdict(PASS, "project and its first-contact check written, not run yet", threshold, source,
                        "Run the check project on the controller and read PASSED in its log before any corrected "
                        "pallet; then verify.")
     return Verdict(WARN, "project written, no first-contact check", threshold, source,
@@ -244,6 +246,7 @@ def verified(v: verify.Verdict) -> Verdict:
     threshold = (f"mean at most {verify.MEAN_FACTOR:g}× the noise floor {v.floor_mm:.3f} mm, every dot "
                  f"{verify.POINT_FACTOR:g}×")
     if v.holds:
-        return Verdict(PASS, figure, threshold, v.floor_from, "The profile still holds.")
+        return Verdict(PASS, figure, threshold, v.floor_from, "The profile still holds (r on the export step adds "
+                       "this verification to the record).")
     return Verdict(FAIL, figure, threshold, v.floor_from, "Has the arm been hit, re-mastered or serviced, or the "
                    "board moved? Gather again and fit a new profile.")

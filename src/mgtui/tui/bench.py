@@ -433,8 +433,8 @@ def _robot_time(items: int, seconds_each: float | None) -> str:
         return "robot time not known until a few are done"
     minutes = items * seconds_each / 60
     if minutes < 1:
-        return "under a minute of robot time at this cell's pace"
-    return f"about {minutes:.0f} min of robot time at this cell's pace"
+        return "under a minute of the arm's time (by its clock)"
+    return f"about {minutes:.0f} min of the arm's time (by its clock)"
 
 
 def holds(session: Session) -> str:

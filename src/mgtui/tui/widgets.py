@@ -54,6 +54,9 @@ class StepBar(Static):
         """`steps`: (name, label) in order; `state`: name → StepState (its verdict mark)."""
         todo = [n for n, _ in steps if n not in UNTICKED and not getattr(state.get(n), "done", False)]
         following = next((n for n in todo if n != current), None)
+        marks = [getattr(state.get(name), "mark", "") for name, _ in steps]
+        spaced = sum(len(label) + len(m) for (_, label), m in zip(steps, marks)) + len(steps) - 1
+        roomy = spaced <= (self.size.width or 80)                   # else a mark parts two labels
         line = Text()
         for k, (name, label) in enumerate(steps):
             mark = getattr(state.get(name), "mark", "")
@@ -66,7 +69,7 @@ class StepBar(Static):
             else:
                 style = "dim" if name in UNTICKED else ""
             line.append(label + mark, style=style)
-            if k < len(steps) - 1 and not mark:             # a mark parts two labels: every step fits 80 columns
+            if k < len(steps) - 1 and (roomy or not mark):
                 line.append(" ")
         self.update(line)
 

@@ -41,7 +41,7 @@ class StepScreen(Screen):
     """One line under the facts: what to press now (the footer lists every key too)."""
     DEFAULT_CSS = """
     StepScreen #facts { height: auto; max-height: 6; padding: 0 1; }
-    StepScreen #verdict { height: auto; max-height: 4; padding: 0 1; display: none; }
+    StepScreen #verdict { height: auto; max-height: 5; padding: 0 1; display: none; }
     StepScreen #keys { height: 1; padding: 0 1; color: $text-muted; }
     StepScreen #progress-row { height: 1; padding: 0 1; display: none; }
     StepScreen.busy #progress-row { display: block; }

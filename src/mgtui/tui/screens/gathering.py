@@ -145,6 +145,7 @@ a heat map axis; tab the heights field; F1 this help."""
         for field in self.query(Input):
             field.display = not held                                   # the plan is fixed once a point is in
         if s is None or s.manifest.gather is None:
+            self.query_one(Heatmap).show(0, 0, [], Heatmap.AXES[self.axis])     # a new session: nothing yet
             return
         g = s.manifest.gather
         pts = current_points(s, TRAIN)
@@ -252,7 +253,7 @@ class RepeatabilityScreen(StepScreen):
     HELP = """\
 The repeatability pass (thesis §4.4.2): the robot returns to every gathered command, from its
 approach, and the camera measures how far it lands from where it landed when the point was
-gathered. Shown: the mean and max miss, and the ISO 9283 figure RP: l̄ + 3·S of the misses (l the
+gathered. Shown: the mean and max miss, and the ISO 9283 figure RP: mean + 3·S of the misses (the
 miss at each point) over √2, since a miss spans two landings each scattered about the arm's mean;
 always with the count of points it is based on. A corrected point cannot land closer than this.
 
@@ -290,7 +291,7 @@ Keys: r run (or go on); Esc stops after the current move (r goes on); F1 this he
         which = f"pass {reps[0].pass_no}: " if reps[0].pass_no > 1 else ""
         return (f"miss   {which}mean {t.total.mean:.3f} mm, max {t.total.max:.3f} mm (x {t.x.mean:.3f}, "
                 f"y {t.y.mean:.3f}, z {t.z.mean:.3f})\n"
-                f"ISO    RP {misses / math.sqrt(2):.3f} mm (the misses' l̄ + 3·S {misses:.3f} ÷ √2), "
+                f"ISO    RP {misses / math.sqrt(2):.3f} mm (the misses' mean + 3·S {misses:.3f} ÷ √2), "
                 f"over {len(reps)} of {points} points")
 
     def update_body(self) -> None:

@@ -85,7 +85,7 @@ Keys: c compare; ↑↓ scroll the table; m next model; tab to the name; w write
 
     def facts(self) -> str:
         p = self.bench.profile_path
-        written = f"written {p}" if p else "no profile written yet"
+        written = "" if p is None else "written" if p == self._path() else f"written {p}"
         models = self.models
         try:
             file_name(self._profile_name(), "the profile name")
@@ -95,7 +95,8 @@ Keys: c compare; ↑↓ scroll the table; m next model; tab to the name; w write
         s = self.bench.session
         gathered = robot_time(current_points(s, TRAIN)) if s is not None and s.manifest.gather else ""
         return (f"model   {models[self.model % len(models)]} (m changes it: {len(models) - 1} fit these planes)\n"
-                f"profile {target}; {written}" + (f"\n        {self.written}" if self.written else "")
+                f"profile {target}" + (f" ({written})" if written else ", not written yet")
+                + (f"\n        {self.written}" if self.written else "")
                 + (f"\npoints  {gathered}" if gathered else ""))
 
     def _profile_name(self) -> str:

@@ -376,7 +376,8 @@ class Workbench:
         if step == "station":
             return f"{self.cell.label}: connected" if self.cell is not None else "c connects the cell"
         if step == "fit":
-            return f"{self.profile_path} written" if self.profile_path else "c compares, w writes the profile (no robot)"
+            return f"{self.profile_path} written" if self.profile_path else \
+                "c compares, w writes the profile (no robot)"
         if step == "export":
             return ("the profile's project is written" if self.exported
                     else "l writes the profile's project (no robot)")

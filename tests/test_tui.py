@@ -28,6 +28,17 @@ def app_on(tmp_path, target=None, settings=SMALL, station=Station(), step="stati
                     profiles_dir=tmp_path / "profiles", step=step)
 
 
+def gathered_app(tmp_path, step: str):
+    """The app on `step` over a 6 × 4 session gathered (and closed) before it opens."""
+    from conftest import gather_board, sim_session
+
+    cell, session = sim_session(tmp_path / "sessions" / "s", SMALL)
+    gather_board(cell, session)
+    session.close()
+    cell.close()
+    return app_on(tmp_path, step=step)
+
+
 def log_text(app) -> str:
     return "\n".join(str(line.text) for line in app.screen.query_one("#log", RichLog).lines)
 
@@ -587,13 +598,7 @@ async def test_the_station_step_renames_and_deletes_sessions_and_nothing_is_dest
 
 
 async def test_the_overview_lists_every_step_with_its_verdict_or_what_is_left(tmp_path):
-    from conftest import gather_board, sim_session
-
-    cell, session = sim_session(tmp_path / "sessions" / "s", SMALL)
-    gather_board(cell, session)
-    session.close()
-    cell.close()
-    app = app_on(tmp_path, step="fit")
+    app = gathered_app(tmp_path, "fit")
     async with app.run_test(size=(80, 24)) as pilot:
         await settle(app, pilot)
         await pilot.press("f2")
@@ -698,13 +703,7 @@ async def test_esc_in_an_export_field_says_and_does_back_to_the_keys(tmp_path):
 async def test_the_export_step_says_when_the_report_is_older_than_what_it_records(tmp_path):
     import os
 
-    from conftest import gather_board, sim_session
-
-    cell, session = sim_session(tmp_path / "sessions" / "s", SMALL)
-    gather_board(cell, session)
-    session.close()
-    cell.close()
-    app = app_on(tmp_path, step="export")
+    app = gathered_app(tmp_path, "export")
     async with app.run_test(size=(80, 24)) as pilot:
         await settle(app, pilot)
         await pilot.press("r")

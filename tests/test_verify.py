@@ -29,6 +29,14 @@ def test_an_untouched_arm_holds_and_a_knocked_one_does_not(full_profile, tmp_pat
         main(["verify", str(profile_path), "--sim", "--dots", "0"])
     assert main(["verify", str(profile_path), "--host", "127.0.0.1", "--disturb"]) == 1
     assert "--disturb is for the simulator" in capsys.readouterr().err
+    assert main(["report", str(tmp_path / "k")]) == 0                  # a verification reports as one
+    out = capsys.readouterr().out
+    assert out.startswith("verification k: ") and "9 dots" in out and "give --profile" in out
+    assert main(["report", str(tmp_path / "k"), "--profile", str(profile_path), "--html", str(tmp_path / "r")]) == 0
+    out = capsys.readouterr().out
+    assert out.count("\n(") == 9 and "the profile no longer holds" in out
+    page = (tmp_path / "r" / "index.html").read_text()
+    assert "<h2>Verification</h2>" in page and "✗ " in page and "<img" not in page
 
 
 def test_a_stopped_verification_resumes_with_every_dot_kept(full_profile, tmp_path):

@@ -36,6 +36,16 @@ def project_dir(profile_path: Path, suffix: str = "") -> Path:
     return profile_path.with_name(profile_path.stem + "-dobot" + suffix)
 
 
+def _verification(session: Journal, profile: Profile | None) -> list[str]:
+    """A verification session's record: its verdict against the profile it checked."""
+    if profile is None:
+        said = "its verdict needs the profile it checked (--profile)"
+    else:
+        found = verify.recorded(session, profile)
+        said = verdicts.verified(found).text() if found is not None else "not finished"
+    return ["<h2>Verification</h2>", f"<p>{html_text(said)}</p>"]
+
+
 def _item(label: str, v: verdicts.Verdict | None) -> str:
     said = html_text(v.text()) if v is not None else "not run"
     return f"<li><b>{html_text(label)}</b>: {said}</li>"
@@ -53,6 +63,8 @@ def sections(session: Journal, profile: Profile | None, comparator: Path | None 
                      f"<li>checksum {html_text(p['checksum'])}, written {html_text(p['created'])}</li>"
                      f"<li>robot {html_text(session.manifest.robot.name)}, gathered "
                      f"{html_text(session.manifest.created)}</li></ul>")
+    if verify.is_verification(session):
+        return parts + _verification(session, profile)
     if session.manifest.gather is not None:
         judged = [(LABELS.get(step, step), judge(session)) for step, judge in verdicts.GATHERING.items()]
         if profile is not None:

@@ -6,6 +6,7 @@ import numpy as np
 
 from mgtui.core.stats import ErrorTable, error_table, rp_mm
 from mgtui.escaping import one_line
+from mgtui.procedures import verify
 from mgtui.procedures.gather import plan_text
 from mgtui.procedures.moved_board import METHODS as TEST_METHODS
 from mgtui.storage.records import TRAIN, BoardLanding, PlateFrame, Repeat
@@ -129,9 +130,12 @@ def _comparator_notes(session: Journal, names: list[str]) -> list[str]:
     return lines
 
 
-def session_report(session: Journal) -> str:
+def session_report(session: Journal, profile=None) -> str:
+    """What `report` prints for a gathering, a dial test or a verification (its verdict with `profile`)."""
     if session.manifest.comparator is not None:
         return comparator_report(session)
+    if verify.is_verification(session):
+        return verification_report(session, profile)
     parts = [gathering_summary(session)]
     for title, label, table in (
             ("Position errors: command needed − desired (thesis Table 5.3)", "Position (mm)", position_errors(session)),
@@ -145,6 +149,20 @@ def session_report(session: Journal) -> str:
     for phase in sorted({r.phase for r in session.records(BoardLanding)}):
         parts += ["", moved_board_tables(session, phase)]
     return "\n".join(parts)
+
+
+def verification_report(session: Journal, profile=None) -> str:
+    """A verification: its dots and, against `profile`, each one's distance from it and the verdict."""
+    m = session.manifest
+    dots = {p.dot for p in current_points(session, verify.VERIFY)}
+    head = f"verification {one_line(session.name)}: {one_line(m.robot.name)}, created {one_line(m.created)}, " \
+           f"{len(dots)} dots"
+    if profile is None:
+        return head + "\n(give --profile, the profile it checked, for each dot's distance from it and the verdict)"
+    found = verify.recorded(session, profile)
+    if found is None:
+        return head + "\nnot finished: verify again with the same --session to finish it"
+    return "\n".join([head, verify.table(found), found.text])
 
 
 def tcp_report(step, guess) -> str:

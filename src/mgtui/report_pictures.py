@@ -26,6 +26,7 @@ from mgtui import commissioning  # noqa: E402
 from mgtui.core.stats import rp_mm  # noqa: E402
 from mgtui.errors import MgtuiError  # noqa: E402
 from mgtui.escaping import html_text, plot_text  # noqa: E402
+from mgtui.procedures import verify  # noqa: E402
 from mgtui.procedures.moved_board import METHODS as TEST_METHODS  # noqa: E402
 from mgtui.report import session_report  # noqa: E402
 from mgtui.runtime import Profile  # noqa: E402
@@ -105,8 +106,8 @@ def pictures(session: Journal, progress: Callable[[int, int, str], None] | None 
     """(file name, caption, PNG) for each picture, and the ISO 9283 lines; `progress(done, total,
     what)` after each picture."""
     g = session.manifest.gather
-    if g is None:
-        return [], []                                  # a dial test: its tables and verdict are the record
+    if g is None or verify.is_verification(session):
+        return [], []                                  # a dial test or a verification: its tables are the record
     pts = [p for p in current_points(session, TRAIN) if p.plane == 0]
     if not pts:
         raise MgtuiError(f"{session.path}: no gathered points yet", "gather the grid first")
@@ -190,7 +191,7 @@ def write_html_report(session: Journal, folder: str | Path, replace: bool = Fals
         parts.append(f"<figure><img alt=\"{html_text(caption)}\" src=\"data:image/png;base64,{data}\">"
                      f"<figcaption>{html_text(caption)} ({html_text(name)})</figcaption></figure>")
     if session.manifest.gather is not None:
-        parts.append("<h2>Tables</h2><pre>" + html_text(session_report(session)) + "</pre>")
+        parts.append("<h2>Tables</h2><pre>" + html_text(session_report(session, profile)) + "</pre>")
     listed = f'<meta name="mgtui-files" content="{" ".join(name for name, _, _ in figures)}">'
     page = ("<!doctype html><html><head><meta charset=\"utf-8\">" + GENERATOR + listed + "<title>mgtui report "
             f"{html_text(session.name)}</title><style>body{{font-family:sans-serif;max-width:1200px;margin:auto}}"

@@ -249,20 +249,20 @@ def cmd_pallet(args) -> int:
 
 def cmd_report(args) -> int:
     from mgtui.report import session_report
+    from mgtui.runtime import load_profile
     from mgtui.storage.session import Session
 
+    profile = load_profile(args.profile) if args.profile is not None else None
     with Session.read(args.session) as session:
         written = None
         if args.html is not None:                   # first: a refused output prints nothing else
             from mgtui.cli.progress import StderrProgress
             from mgtui.procedures.job import counted
             from mgtui.report_pictures import write_html_report
-            from mgtui.runtime import load_profile
 
-            profile = load_profile(args.profile) if args.profile is not None else None
             written = write_html_report(session, args.html, args.replace, profile, args.comparator,
                                         counted(StderrProgress("report")))
-        print(session_report(session))
+        print(session_report(session, profile))
         if written is not None:
             print(one_line(f"wrote {written}"))
     return 0

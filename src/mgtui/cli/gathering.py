@@ -139,10 +139,7 @@ def cmd_verify(args) -> int:
     with options.open_cell_for(args, station, **shift) as cell, \
             cell.session(session, "verify", gather=settings) as journal:
         result = verify.run(Job(cell, journal, threading.Event(), StderrProgress("verify")), profile, args.dots)
-    print(f"{'dot':<10}{'dx':>8}{'dy':>8}{'dz':>8}{'off by':>9}{'repeat':>9}   (mm; off by: now − the profile)")
-    for d in result.dots:
-        print(f"{str(d.dot):<10}" + "".join(f"{v:>+8.3f}" for v in d.residual_mm)
-              + f"{sum(v * v for v in d.residual_mm) ** 0.5:>9.3f}{d.miss_mm:>9.3f}")
+    print(verify.table(result))
     print(result.text)
     print(one_line(f"journaled in {session}"))
     return 0 if result.holds else EXIT_NO_LONGER_HOLDS

@@ -28,7 +28,7 @@ from mgtui.procedures.frame import frame_record, teach_frame
 from mgtui.procedures.job import Eta, Job, check_cancel, ready_probe
 from mgtui.runtime import Profile
 from mgtui.storage.manifest import GatherSettings
-from mgtui.storage.records import Point, Repeat
+from mgtui.storage.records import TRAIN, Point, Repeat
 from mgtui.storage.session import Journal, current_points
 
 VERIFY = "verify"
@@ -129,6 +129,21 @@ def run(job: Job, profile: Profile, n_dots: int = DOTS) -> Verdict:
                                 f"and {residual[2]:+.3f} mm in z (the height every dot shares is taken out at the "
                                 f"end), return miss {np.linalg.norm(d):.3f} mm"))
     return verdict(profile, [points[d] for d in dots], [repeats[d] for d in dots])
+
+
+def is_verification(session: Journal) -> bool:
+    """Whether `session` is a verification (its dots under phase `verify`, nothing gathered)."""
+    return session.manifest.gather is not None and not current_points(session, TRAIN) \
+        and bool(current_points(session, VERIFY))
+
+
+def table(v: Verdict) -> str:
+    """Each dot: how far it is now from the profile (the shared height left out) and its return miss."""
+    lines = [f"{'dot':<10}{'dx':>8}{'dy':>8}{'dz':>8}{'off by':>9}{'repeat':>9}   (mm; off by: now − the profile)"]
+    for d in v.dots:
+        lines.append(f"{str(d.dot):<10}" + "".join(f"{x:>+8.3f}" for x in d.residual_mm)
+                     + f"{float(np.linalg.norm(d.residual_mm)):>9.3f}{d.miss_mm:>9.3f}")
+    return "\n".join(lines)
 
 
 def recorded(session: Journal, profile: Profile, n_dots: int = DOTS) -> Verdict | None:

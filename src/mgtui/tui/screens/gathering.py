@@ -165,18 +165,7 @@ a heat map axis; tab the heights field; F1 this help."""
                                              "heights in mm from the lowest up, e.g. 0,10,20"),
                                  lambda _: field.focus())            # back to the field, to type them again
             return
-        event.input.value = ""
-        self.query_one("#log").focus()                                 # the step's keys work again
-        if self.bench.session is None and not self.bench.session_on_disk():
-            self.bench.settings = settings                             # the session is made with them
-            self.refresh_view()
-            return
-
-        def work():
-            gather.set_plan(self.bench.job().session, planes_dz_mm=planes)
-            self.bench.settings = settings
-            self.post_message(JobDone(f"planes {_heights(planes)} mm: g gathers on them"))
-        self.run_job(work)
+        self._plan(event, settings, {"planes_dz_mm": planes}, f"planes {_heights(planes)} mm: g gathers on them")
 
     @on(Input.Submitted, "#dots")
     def dots_submitted(self, event: Input.Submitted) -> None:
@@ -189,17 +178,21 @@ a heat map axis; tab the heights field; F1 this help."""
             self.app.push_screen(ErrorDialog("gather: check the dots", f"{exc.what} — {exc.todo}"),
                                  lambda _: field.focus())
             return
+        self._plan(event, settings, {"every": every}, f"{gather.plan_text(settings)}: g gathers them")
+
+    def _plan(self, event: Input.Submitted, settings, changes: dict, said: str) -> None:
+        """A checked change of the plan: kept for the session to be made, or written into the one open."""
         event.input.value = ""
-        self.query_one("#log").focus()
+        self.query_one("#log").focus()                                 # the step's keys work again
         if self.bench.session is None and not self.bench.session_on_disk():
-            self.bench.settings = settings
+            self.bench.settings = settings                             # the session is made with them
             self.refresh_view()
             return
 
         def work():
-            gather.set_plan(self.bench.job().session, every=every)
+            gather.set_plan(self.bench.job().session, **changes)
             self.bench.settings = settings
-            self.post_message(JobDone(f"{gather.plan_text(settings)}: g gathers them"))
+            self.post_message(JobDone(said))
         self.run_job(work)
 
     def on_work_progress(self, m: WorkProgress) -> None:

@@ -12,8 +12,8 @@ from __future__ import annotations
 import base64
 import io
 import re
-from typing import Callable
 from pathlib import Path
+from typing import Callable
 
 import matplotlib
 

@@ -85,14 +85,26 @@ def test_hybrid_identifies_the_simulated_arm_from_three_planes(tmp_path, full_pr
     src = load_source(d)
     ident = identify(src.points, src.ctx.tool, src.ctx.r_deg)
     truth = SimCell.create(0).robot.model
-    k = ident.params
-    assert k.j2_offset_deg == pytest.approx(truth.joint_offsets_deg[1], abs=0.03)
-    assert k.j3_offset_deg == pytest.approx(truth.joint_offsets_deg[2], abs=0.03)
-    assert k.geometry.l2_mm == pytest.approx(truth.geometry.l2_mm, abs=0.2)
+    k, sd = ident.params, ident.std_errors
+    assert ident.inseparable == ()                   # three planes tell every parameter of the arm apart
+    for got, true, name in ((k.j2_offset_deg, truth.joint_offsets_deg[1], "j2_offset_deg"),
+                            (k.j3_offset_deg, truth.joint_offsets_deg[2], "j3_offset_deg"),
+                            (k.geometry.l1x_mm, truth.geometry.l1x_mm, "l1x_mm"),
+                            (k.geometry.l2_mm, truth.geometry.l2_mm, "l2_mm"),
+                            (k.geometry.l3_mm, truth.geometry.l3_mm, "l3_mm"), (k.sag_mm, truth.sag_mm, "sag_mm")):
+        assert abs(got - true) <= 3 * sd[name], name  # the truth within its stated uncertainty
     assert ident.rms_mm < 0.08                      # what is left is scatter, backlash and noise
     one_plane = load_source(full_profile[0])
     loose = identify(one_plane.points, one_plane.ctx.tool, one_plane.ctx.r_deg)
-    assert loose.std_errors["j2_offset_deg"] > 2 * ident.std_errors["j2_offset_deg"]   # and it says so
+    assert {"j2_offset_deg", "j3_offset_deg", "sag_mm"} <= set(loose.inseparable)    # one plane cannot: it says so
+    assert not set(loose.inseparable) & set(loose.std_errors)                        # and claims no uncertainty
+    from mgtui.report import structure_note
+
+    three = structure_note(export_profile(d, tmp_path / "three.toml", "hybrid"))    # what `fit` prints
+    assert three.startswith("the arm's structure: J2 zero +") and "±" in three and "not told apart" not in three
+    one = structure_note(export_profile(full_profile[0], tmp_path / "one.toml", "hybrid"))
+    assert "not told apart by these points: J2 zero, J3 zero" in one and "gather several planes" in one
+    assert structure_note(export_profile(full_profile[0], tmp_path / "b.toml", "bilinear")) == ""
 
 
 def test_another_tool_moves_cartesian_lookups_to_the_flange_equivalent(profiles):
@@ -160,3 +172,4 @@ def test_auto_takes_the_arms_structure_when_too_few_dots_are_left_to_hold_out(tm
     assert profile.method == "hybrid" and "too few to score it" in sel["by"] and "hybrid" not in sel["held_out_mean_mm"]
     v = verdicts.fit(profile, None)
     assert v.mark == verdicts.WARN and "too few dots to hold any out" in v.figure
+

@@ -70,6 +70,28 @@ def profile_summary(profile) -> str:
             f"{a['extent_mm'][0]:g} × {a['extent_mm'][1]:g} mm, {z[0]:+g}…{z[1]:+g} mm in height")
 
 
+def structure_note(profile) -> str:
+    """What a profile identified of the arm's structure, with each parameter's uncertainty, and which
+    parameters its points could not tell apart ("" for a model without one)."""
+    fit = profile.meta.get("statistics", {}).get("fit", {})
+    if "variance_inflation" not in fit:
+        return ""
+    from mgtui.correction.kinematic import MAX_INFLATION
+
+    sd = fit.get("std_errors", {})
+    labels = {"j2_offset_deg": ("J2 zero", "°"), "j3_offset_deg": ("J3 zero", "°"), "l1x_mm": ("L1x", " mm"),
+              "l2_mm": ("L2", " mm"), "l3_mm": ("L3", " mm"), "sag_mm": ("sag", " mm")}
+    known = [f"{label} {fit[name]:+.3f}{unit} ±{sd[name]:.3f}" if name.endswith("_deg") else
+             f"{label} {fit[name]:.3f}{unit} ±{sd[name]:.3f}"
+             for name, (label, unit) in labels.items() if name in sd and name in fit]
+    loose = [labels[name][0] for name, v in fit["variance_inflation"].items() if v > MAX_INFLATION and name in labels]
+    lines = [f"the arm's structure: {', '.join(known)}" if known else ""]
+    if loose:
+        lines.append(f"not told apart by these points: {', '.join(loose)} (a set that corrects as well as the arm's "
+                     "own, not its values; gather several planes to identify them)")
+    return "\n".join(line for line in lines if line)
+
+
 def moved_board_tables(session: Journal, phase: str) -> str:
     recs = session.records(BoardLanding, phase=phase)
     out = [f"test {one_line(phase.removeprefix('test:'))} (single landings, as the camera measured them)"]

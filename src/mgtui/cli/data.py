@@ -114,12 +114,14 @@ def cmd_fit(args) -> int:
     from mgtui.cli.progress import StderrProgress
     from mgtui.procedures.export import export_profile
     from mgtui.procedures.job import counted
-    from mgtui.report import profile_summary
+    from mgtui.report import profile_summary, structure_note
 
     profile = export_profile(args.source, args.output, args.method, plane=args.plane,
                              height_band_mm=args.height_band, tool=args.tool, r_deg=args.r_deg, replace=args.replace,
                              progress=counted(StderrProgress("fit")))
     print(one_line(f"wrote {args.output}: {profile_summary(profile)}"))
+    if structure_note(profile):
+        print(structure_note(profile))
     if "selection" in profile.meta:
         print(profile.meta["selection"]["report"])
     return 0

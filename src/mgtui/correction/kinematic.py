@@ -23,14 +23,30 @@ NAMES = ("j2_offset_deg", "j3_offset_deg", "l1x_mm", "l2_mm", "l3_mm", "sag_mm",
 STEPS = np.array([1e-4, 1e-4, 1e-3, 1e-3, 1e-3, 1e-3, 1e-5, 1e-3, 1e-3, 1e-3])
 
 
+MAX_INFLATION = 3000.0
+"""A physical parameter whose variance inflation factor 1 / (1 − R²) (R its multiple correlation with
+the others) is over this is not told apart from them by the points gathered. On the simulated
+robots one plane of the full board gives 3 000–80 000 for the arm's parameters and three planes
+300–2 400, and one plane's estimates land 2.5–4 stated σ off the truth, three planes' within 1 σ
+(a 7 × 5 grid is too small even on three planes)."""
+PHYSICAL = NAMES[:6]
+"""The arm's own parameters (the rest place the map frame)."""
+
+
 class Identified(NamedTuple):
     params: KinematicParams
     rms_mm: float
     """Root-mean-square of what the kinematic model leaves, over the gathered points."""
     iterations: int
     std_errors: dict[str, float]
-    """1σ uncertainty of each parameter from the fit; large values mean the data cannot tell
-    the parameters apart (one plane cannot separate the J2 zero from the link lengths well)."""
+    """1σ uncertainty of each parameter from the fit, were the points' errors independent."""
+    inflation: dict[str, float] = {}
+    """Each physical parameter's variance inflation factor (over MAX_INFLATION: inseparable)."""
+    inseparable: tuple[str, ...] = ()
+    """Physical parameters the points cannot tell apart from the others: their values are a
+    compensating set that corrects as well as the true one, not the arm's (one plane cannot separate
+    the J2 and J3 zeros, the link lengths and the sag; several planes can). Their uncertainty is
+    refused, and they are not reported as identified."""
 
 
 def params_from(theta: np.ndarray) -> KinematicParams:
@@ -78,9 +94,14 @@ def identify(points: GatheredPoints, tool: kin.Tool, r_deg: float, max_iter: int
             break
         cost = cost_new
     dof = max(len(r) - len(theta), 1)
-    cov = np.linalg.pinv(J.T @ J) * (cost / dof)
+    info = J.T @ J
+    cov = np.linalg.pinv(info) * (cost / dof)
     std = {name: float(np.sqrt(max(cov[k, k], 0.0))) for k, name in enumerate(NAMES)}
-    return Identified(params_from(theta), float(np.sqrt(cost / points.count)), n, std)
+    inflation = np.diag(info) * np.diag(np.linalg.pinv(info))            # 1 / (1 − R²) per parameter
+    inseparable = tuple(name for k, name in enumerate(NAMES) if name in PHYSICAL and inflation[k] > MAX_INFLATION)
+    return Identified(params_from(theta), float(np.sqrt(cost / points.count)), n,
+                      {k: v for k, v in std.items() if k not in inseparable},
+                      {name: float(inflation[k]) for k, name in enumerate(NAMES) if name in PHYSICAL}, inseparable)
 
 
 def fit_hybrid(points: GatheredPoints, layout: PlanarLayout, ctx, band_mm: float) -> tuple[Hybrid, dict]:
@@ -89,5 +110,6 @@ def fit_hybrid(points: GatheredPoints, layout: PlanarLayout, ctx, band_mm: float
     p = ident.params
     notes = {"j2_offset_deg": p.j2_offset_deg, "j3_offset_deg": p.j3_offset_deg, "l1x_mm": p.geometry.l1x_mm,
              "l2_mm": p.geometry.l2_mm, "l3_mm": p.geometry.l3_mm, "sag_mm": p.sag_mm,
-             "kinematic_rms_mm": ident.rms_mm, "iterations": ident.iterations, "std_errors": ident.std_errors}
+             "kinematic_rms_mm": ident.rms_mm, "iterations": ident.iterations, "std_errors": ident.std_errors,
+             "variance_inflation": ident.inflation}
     return Hybrid(p, fit_grid(points, layout, band_mm, points.commanded_mm - kinematic)), notes

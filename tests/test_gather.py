@@ -4,6 +4,7 @@ import subprocess
 import sys
 import threading
 import time
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -142,8 +143,6 @@ def test_a_subset_gathering_keeps_its_plan_resumes_and_regathers(tmp_path):
     """Every 2nd dot of a 7 × 5 board: the manifest keeps the plan, a cancelled run resumes with the
     planned dots only, --redo takes a planned dot again and refuses one the plan leaves out, and the
     profile is fitted from the 4 × 3 lattice at twice the pitch."""
-    from dataclasses import replace
-
     from mgtui.procedures import gather
     from mgtui.procedures.export import export_profile
 
@@ -172,3 +171,27 @@ def test_a_subset_gathering_keeps_its_plan_resumes_and_regathers(tmp_path):
         assert gather.run(Job(cell, session)).gathered_now == 1
     profile = export_profile(tmp_path / "s", tmp_path / "p.toml")
     assert profile.meta["gathered"]["points"] == 12 and profile.model.area.extent_mm == pytest.approx((90.0, 60.0))
+
+
+@pytest.mark.parametrize("target_mm, rounds", [(1.0, 1), (1e-4, 3)])
+def test_gathering_to_a_target_stops_when_the_check_is_within_it_and_reuses_its_landings(tmp_path, target_mm, rounds):
+    """A 9 × 5 board: every 4th dot (3 × 2), then every 2nd, then all; each sparse round is checked on
+    dots of the next lattice, and those landings join it when it is gathered (no dot landed twice)."""
+    from mgtui.procedures import gather_target
+    from mgtui.procedures.export import AUTO, export_profile
+
+    assert gather_target.ladder(9, 5) == [4, 2, 1]
+    cell, session = sim_session(tmp_path / "s", replace(SMALL, cols=9, rows=5))
+    with cell, session:
+        job = Job(cell, session)
+        frame.run(job)
+        done = gather_target.run(job, target_mm, lambda src, out: export_profile(src, out, AUTO))
+        assert len(done) == rounds and done[0].every == (4, 4) and done[0].dots == 6
+        assert (done[-1].checked_mean_mm is None) == (rounds == 3)                     # the full lattice: no check
+        train = {p.dot: p for p in session.records(Point, phase=TRAIN)}
+        checks = session.records(Point, phase=gather_target.CHECK)
+        assert len(train) == len(session.records(Point, phase=TRAIN)) == session.manifest.gather.total_points
+        if rounds == 3:
+            assert all(train[c.dot].commanded_mm == c.commanded_mm for c in checks)      # taken over, not again
+        else:
+            assert checks and session.manifest.gather.every == (4, 4)

@@ -35,6 +35,9 @@ def register(sub) -> None:
                              "(a lattice K pitches apart; default 1, every dot)")
     subset.add_argument("--dots", type=options.whole(1, 100_000), metavar="N",
                         help="a new session: gather a well-spread lattice of about N dots")
+    subset.add_argument("--target-mm", type=options.finite(above=0), metavar="T",
+                        help="start on a sparse lattice, check the profile on dots between, and gather finer "
+                             "lattices until that check's mean error is within T mm (or every dot is in)")
     g.add_argument("--redo", type=options.dot, action="append", metavar="COL,ROW",
                    help="gather this dot again (every plane), e.g. one `fit` refused as an outlier; repeat for more")
     g.add_argument("--repeatability", action="store_true", help="then return to every point (thesis §4.4.2)")
@@ -94,11 +97,22 @@ def cmd_gather(args) -> int:
             gather.steps_for(settings.cols, settings.rows, args.dots)
         settings = replace(settings, every=every)
     with options.open_cell_for(args, station) as cell, cell.session(args.session, args.command, gather=settings) as session:
-        print(one_line(f"{session.path}: {gather.plan_text(session.manifest.needs_gather())}"), file=sys.stderr)
+        plan = f"to a checked mean error of {args.target_mm:g} mm, from a sparse lattice up" \
+            if args.target_mm is not None else gather.plan_text(session.manifest.needs_gather())
+        print(one_line(f"{session.path}: {plan}"), file=sys.stderr)
         job = Job(cell, session, threading.Event(), StderrProgress("gathering"))
         if args.redo:
             gather.redo(session, args.redo, "asked for with --redo")
         frame.run(job)
+        if args.target_mm is not None:
+            from mgtui.procedures import gather_target
+            from mgtui.procedures.export import AUTO, export_profile
+
+            rounds = gather_target.run(job, args.target_mm, lambda src, out: export_profile(src, out, AUTO))
+            for r in rounds:
+                checked = "every dot is in" if r.checked_mean_mm is None else \
+                    f"{r.method} checked on dots between: {r.checked_mean_mm:.3f} mm"
+                print(one_line(f"every {r.every[0]}: {r.dots} dots; {checked}"))
         summary = gather.run(job)
         print(one_line(f"gathered {summary.points} points into {session.path} ({summary.gathered_now} this run, "
                        f"{summary.moves_mean:.2f} landings per point, {summary.not_converged} not converged)"))

@@ -105,14 +105,19 @@ def export_profile(source: str | Path, out: str | Path, method: str = "bilinear"
         raise MgtuiError(f"unknown method {method!r}", f"choose one of {', '.join([*KINDS, AUTO])}")
     selection = None
     if method == AUTO:
-        scores = cross_validate(src.points, src.ctx, stride=AUTO_STRIDE, layout=src.layout, progress=progress)
         nth = {2: "second", 3: "third"}.get(AUTO_STRIDE, f"{AUTO_STRIDE}th")
-        structure = next((sc for sc in scores if sc.method == STRUCTURE and sc.table is None), None)
-        if structure is not None:                # too few points in the split to identify the arm's structure
+        try:
+            scores = cross_validate(src.points, src.ctx, stride=AUTO_STRIDE, layout=src.layout, progress=progress)
+            structure = next((sc for sc in scores if sc.method == STRUCTURE and sc.table is None), None)
+            why = None if structure is None else (f"training on every {nth} row and column leaves "
+                                                  f"{structure.train_points} points, too few to score it "
+                                                  f"({structure.problem})")
+        except MgtuiError as exc:                 # a lattice too small to hold any point out
+            scores, why = [], exc.what
+        if why is not None:                       # too few points to identify the arm's structure held out
             method = STRUCTURE
-            by = (f"the arm's structure: training on every {nth} row and column leaves {structure.train_points} "
-                  f"points, too few to score it ({structure.problem}); from so few dots it beats a grid "
-                  "(bench/few_points.py), so it is not judged on held-out points")
+            by = (f"the arm's structure: {why}; from so few dots it beats a grid (bench/few_points.py), so it is "
+                  "not judged on held-out points")
         else:
             method = best(scores).method
             by = (f"lowest mean held-out error, training on every {nth} row and column and testing on the points "

@@ -43,12 +43,15 @@ def run(job: Job) -> GatherSummary:
 
 def set_plan(session: Journal, **changes) -> None:
     """Gather with these changes to the plan from now on (`planes_dz_mm`: heights above the taught
-    plane, mm; `every`: the dots' steps) — only while no point is in: a gathering is planned once."""
-    held = len(session.records(Point, phase=TRAIN))
-    if held:
-        raise ProcedureError(f"the session holds {held} points gathered on its plan: it is fixed now",
-                             "to gather other planes or dots, name a new session in the station step")
+    plane, mm; `every`: the dots' steps) — while no point is in, or to a finer lattice that keeps
+    every point gathered (gathering to a target): a gathering is planned once."""
+    held = session.records(Point, phase=TRAIN)
     g = replace(session.manifest.needs_gather(), **changes)
+    old = session.manifest.needs_gather()
+    denser = set(changes) == {"every"} and all(g.planned(p.dot) for p in held)       # a finer lattice keeps them
+    if held and not denser and g != old:
+        raise ProcedureError(f"the session holds {len(held)} points gathered on its plan: it is fixed now",
+                             "to gather other planes or dots, name a new session in the station step")
     session.update_manifest(replace(session.manifest, gather=g))
 
 
@@ -107,8 +110,10 @@ def _every(k: int, what: str) -> str:
 
 
 def gather_grid(robot: Robot, probe: DotProbe, session: Journal, cancel: threading.Event | None = None,
-                progress: ProgressFn = no_progress) -> GatherSummary:
-    """Gather every dot not yet in the session; a resumed session carries on where it stopped."""
+                progress: ProgressFn = no_progress, only: list[tuple[int, int]] | None = None,
+                phase: str = TRAIN) -> GatherSummary:
+    """Gather every planned dot not yet in the session (or the dots `only`, under `phase`); a resumed
+    session carries on where it stopped."""
     s = session.manifest.needs_gather()
     rec = frame_record(session, TRAIN)
     if rec is None:
@@ -116,8 +121,9 @@ def gather_grid(robot: Robot, probe: DotProbe, session: Journal, cancel: threadi
     frame = frame_of(rec)
     tool = s.tool
     robot.set_tool(tool)
-    done = {p.key: np.array(p.commanded_mm) - np.array(p.desired_mm) for p in current_points(session, TRAIN)}
-    order = [(k, *dot) for k in range(len(s.planes_dz_mm)) for dot in serpentine(s.planned_cols, s.planned_rows)]
+    done = {p.key: np.array(p.commanded_mm) - np.array(p.desired_mm) for p in current_points(session, phase)}
+    dots = serpentine(s.planned_cols, s.planned_rows) if only is None else only
+    order = [(k, *dot) for k in range(len(s.planes_dz_mm)) for dot in dots]
     eta = Eta(len(order), len(done))
     centring = s.centring
     moves, failed = [], 0
@@ -131,10 +137,10 @@ def gather_grid(robot: Robot, probe: DotProbe, session: Journal, cancel: threadi
         start = desired + _predicted_correction(done, key)
         clock = robot.motion_s
         c = centre_on_dot(robot, probe, start, rec.r_deg, centring, rec.height_ref_mm + dz, cancel,
-                          on_iteration=iteration_journal(session, TRAIN, dot, plane=plane),
+                          on_iteration=iteration_journal(session, phase, dot, plane=plane),
                           max_first_offset_mm=s.pitch_mm / 3.0)
         joints = kin.inverse(np.array([*c.commanded_mm, rec.r_deg]), tool=tool, limits=None)
-        session.append(Point(phase=TRAIN, plane=plane, dot=dot, desired_mm=tuple(float(v) for v in desired),
+        session.append(Point(phase=phase, plane=plane, dot=dot, desired_mm=tuple(float(v) for v in desired),
                              commanded_mm=c.commanded_mm, last_sent_mm=c.last_sent_mm, residual_mm=c.residual_mm,
                              joints_deg=tuple(float(v) for v in joints), moves=len(c.iterations),
                              converged=c.converged, height_method=c.height_method,

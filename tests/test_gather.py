@@ -178,14 +178,13 @@ def test_gathering_to_a_target_stops_when_the_check_is_within_it_and_reuses_its_
     """A 9 × 5 board: every 4th dot (3 × 2), then every 2nd, then all; each sparse round is checked on
     dots of the next lattice, and those landings join it when it is gathered (no dot landed twice)."""
     from mgtui.procedures import gather_target
-    from mgtui.procedures.export import AUTO, export_profile
 
     assert gather_target.ladder(9, 5) == [4, 2, 1]
     cell, session = sim_session(tmp_path / "s", replace(SMALL, cols=9, rows=5))
     with cell, session:
         job = Job(cell, session)
         frame.run(job)
-        done = gather_target.run(job, target_mm, lambda src, out: export_profile(src, out, AUTO))
+        done = gather_target.run(job, target_mm)
         assert len(done) == rounds and done[0].every == (4, 4) and done[0].dots == 6
         assert (done[-1].checked_mean_mm is None) == (rounds == 3)                     # the full lattice: no check
         train = {p.dot: p for p in session.records(Point, phase=TRAIN)}

@@ -106,9 +106,8 @@ def cmd_gather(args) -> int:
         frame.run(job)
         if args.target_mm is not None:
             from mgtui.procedures import gather_target
-            from mgtui.procedures.export import AUTO, export_profile
 
-            rounds = gather_target.run(job, args.target_mm, lambda src, out: export_profile(src, out, AUTO))
+            rounds = gather_target.run(job, args.target_mm)
             for r in rounds:
                 checked = "every dot is in" if r.checked_mean_mm is None else \
                     f"{r.method} checked on dots between: {r.checked_mean_mm:.3f} mm"

@@ -19,6 +19,7 @@ import numpy as np
 from mgtui.core.kinematics import Pose
 from mgtui.errors import MgtuiError
 from mgtui.procedures import gather
+from mgtui.procedures.export import AUTO, export_profile
 from mgtui.procedures.frame import frame_record
 from mgtui.procedures.job import Job, Progress, ready_probe
 from mgtui.storage.records import TRAIN
@@ -27,6 +28,7 @@ from mgtui.storage.session import current_points
 CHECK = "check"
 """The phase of the dots gathered to check a sparse profile."""
 CHECK_DOTS = 6
+"""How many dots of the next finer lattice check a sparse profile."""
 
 
 class Round(NamedTuple):
@@ -65,9 +67,8 @@ def check_dots(g, finer: int, n: int = CHECK_DOTS) -> list[tuple[int, int]]:
     return [new[k] for k in picked]
 
 
-def run(job: Job, target_mm: float, fit_profile) -> list[Round]:
-    """Gather to `target_mm`; `fit_profile(session_path, out)` writes the profile auto chooses and
-    returns it (procedures.export, kept out of the way of this module's imports). Resumes."""
+def run(job: Job, target_mm: float) -> list[Round]:
+    """Gather until the profile auto chooses is within `target_mm` on the check dots; the rounds. Resumes."""
     session = job.session
     g = session.manifest.needs_gather()
     if target_mm <= 0:
@@ -85,7 +86,7 @@ def run(job: Job, target_mm: float, fit_profile) -> list[Round]:
             rounds.append(Round(g.every, summary.points, None, None))
             break
         with tempfile.TemporaryDirectory() as tmp:
-            profile = fit_profile(session.path, Path(tmp) / "check.toml")
+            profile = export_profile(session.path, Path(tmp) / "check.toml", AUTO)
         dots = check_dots(g, steps[k + 1])
         mean = _check(job, profile, dots)
         rounds.append(Round(g.every, summary.points, mean, profile.method))

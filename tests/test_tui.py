@@ -610,7 +610,7 @@ async def test_the_overview_lists_every_step_with_its_verdict_or_what_is_left(tm
         assert lines[0].startswith("✓ station simulated MG400") and "✓ gather all 24 points gathered" in text
         assert "· repeat 24 returns left (r)," in text                # with the robot time, if the journal tells it
         assert "· tcp not run yet — 19 landings" in text and "· verify not run yet — 13 landings" in text
-        assert "· test not run yet — 52 landings" in text                # its frame, then every point twice
+        assert "· test not run yet — 50 landings" in text                # its origin, then every dot twice
         assert all(any(label in line for line in lines) for _, label in app.step_labels())
         await pilot.press("escape")
         await pilot.press("equals_sign")                                  # = too, for terminals without F2

@@ -385,12 +385,12 @@ class Workbench:
             return "whenever a pose is needed (o/x take the frame poses)"
         if step == "orient":
             return f"not run yet — one pose, {orientation.MIN_FRAMES} to {orientation.MAX_FRAMES} frames (o)"
-        landings = self._landings(step, g, points)
+        landings = self._landings(step, g)
         if landings is None:
             return "not run yet — its key runs it (F1 says how)"
         return f"not run yet — {landings} landings, {_robot_time(landings, pace)}"
 
-    def _landings(self, step: str, g: GatherSettings, points: int) -> int | None:
+    def _landings(self, step: str, g: GatherSettings) -> int | None:
         """About how many landings a step makes (None: none to count)."""
         frame = 2 * g.frame_approaches
         if step == "tcp":
@@ -398,7 +398,7 @@ class Workbench:
         if step == "frame":
             return frame
         if step == "test":
-            return frame + 2 * (points or g.total_points)
+            return g.frame_approaches + 2 * g.cols * g.rows   # the origin taught, then every dot of the board twice
         if step == "comparator":
             plate = self.station.plate_spec()
             return len(teach_steps(plate)) + len(plan(plate, ["uncorrected", "profile"]))

@@ -13,9 +13,9 @@ is fitted on them, and each is judged on the test dots inside every plan's map (
 points for all): the mean distance between the command it predicts and the one
 the test gathering found (which holds the arm's scatter twice: the floor is about the mean
 repeatability miss). `auto` is what the fit step's auto picks from the plan's dots alone (lowest mean
-held-out error, training on every second row and column of the plan); where the plan is too small
-to hold points out, auto is not scored. Robot time: the arm's clock (Robot.motion_s) over the plan's
-points, and the moves they took.
+held-out error, training on every second row and column of the plan, or the arm's structure where
+that leaves too few points: procedures.export.choose). Robot time: the arm's clock
+(Robot.motion_s) over the plan's points, and the moves they took.
 """
 
 from __future__ import annotations
@@ -29,12 +29,12 @@ from pathlib import Path
 import numpy as np
 
 from mgtui.cell import Simulator, open_cell
-from mgtui.correction.compare import best, cross_validate, subset
+from mgtui.correction.compare import subset
 from mgtui.correction.grid_fit import PlanarLayout
 from mgtui.correction.methods import fit, for_planes
 from mgtui.errors import MgtuiError
 from mgtui.procedures import frame, gather
-from mgtui.procedures.export import load_source
+from mgtui.procedures.export import choose, load_source
 from mgtui.procedures.frame import frame_of, frame_record
 from mgtui.procedures.job import Job
 from mgtui.storage.manifest import GatherSettings
@@ -91,11 +91,7 @@ def run_seed(seed: int) -> dict:
                     fitted[n]["models"][m] = fit(m, train, src.ctx).model
                 except MgtuiError as exc:
                     fitted[n]["models"][m] = exc.what
-            try:
-                fitted[n]["auto"] = best(cross_validate(train, src.ctx, for_planes(1), stride=2)).method
-            except MgtuiError as exc:
-                fitted[n]["auto"] = None
-                fitted[n]["auto_problem"] = exc.what
+            fitted[n]["auto"] = choose(train, src.ctx, PlanarLayout(train, src.ctx.axis_hint_deg))[0]
         inside = np.ones(len(p), dtype=bool)
         for f in fitted.values():
             for model in f["models"].values():

@@ -93,6 +93,34 @@ def load_source(source: str | Path, plane: int | None = None, tool: Tool | None 
     return Source(points, ctx, gathered, frames, statistics, layout)
 
 
+def choose(points: GatheredPoints, ctx: FitContext, layout: PlanarLayout,
+           progress: Callable[[int, int, str], None] | None = None) -> tuple[str, dict]:
+    """What auto picks for these points, and the profile's `selection` saying why: the lowest mean
+    held-out error training on every AUTO_STRIDE-th row and column, or the arm's structure (STRUCTURE)
+    when that split leaves too few points to identify it."""
+    nth = {2: "second", 3: "third"}.get(AUTO_STRIDE, f"{AUTO_STRIDE}th")
+    try:
+        scores = cross_validate(points, ctx, stride=AUTO_STRIDE, layout=layout, progress=progress)
+        structure = next((sc for sc in scores if sc.method == STRUCTURE and sc.table is None), None)
+        why = None if structure is None else (f"training on every {nth} row and column leaves "
+                                              f"{structure.train_points} points, too few to score it "
+                                              f"({structure.problem})")
+    except MgtuiError as exc:                     # a lattice too small to hold any point out
+        scores, why = [], exc.what
+    if why is not None:
+        method = STRUCTURE
+        by = (f"the arm's structure: {why}; from so few dots it beats a grid (bench/few_points.py), so it is "
+              "not judged on held-out points")
+    else:
+        method = best(scores).method
+        by = (f"lowest mean held-out error, training on every {nth} row and column and testing on the points "
+              "in between")
+    return method, {"chosen": method, "by": by,
+                    "held_out_mean_mm": {s.method: s.table.total.mean for s in scores
+                                         if s.table is not None and s.method != UNCORRECTED},
+                    "report": format_scores(scores, AUTO_STRIDE)}
+
+
 def export_profile(source: str | Path, out: str | Path, method: str = "bilinear", name: str | None = None,
                    plane: int | None = None, height_band_mm: float | None = None, tool: Tool | None = None,
                    r_deg: float | None = None, replace: bool = False,
@@ -105,27 +133,7 @@ def export_profile(source: str | Path, out: str | Path, method: str = "bilinear"
         raise MgtuiError(f"unknown method {method!r}", f"choose one of {', '.join([*KINDS, AUTO])}")
     selection = None
     if method == AUTO:
-        nth = {2: "second", 3: "third"}.get(AUTO_STRIDE, f"{AUTO_STRIDE}th")
-        try:
-            scores = cross_validate(src.points, src.ctx, stride=AUTO_STRIDE, layout=src.layout, progress=progress)
-            structure = next((sc for sc in scores if sc.method == STRUCTURE and sc.table is None), None)
-            why = None if structure is None else (f"training on every {nth} row and column leaves "
-                                                  f"{structure.train_points} points, too few to score it "
-                                                  f"({structure.problem})")
-        except MgtuiError as exc:                 # a lattice too small to hold any point out
-            scores, why = [], exc.what
-        if why is not None:                       # too few points to identify the arm's structure held out
-            method = STRUCTURE
-            by = (f"the arm's structure: {why}; from so few dots it beats a grid (bench/few_points.py), so it is "
-                  "not judged on held-out points")
-        else:
-            method = best(scores).method
-            by = (f"lowest mean held-out error, training on every {nth} row and column and testing on the points "
-                  "in between")
-        selection = {"chosen": method, "by": by,
-                     "held_out_mean_mm": {s.method: s.table.total.mean for s in scores
-                                          if s.table is not None and s.method != UNCORRECTED},
-                     "report": format_scores(scores, AUTO_STRIDE)}
+        method, selection = choose(src.points, src.ctx, src.layout, progress)
     fitted = fit(method, src.points, src.ctx, src.layout)
     area = fitted.model.area
     gathered = {**src.gathered, "mapped_area": {"origin_mm": list(area.frame.origin_mm), "angle_deg": area.frame.angle_deg,

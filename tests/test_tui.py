@@ -39,6 +39,17 @@ def gathered_app(tmp_path, step: str):
     return app_on(tmp_path, step=step)
 
 
+async def refused_in_field(app, pilot, field, cases) -> None:
+    """Each (typed, said): typed into `field` and Enter gives an error dialog saying `said`; Esc closes it."""
+    for typed, said in cases:
+        field.focus()
+        field.value = typed
+        await pilot.press("enter")
+        await pilot.pause()
+        assert isinstance(app.screen, ErrorDialog) and said in str(app.screen.query_one("#text").render())
+        await pilot.press("escape")
+
+
 def log_text(app) -> str:
     return "\n".join(str(line.text) for line in app.screen.query_one("#log", RichLog).lines)
 
@@ -520,13 +531,7 @@ async def test_the_gather_step_takes_several_planes_and_the_fit_step_then_offers
     async with app.run_test(size=(80, 24)) as pilot:
         await settle(app, pilot)
         field = app.screen.query_one("#planes", Input)
-        for typed, said in (("10,0", "from the lowest up"), ("0,1e308", "out of range")):
-            field.focus()
-            field.value = typed
-            await pilot.press("enter")
-            await pilot.pause()
-            assert isinstance(app.screen, ErrorDialog) and said in str(app.screen.query_one("#text").render())
-            await pilot.press("escape")
+        await refused_in_field(app, pilot, field, (("10,0", "from the lowest up"), ("0,1e308", "out of range")))
         field.focus()
         field.value = "0,10"
         await pilot.press("enter")
@@ -772,13 +777,8 @@ async def test_the_gather_step_takes_a_subset_of_the_dots(tmp_path):
     async with app.run_test(size=(80, 24)) as pilot:
         await settle(app, pilot)
         field = app.screen.query_one("#dots", Input)
-        for typed, said in (("every x", "not a plan"), ("every 9", "each step must be 1 to the board's")):
-            field.focus()
-            field.value = typed
-            await pilot.press("enter")
-            await pilot.pause()
-            assert isinstance(app.screen, ErrorDialog) and said in str(app.screen.query_one("#text").render())
-            await pilot.press("escape")
+        await refused_in_field(app, pilot, field, (("every x", "not a plan"),
+                                                   ("every 9", "each step must be 1 to the board's")))
         field.focus()
         field.value = "12"                                           # about 12: every 2nd dot, 4 × 3
         await pilot.press("enter")

@@ -13,7 +13,7 @@ from mgtui.devices.sim import SimFaults
 from mgtui.errors import MgtuiError
 from mgtui.procedures import gather
 from mgtui.runtime import load_profile
-from mgtui.station import ComparatorConfig, PlateConfig, Station
+from mgtui.station import BoardConfig, ComparatorConfig, PlateConfig, Station
 from mgtui.storage.manifest import GatherSettings
 from mgtui.storage.records import Point, Reading
 from mgtui.tui.app import MgtuiApp
@@ -789,5 +789,23 @@ async def test_the_gather_step_takes_a_subset_of_the_dots(tmp_path):
         assert sorted(p.dot for p in app.bench.session.records(Point)) == [(c, r) for c in (0, 2, 4, 6)
                                                                           for r in (0, 2, 4)]
         assert "all 12 points gathered" in str(app.screen.query_one("#verdict").render())
+        await pilot.press("ctrl+q")
+    app.bench.close()
+
+
+async def test_the_gather_step_gathers_to_a_target(tmp_path):
+    station = Station(board=BoardConfig(cols=9, rows=5, target_mm=1.0))      # the station file's target
+    app = app_on(tmp_path, settings=GatherSettings(cols=9, rows=5, frame_approaches=1), station=station, step="gather")
+    async with app.run_test(size=(80, 24)) as pilot:
+        await settle(app, pilot)
+        assert "target 1 mm checked mean error" in str(app.screen.query_one("#facts").render())
+        field = app.screen.query_one("#dots", Input)
+        await refused_in_field(app, pilot, field, (("to -1", "above 0"),))
+        field.value = "to 1"                                          # typed again, as the station file has it
+        await pilot.press("enter")
+        await pilot.press("g")
+        await settle(app, pilot)
+        assert app.bench.session.manifest.gather.every == (4, 4) and len(app.bench.session.records(Point)) == 6 + 6
+        assert "gathered to 1 mm: every 4, 6 dots; hybrid checked on dots between" in log_text(app)
         await pilot.press("ctrl+q")
     app.bench.close()

@@ -21,9 +21,9 @@ from mgtui.core.plate import PlateSpec
 from mgtui.devices.safety import Envelope
 from mgtui.errors import FileFormatError, MgtuiError
 from mgtui.storage.atomic import write_text_atomic
-from mgtui.storage.outputs import check_output
 from mgtui.storage.documents import load_toml, read_text
 from mgtui.storage.manifest import ComparatorSettings, GatherSettings
+from mgtui.storage.outputs import check_output
 
 DEFAULT_PATH = Path("mgtui.toml")
 BOARD, PLATE = "board", "plate"
@@ -106,6 +106,8 @@ class BoardConfig:
     dot_diameter_mm: float = field(default=6.0, metadata=_check("positive"))
     surface_z_mm: float = -120.0
     """Base-frame z of the board's surface (sets the floor)."""
+    target_mm: float = field(default=0.0, metadata=_check("not negative"))
+    """The app's gather step gathers to this checked mean error from a sparse lattice up (0: every dot)."""
 
 
 @dataclass(frozen=True)

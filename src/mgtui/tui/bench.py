@@ -85,6 +85,8 @@ class Workbench:
         """Whether the profile's DobotStudio Pro project is written (`look`, and the export step)."""
         self.check_written = False
         """Whether its first-contact check project is written (its global.lua there)."""
+        self.target_mm: float | None = station.board.target_mm or None
+        """The gather step gathers to this checked mean error from a sparse lattice up (None: the plan)."""
         self._lock = threading.Lock()
 
     # --- in workers ---------------------------------------------------------------------------

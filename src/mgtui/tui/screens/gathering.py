@@ -15,7 +15,7 @@ from textual.widgets import DataTable, Input
 from mgtui.core.numbers import parse_position
 from mgtui.core.stats import error_table, rp_mm
 from mgtui.errors import MgtuiError
-from mgtui.procedures import frame, gather, repeatability
+from mgtui.procedures import frame, gather, gather_target, repeatability
 from mgtui.report import position_errors
 from mgtui.storage.records import TRAIN, Frame, Point, Repeat, TcpMeasured
 from mgtui.storage.session import current_points
@@ -88,7 +88,10 @@ dot, dust): what the fit step refuses. Their first points stay in the journal as
 Planes: tab to the heights field and type the heights above the taught plane to gather on, in
 mm from the lowest up (0 for one plane; e.g. 0,10,20 for three, as `gather --planes`), Enter.
 Dots: tab on to the dots field: all, every K (every K-th column and row from dot (0, 0), as
-`gather --every`) or a number N (a well-spread lattice of about N dots, as `gather --dots`), Enter.
+`gather --every`), a number N (a well-spread lattice of about N dots, as `gather --dots`), or
+to T (e.g. to 0.05: start on a sparse lattice, check its profile on dots between, and gather finer
+lattices until the check is within T mm, as `gather --target-mm`; the station file's [board]
+target_mm makes it the default), Enter.
 Both can be changed until the first point is gathered (then the fields go); several planes let the fit step offer
 trilinear; fewer dots take less robot time (the moved-board test still lands on every dot).
 
@@ -106,7 +109,7 @@ a heat map axis; tab the heights field; F1 this help."""
     def compose_body(self) -> ComposeResult:
         yield Input(placeholder="planes: heights in mm, 0 or e.g. 0,10,20 — Enter, before the first point",
                     id="planes", compact=True)
-        yield Input(placeholder="dots: all, every K (e.g. every 3) or about N (e.g. 36) — Enter",
+        yield Input(placeholder="dots: all, every K, about N, or to T mm (e.g. to 0.05) — Enter",
                     id="dots", compact=True)
         yield Heatmap(id="heatmap")
 
@@ -120,14 +123,14 @@ a heat map axis; tab the heights field; F1 this help."""
                 return f"{self.bench.summary()} — see the station step"
             g = self.bench.settings
             return (f"grid   {gather.plan_text(g)}{_planes(g)}, {g.total_points} points: g "
-                    f"gathers them\n{self.bench.summary()}")
+                    f"gathers them{self._target()}\n{self.bench.summary()}")
         g = s.manifest.gather
         pts = current_points(s, TRAIN)
         planes = _planes(g)
         speed = self.bench.cell.envelope.default_speed_percent if self.bench.cell is not None else "?"
         grid = f"{g.cols} × {g.rows} at {g.pitch_mm:g} mm" if g.every == (1, 1) else gather.plan_text(g)
         line = (f"grid   {grid}{planes}; threshold {g.threshold_mm:g} mm; "
-                f"speed {speed} %\npoints {len(pts)} of {g.total_points}")
+                f"speed {speed} %{self._target()}\npoints {len(pts)} of {g.total_points}")
         if pts:
             moves = [p.moves for p in pts]
             t = position_errors(s)
@@ -138,6 +141,11 @@ a heat map axis; tab the heights field; F1 this help."""
             line += (f"\ntool   {tool.x_mm:g}, {tool.y_mm:g}, {tool.z_mm:g} mm, not measured in this session: "
                      "the tcp step measures it (every point is gathered with it)")
         return line
+
+    def _target(self) -> str:
+        t = self.bench.target_mm
+        return "" if t is None else \
+            f"\ntarget {t:g} mm checked mean error: g starts sparse and gathers finer until within"
 
     def update_body(self) -> None:
         s = self.bench.session
@@ -170,6 +178,20 @@ a heat map axis; tab the heights field; F1 this help."""
     @on(Input.Submitted, "#dots")
     def dots_submitted(self, event: Input.Submitted) -> None:
         g = self.bench.settings
+        words = event.value.strip().lower().split()
+        if len(words) == 2 and words[0] == "to":
+            target = parse_position(words[1]) if words[1].replace(".", "", 1).isdigit() else 0.0
+            if not target > 0:
+                field = event.input
+                self.app.push_screen(ErrorDialog("gather: check the target", f"{event.value.strip()[:40]!r}: the "
+                                                 "target is a mean error in mm above 0 — type e.g. to 0.05"),
+                                     lambda _: field.focus())
+                return
+            event.input.value = ""
+            self.query_one("#log").focus()
+            self.bench.target_mm = target
+            self.refresh_view()
+            return
         try:
             every = gather.parse_plan(event.value, g.cols, g.rows)
             settings = replace(g, every=every)                                      # checked against the board
@@ -178,6 +200,7 @@ a heat map axis; tab the heights field; F1 this help."""
             self.app.push_screen(ErrorDialog("gather: check the dots", f"{exc.what} — {exc.todo}"),
                                  lambda _: field.focus())
             return
+        self.bench.target_mm = None
         self._plan(event, settings, {"every": every}, f"{gather.plan_text(settings)}: g gathers them")
 
     def _plan(self, event: Input.Submitted, settings, changes: dict, said: str) -> None:
@@ -208,9 +231,19 @@ a heat map axis; tab the heights field; F1 this help."""
         self.update_body()
 
     def action_gather(self) -> None:
+        target = self.bench.target_mm
+
         def work():
             job = self.bench.job(self._cancel, self.progress)
             frame.run(job)
+            if target is not None:
+                rounds = gather_target.run(job, target)
+                last = rounds[-1]
+                said = "every dot is in" if last.checked_mean_mm is None else \
+                    f"{last.method} checked on dots between: {last.checked_mean_mm:.3f} mm"
+                self.post_message(JobDone(f"gathered to {target:g} mm: every {last.every[0]}, {last.dots} dots; "
+                                          f"{said}"))
+                return
             summary = gather.run(job)
             self.post_message(JobDone(f"gathered {summary.points} points ({summary.gathered_now} this run, "
                                       f"{summary.moves_mean:.2f} landings per point)"))

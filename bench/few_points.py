@@ -15,7 +15,9 @@ the test gathering found (which holds the arm's scatter twice: the floor is abou
 repeatability miss). `auto` is what the fit step's auto picks from the plan's dots alone (lowest mean
 held-out error, training on every second row and column of the plan, or the arm's structure where
 that leaves too few points: procedures.export.choose). Robot time: the arm's clock
-(Robot.motion_s) over the plan's points, and the moves they took.
+(Robot.motion_s) over the plan's points, and the moves they took. `target`: the board gathered once more with
+`gather --target-mm 0.05` (its check landings counted in its minutes), judged the same way.
+`--camera-binning 2` measures every landing from rendered images through the detector instead.
 """
 
 from __future__ import annotations
@@ -33,31 +35,38 @@ from mgtui.correction.compare import subset
 from mgtui.correction.grid_fit import PlanarLayout
 from mgtui.correction.methods import fit, for_planes
 from mgtui.errors import MgtuiError
-from mgtui.procedures import frame, gather
+from mgtui.procedures import frame, gather, gather_target
 from mgtui.procedures.export import choose, load_source
 from mgtui.procedures.frame import frame_of, frame_record
+from mgtui.procedures.gather_target import CHECK
 from mgtui.procedures.job import Job
 from mgtui.storage.manifest import GatherSettings
-from mgtui.storage.records import TRAIN
+from mgtui.storage.records import TRAIN, Point
 from mgtui.storage.session import Session, current_points
 
 DOTS = (9, 18, 36, 72, 143, 286)
+TARGET_MM = 0.05
+"""The `gather --target-mm` run placed on the curve."""
 SLIDE_MM = (7.5, 7.5)
 """The test board's slide along the board's axes: half a pitch, between the dots."""
 THESIS = "thesis Fig. 5.47 (one MG400, camera-measured): error falls with the points until about 100, then levels"
 
 
-def gathered(seed: int, work: Path) -> tuple[Path, Path]:
-    """The board gathered on robot `seed`, and the test board half a pitch off, on the same robot."""
+def gathered(seed: int, work: Path, binning: int = 0, target_mm: float = TARGET_MM) -> tuple[Path, Path, Path]:
+    """On robot `seed`: the board gathered, the test board half a pitch off, and the board gathered
+    again to `target_mm` (gather --target-mm), measured with the direct probe or camera images."""
     cell = open_cell(Simulator(seed=seed))
     with cell:
-        for name, shift in (("board", (0.0, 0.0)), ("test", SLIDE_MM)):
-            with cell.session(work / name, "bench", gather=GatherSettings()) as session:
+        for name, shift in (("board", (0.0, 0.0)), ("test", SLIDE_MM), ("target", (0.0, 0.0))):
+            with cell.session(work / name, "bench", gather=GatherSettings(camera_binning=binning)) as session:
                 cell.sim.place_board(shift)                    # the session's own simulated cell, then the board
                 job = Job(cell, session)
                 frame.run(job)
-                gather.run(job)
-    return work / "board", work / "test"
+                if name == "target":
+                    gather_target.run(job, target_mm)
+                else:
+                    gather.run(job)
+    return work / "board", work / "test", work / "target"
 
 
 def plan_mask(layout: PlanarLayout, every: tuple[int, int]) -> np.ndarray:
@@ -65,9 +74,9 @@ def plan_mask(layout: PlanarLayout, every: tuple[int, int]) -> np.ndarray:
     return (col % every[0] == 0) & (row % every[1] == 0)
 
 
-def run_seed(seed: int) -> dict:
+def run_seed(seed: int, binning: int = 0) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
-        board_dir, test_dir = gathered(seed, Path(tmp))
+        board_dir, test_dir, target_dir = gathered(seed, Path(tmp), binning)
         src, test = load_source(board_dir), load_source(test_dir)
         with Session.read(board_dir) as s:
             points = current_points(s, TRAIN)
@@ -114,7 +123,28 @@ def run_seed(seed: int) -> dict:
         off = p[inside] - test.points.commanded_mm[inside]
         unc = np.linalg.norm(off - off.mean(axis=0), axis=1).mean()
         out["uncorrected_mm"] = round(float(unc), 4)
+        out["target"] = _target_row(target_dir, on_board, inside, test)
         return out
+
+
+def _target_row(target_dir: Path, on_board: np.ndarray, inside: np.ndarray, test) -> dict:
+    """Where `gather --target-mm` landed: its dots, the arm's minutes (check landings too), and the
+    held-out error of the profile auto picks from them, on the test dots (in the target session's frame)."""
+    src = load_source(target_dir)
+    with Session.read(target_dir) as s:
+        frame_t = frame_of(frame_record(s, TRAIN))
+        every = list(s.manifest.needs_gather().every)
+        clocked = [p.robot_s for p in s.records(Point) if p.robot_s is not None and p.phase in (TRAIN, CHECK)]
+        copied = sum(p.robot_s for p in current_points(s, TRAIN)
+                     if any(c.dot == p.dot for c in current_points(s, CHECK)))    # a check taken over is counted once
+    method = choose(src.points, src.ctx, src.layout)[0]
+    model = fit(method, src.points, src.ctx).model
+    p = frame_t.to_base(on_board)
+    keep = inside & ~model.area.outside(model.area.to_grid(p))
+    off = p[keep] + model.evaluate(p[keep], False, src.ctx.lookup) - test.points.commanded_mm[keep]
+    return {"target_mm": TARGET_MM, "every": every, "dots": src.points.count, "method": method,
+            "robot_min": round((sum(clocked) - copied) / 60, 2),
+            "held_out_mean_mm": round(float(np.linalg.norm(off - off.mean(axis=0), axis=1).mean()), 4)}
 
 
 def summarise(runs: list[dict]) -> dict:
@@ -140,9 +170,17 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true", help="one JSON line")
     ap.add_argument("--seeds", type=int, nargs="+", default=list(range(10)), help="simulated robots")
+    ap.add_argument("--camera-binning", type=int, default=0,
+                    help="measure from rendered camera images at this binning (0: the direct probe)")
     args = ap.parse_args()
-    runs = [run_seed(s) for s in args.seeds]
-    doc = {"seeds": args.seeds, "measurement": "direct probe",
+    runs = [run_seed(s, args.camera_binning) for s in args.seeds]
+    targets = [r["target"] for r in runs]
+    doc = {"seeds": args.seeds, "measurement": f"camera, {args.camera_binning}×{args.camera_binning} binning"
+           if args.camera_binning else "direct probe",
+           "target": {"target_mm": TARGET_MM, "dots_mean": float(np.mean([t["dots"] for t in targets])),
+                      "robot_min_mean": round(float(np.mean([t["robot_min"] for t in targets])), 2),
+                      "held_out_mean_mm": round(float(np.mean([t["held_out_mean_mm"] for t in targets])), 4),
+                      "per_seed": targets},
            "test_points_mean": float(np.mean([r["test_points"] for r in runs])),
            "uncorrected_mm": round(float(np.mean([r["uncorrected_mm"] for r in runs])), 4),
            "plans": summarise(runs), "thesis": THESIS}

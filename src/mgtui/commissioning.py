@@ -66,13 +66,14 @@ def sections(session: Journal, profile: Profile | None, comparator: Path | None 
     if verify.is_verification(session):
         return parts + _verification(session, profile)
     if session.manifest.gather is not None:
-        judged = [(LABELS.get(step, step), judge(session)) for step, judge in verdicts.GATHERING.items()]
-        if profile is not None:
-            judged.insert(judged.index(next(j for j in judged if j[0] == "repeatability")) + 1,
-                          ("fit", verdicts.fit(profile, session)))
-            if profile.path is not None:
-                written = [(project_dir(profile.path, suffix) / "global.lua").exists() for suffix in ("", "-check")]
-                judged.append(("export", verdicts.exported(*written)))
+        judged = []
+        for step, judge in verdicts.GATHERING.items():
+            judged.append((LABELS.get(step, step), judge(session)))
+            if step == "repeatability" and profile is not None:
+                judged.append(("fit", verdicts.fit(profile, session)))
+        if profile is not None and profile.path is not None:
+            written = [(project_dir(profile.path, suffix) / "global.lua").exists() for suffix in ("", "-check")]
+            judged.append(("export", verdicts.exported(*written)))
         parts.append("<h2>Verdicts</h2><ul>" + "".join(_item(step, v) for step, v in judged) + "</ul>")
     comparator = comparator or (comparator_beside(session) if session.manifest.gather is not None else None)
     if session.manifest.comparator is not None:

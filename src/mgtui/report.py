@@ -76,15 +76,13 @@ def structure_note(profile) -> str:
     fit = profile.meta.get("statistics", {}).get("fit", {})
     if "variance_inflation" not in fit:
         return ""
-    from mgtui.correction.kinematic import MAX_INFLATION
-
-    sd = fit.get("std_errors", {})
+    sd = fit.get("std_errors", {})                    # identify() claims none for what it could not separate
     labels = {"j2_offset_deg": ("J2 zero", "°"), "j3_offset_deg": ("J3 zero", "°"), "l1x_mm": ("L1x", " mm"),
               "l2_mm": ("L2", " mm"), "l3_mm": ("L3", " mm"), "sag_mm": ("sag", " mm")}
     known = [f"{label} {fit[name]:+.3f}{unit} ±{sd[name]:.3f}" if name.endswith("_deg") else
              f"{label} {fit[name]:.3f}{unit} ±{sd[name]:.3f}"
              for name, (label, unit) in labels.items() if name in sd and name in fit]
-    loose = [labels[name][0] for name, v in fit["variance_inflation"].items() if v > MAX_INFLATION and name in labels]
+    loose = [label for name, (label, _) in labels.items() if name in fit["variance_inflation"] and name not in sd]
     lines = [f"the arm's structure: {', '.join(known)}" if known else ""]
     if loose:
         lines.append(f"not told apart by these points: {', '.join(loose)} (a set that corrects as well as the arm's "

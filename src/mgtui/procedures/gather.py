@@ -11,6 +11,7 @@ import numpy as np
 
 from mgtui.core import kinematics as kin
 from mgtui.core.kinematics import Pose
+from mgtui.core.numbers import parse_position
 from mgtui.correction.grid_fit import PlanarLayout
 from mgtui.correction.outliers import find_outliers
 from mgtui.devices.protocols import DotProbe, Robot
@@ -55,17 +56,32 @@ def set_plan(session: Journal, **changes) -> None:
     session.update_manifest(replace(session.manifest, gather=g))
 
 
-def parse_plan(text: str, cols: int, rows: int) -> tuple[int, int]:
-    """The steps a typed plan names: "all", "every K" or a number of dots (about that many)."""
+class Plan(NamedTuple):
+    """A typed plan: the lattice's steps, or a target error to gather to (`gather --target-mm`)."""
+
+    every: tuple[int, int] | None
+    target_mm: float | None
+
+
+def parse_plan(text: str, cols: int, rows: int) -> Plan:
+    """What a typed plan names: "all", "every K", a number of dots (about that many) or "to T" (mm)."""
     words = text.strip().lower().split()
     if words == ["all"]:
-        return (1, 1)
+        return Plan((1, 1), None)
     if len(words) == 2 and words[0] == "every" and words[1].isdigit() and int(words[1]) >= 1:
-        return (int(words[1]), int(words[1]))
+        return Plan((int(words[1]), int(words[1])), None)
     if len(words) == 1 and words[0].isdigit() and int(words[0]) >= 1:
-        return steps_for(cols, rows, int(words[0]))
-    raise ProcedureError(f"{text.strip()[:40]!r} is not a plan", "type all, every K (e.g. every 3) or a number of "
-                         "dots (e.g. 36)")
+        return Plan(steps_for(cols, rows, int(words[0])), None)
+    if len(words) == 2 and words[0] == "to":
+        try:
+            target = parse_position(words[1])
+        except ValueError:
+            target = 0.0
+        if target > 0:
+            return Plan(None, target)
+        raise ProcedureError(f"{text.strip()[:40]!r}: the target is a mean error in mm above 0", "type e.g. to 0.05")
+    raise ProcedureError(f"{text.strip()[:40]!r} is not a plan", "type all, every K (e.g. every 3), a number of "
+                         "dots (e.g. 36) or to T (e.g. to 0.05)")
 
 
 def serpentine(cols, rows) -> list[tuple[int, int]]:

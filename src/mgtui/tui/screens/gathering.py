@@ -178,30 +178,21 @@ a heat map axis; tab the heights field; F1 this help."""
     @on(Input.Submitted, "#dots")
     def dots_submitted(self, event: Input.Submitted) -> None:
         g = self.bench.settings
-        words = event.value.strip().lower().split()
-        if len(words) == 2 and words[0] == "to":
-            target = parse_position(words[1]) if words[1].replace(".", "", 1).isdigit() else 0.0
-            if not target > 0:
-                field = event.input
-                self.app.push_screen(ErrorDialog("gather: check the target", f"{event.value.strip()[:40]!r}: the "
-                                                 "target is a mean error in mm above 0 — type e.g. to 0.05"),
-                                     lambda _: field.focus())
-                return
-            event.input.value = ""
-            self.query_one("#log").focus()
-            self.bench.target_mm = target
-            self.refresh_view()
-            return
         try:
-            every = gather.parse_plan(event.value, g.cols, g.rows)
-            settings = replace(g, every=every)                                      # checked against the board
+            plan = gather.parse_plan(event.value, g.cols, g.rows)
+            settings = replace(g, every=plan.every) if plan.every else g           # checked against the board
         except MgtuiError as exc:
             field = event.input
             self.app.push_screen(ErrorDialog("gather: check the dots", f"{exc.what} — {exc.todo}"),
                                  lambda _: field.focus())
             return
-        self.bench.target_mm = None
-        self._plan(event, settings, {"every": every}, f"{gather.plan_text(settings)}: g gathers them")
+        self.bench.target_mm = plan.target_mm
+        if plan.target_mm is not None:                                  # the plan grows as it goes: nothing to set
+            event.input.value = ""
+            self.query_one("#log").focus()
+            self.refresh_view()
+            return
+        self._plan(event, settings, {"every": plan.every}, f"{gather.plan_text(settings)}: g gathers them")
 
     def _plan(self, event: Input.Submitted, settings, changes: dict, said: str) -> None:
         """A checked change of the plan: kept for the session to be made, or written into the one open."""

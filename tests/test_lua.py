@@ -47,7 +47,7 @@ def point_table(lua, xyz, r, tool, user=0):
 
 
 @pytest.mark.parametrize("version", LUAS)
-@pytest.mark.parametrize("kind", ["bilinear", "trilinear", "nn-cartesian", "nn-joint", "hybrid"])
+@pytest.mark.parametrize("kind", ["bilinear", "trilinear", "nn-cartesian", "nn-joint", "kinematic", "hybrid"])
 def test_the_module_corrects_as_the_runtime_does(every_kind, kind, version):
     p = every_kind[kind].with_tool(GRIPPER)
     lua = lua_with(global_lua(p, 3), version)

@@ -32,7 +32,7 @@ def test_multi_plane_gathering_records_each_plane(planes_session):
         assert by_plane[1] - by_plane[0] == pytest.approx(10.0) and by_plane[2] - by_plane[0] == pytest.approx(20.0)
 
 
-@pytest.mark.parametrize("method", ["trilinear", "nn-cartesian", "nn-joint", "hybrid"])
+@pytest.mark.parametrize("method", ["trilinear", "nn-cartesian", "nn-joint", "kinematic", "hybrid"])
 def test_every_model_corrects_the_gathered_points(profiles, planes_session, method):
     src = load_source(planes_session)
     p = profiles[method]
@@ -42,7 +42,7 @@ def test_every_model_corrects_the_gathered_points(profiles, planes_session, meth
     assert np.linalg.norm(src.points.corrections_mm, axis=1).mean() > 0.5
 
 
-@pytest.mark.parametrize("method", ["trilinear", "nn-cartesian", "nn-joint", "hybrid"])
+@pytest.mark.parametrize("method", ["trilinear", "nn-cartesian", "nn-joint", "kinematic", "hybrid"])
 def test_profile_round_trip_frames_and_refusal(profiles, method):
     p = profiles[method]
     again = load_profile(p.path)
@@ -131,7 +131,8 @@ def test_auto_picks_by_cross_validation_and_says_why(planes_session, tmp_path):
     sel = p.meta["selection"]
     assert p.method == sel["chosen"] == min(sel["held_out_mean_mm"], key=sel["held_out_mean_mm"].get)
     assert "held out" in sel["by"] or "testing on the points in between" in sel["by"]
-    assert set(sel["held_out_mean_mm"]) == {"trilinear", "nn-cartesian", "nn-joint", "hybrid"}
+    assert set(sel["held_out_mean_mm"]) == {"trilinear", "nn-cartesian", "nn-joint", "kinematic", "hybrid"}
+    assert "from 4 different starts" in sel["by"] and " of 4 splits, " in sel["certainty"]     # 7 × 5: all four
 
 
 def test_every_registered_kind_resolves_its_fit_and_decodes_its_table(profiles, full_profile):
@@ -169,7 +170,7 @@ def test_auto_takes_the_arms_structure_when_too_few_dots_are_left_to_hold_out(tm
         gather_board(cell, session)
     profile = export_profile(tmp_path / "s", tmp_path / "p.toml", "auto")
     sel = profile.meta["selection"]
-    assert profile.method == "hybrid" and "too few to score it" in sel["by"] and "hybrid" not in sel["held_out_mean_mm"]
+    assert profile.method == "kinematic" and "too few to score it" in sel["by"] and not sel["held_out_mean_mm"]
     v = verdicts.fit(profile, None)
     assert v.mark == verdicts.WARN and "too few dots to hold any out" in v.figure
 

@@ -15,7 +15,7 @@ All coordinates are millimetres; `correct` takes desired TCP positions in the ro
 frame (or, on a frame, in that frame) and returns base-frame coordinates to send with
 User 0 and the profile's tool. A point's orientation r (degrees) moves the flange of a tool
 with an offset, so it is given with the point (`r_deg=`) where it is not the profile's. Every
-model (bilinear, trilinear, nn-cartesian, nn-joint, hybrid) is evaluated here with numpy alone.
+model (bilinear, trilinear, nn-cartesian, nn-joint, kinematic, hybrid) is evaluated here with numpy alone.
 Points outside the mapped area raise `OutsideMappedArea` (a ValueError) unless
 `extrapolate=True` is passed; even then a command
 the arm cannot reach raises `Unreachable` (a ValueError): extrapolation widens the map, not the
@@ -55,10 +55,10 @@ def correction_bound_mm(largest_gathered_mm: float) -> float:
 class Profile:
     """A correction profile: the model plus what was gathered to make it.
 
-    Joint-space and hybrid models need the tool and its orientation; they default to the
+    Joint-space, kinematic and hybrid models need the tool and its orientation; they default to the
     ones the points were gathered with — `with_tool` gives the profile for another tool. Every
     model takes a point's own r (`r_deg=`): a Cartesian map is read where the gathering tool
-    was for that flange position, the joint-space and hybrid models turn the arm to it.
+    was for that flange position, the joint-space, kinematic and hybrid models turn the arm to it.
     """
 
     def __init__(self, meta: dict, model, path: Path | None = None, tool: Tool | None = None,

@@ -123,7 +123,10 @@ def cmd_fit(args) -> int:
     if structure_note(profile):
         print(structure_note(profile))
     if "selection" in profile.meta:
-        print(profile.meta["selection"]["report"])
+        sel = profile.meta["selection"]
+        print(sel["report"])
+        print(one_line(f"auto chose {sel['chosen']}: {sel['by']}" + (f"; {sel['certainty']}" if "certainty" in sel
+                                                                    else "")))
     return 0
 
 

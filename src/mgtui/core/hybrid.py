@@ -1,4 +1,5 @@
-"""Hybrid correction: identified MG400 kinematics first, then a grid over what is left.
+"""Corrections from the identified MG400 kinematics: alone (`kinematic`), or with a grid over what is
+left (`hybrid`).
 
 The kinematic part (J2/J3 zero offsets, link lengths, a gravity sag term and the rigid
 placement of the map frame) explains most of the error with a handful of numbers, so it
@@ -80,6 +81,31 @@ class KinematicParams(NamedTuple):
                                 f.positive(f"{key}.l3_mm")),
                    f.number(f"{key}.sag_mm"), f.number(f"{key}.map_rotation_deg"),
                    tuple(f.floats(f"{key}.map_translation_mm", 3)))
+
+
+@dataclass(frozen=True)
+class Kinematic(CorrectionModel):
+    """The identified arm alone, over the area its points were gathered on. From few dots it lands
+    closer to new points than a grid does, which interpolates each dot's landing scatter too
+    (bench/few_points.py)."""
+
+    params: KinematicParams
+    area: MappedArea
+    kind = "kinematic"
+
+    def evaluate(self, p_base_mm, extrapolate: bool = False, lookup: Lookup = Lookup()) -> np.ndarray:
+        p = np.asarray(p_base_mm, dtype=float).reshape(-1, 3)
+        if not extrapolate:
+            shift = np.asarray(lookup.shift_mm, dtype=float)
+            self.area.check(p + shift, shift_mm=shift)
+        return self.params.command_for(p, lookup.tool, lookup.r_deg) - p
+
+    def to_table(self) -> dict:
+        return {"kind": self.kind, **self.area.to_table(), "kinematics": self.params.to_table()}
+
+    @classmethod
+    def from_table(cls, f, key: str) -> "Kinematic":
+        return cls(KinematicParams.from_table(f, f"{key}.kinematics"), MappedArea.from_table(f, key))
 
 
 @dataclass(frozen=True)

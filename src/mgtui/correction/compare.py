@@ -32,16 +32,19 @@ class Score(NamedTuple):
     """Points neither trained on nor tested: beyond the last trained row or column (off the trained map)."""
 
 
-def split(layout: PlanarLayout, stride: int) -> tuple[np.ndarray, np.ndarray]:
-    """Masks of the training and the held-out points for one stride."""
+def split(layout: PlanarLayout, stride: int, offset: tuple[int, int] = (0, 0)) -> tuple[np.ndarray, np.ndarray]:
+    """Masks of the training and the held-out points for one stride: training on every `stride`-th
+    column and row from column and row `offset`, testing on the points between them."""
     rows, cols = layout.shape
     col, row = layout.index[:, 2], layout.index[:, 1]
-    top_c = (cols - 1) // stride * stride
-    top_r = (rows - 1) // stride * stride
-    train = (col % stride == 0) & (row % stride == 0)
-    test = ~train & (col <= top_c) & (row <= top_r)
-    if top_c < stride or top_r < stride:
-        raise MgtuiError(f"a {cols} × {rows} grid is too small to hold out every {stride}th point",
+    oc, orow = offset
+    top_c = oc + (cols - 1 - oc) // stride * stride
+    top_r = orow + (rows - 1 - orow) // stride * stride
+    train = (col % stride == oc) & (row % stride == orow)
+    test = ~train & (col >= oc) & (col <= top_c) & (row >= orow) & (row <= top_r)
+    if top_c - oc < stride or top_r - orow < stride:
+        at = f" from column {oc + 1}, row {orow + 1}" if offset != (0, 0) else ""
+        raise MgtuiError(f"a {cols} × {rows} grid is too small to hold out every {stride}th point{at}",
                          "use a smaller stride, or gather a larger grid")
     return train, test
 
@@ -52,12 +55,13 @@ def subset(points: GatheredPoints, mask: np.ndarray) -> GatheredPoints:
 
 def cross_validate(points: GatheredPoints, ctx: FitContext, methods: list[str] | None = None,
                    stride: int = 2, layout: PlanarLayout | None = None,
-                   progress: Callable[[int, int, str], None] | None = None) -> list[Score]:
-    """Every method fitted on the training points and scored on the held-out ones; `progress(done,
-    total, what)` after each method (the networks take tens of seconds)."""
+                   progress: Callable[[int, int, str], None] | None = None,
+                   offset: tuple[int, int] = (0, 0)) -> list[Score]:
+    """Every method fitted on the training points (`split`) and scored on the held-out ones;
+    `progress(done, total, what)` after each method (the networks take tens of seconds)."""
     layout = layout or PlanarLayout(points, ctx.axis_hint_deg)
     methods = methods or applicable(layout)
-    train, test = split(layout, stride)
+    train, test = split(layout, stride, offset)
     train_pts, test_pts = subset(points, train), subset(points, test)
     outside = int((~train & ~test).sum())
     scores = [Score(UNCORRECTED, error_table(test_pts.desired_mm - test_pts.commanded_mm), 0.0, train_pts.count,

@@ -14,7 +14,7 @@ import numpy as np
 
 from mgtui.core import kinematics as kin
 from mgtui.core.dataset import GatheredPoints
-from mgtui.core.hybrid import Hybrid, KinematicParams
+from mgtui.core.hybrid import Hybrid, Kinematic, KinematicParams
 from mgtui.correction.grid_fit import PlanarLayout, fit_grid
 from mgtui.errors import MgtuiError
 
@@ -104,12 +104,21 @@ def identify(points: GatheredPoints, tool: kin.Tool, r_deg: float, max_iter: int
                       {name: float(inflation[k]) for k, name in enumerate(NAMES) if name in PHYSICAL}, inseparable)
 
 
+def fit_kinematic(points: GatheredPoints, layout: PlanarLayout, ctx, band_mm: float) -> tuple[Kinematic, dict]:
+    ident = identify(points, ctx.tool, ctx.r_deg)
+    return Kinematic(ident.params, layout.area(band_mm)), _notes(ident)
+
+
 def fit_hybrid(points: GatheredPoints, layout: PlanarLayout, ctx, band_mm: float) -> tuple[Hybrid, dict]:
     ident = identify(points, ctx.tool, ctx.r_deg)
     kinematic = ident.params.command_for(points.desired_mm, ctx.tool, ctx.r_deg)
+    return Hybrid(ident.params, fit_grid(points, layout, band_mm, points.commanded_mm - kinematic)), _notes(ident)
+
+
+def _notes(ident: Identified) -> dict:
+    """What a profile records of the identification."""
     p = ident.params
-    notes = {"j2_offset_deg": p.j2_offset_deg, "j3_offset_deg": p.j3_offset_deg, "l1x_mm": p.geometry.l1x_mm,
-             "l2_mm": p.geometry.l2_mm, "l3_mm": p.geometry.l3_mm, "sag_mm": p.sag_mm,
-             "kinematic_rms_mm": ident.rms_mm, "iterations": ident.iterations, "std_errors": ident.std_errors,
-             "variance_inflation": ident.inflation}
-    return Hybrid(p, fit_grid(points, layout, band_mm, points.commanded_mm - kinematic)), notes
+    return {"j2_offset_deg": p.j2_offset_deg, "j3_offset_deg": p.j3_offset_deg, "l1x_mm": p.geometry.l1x_mm,
+            "l2_mm": p.geometry.l2_mm, "l3_mm": p.geometry.l3_mm, "sag_mm": p.sag_mm,
+            "kinematic_rms_mm": ident.rms_mm, "iterations": ident.iterations, "std_errors": ident.std_errors,
+            "variance_inflation": ident.inflation}

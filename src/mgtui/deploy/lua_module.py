@@ -24,7 +24,7 @@ from importlib import resources
 import numpy as np
 
 from mgtui.core.grid_map import GridMap
-from mgtui.core.hybrid import REACH_SCALE_MM, Hybrid
+from mgtui.core.hybrid import REACH_SCALE_MM, Hybrid, KinematicParams
 from mgtui.core.kinematics import FLANGE, NOMINAL, Geometry, check_tool_offsets, tcp_offset_mm
 from mgtui.core.mlp import MLP
 from mgtui.errors import MgtuiError
@@ -161,13 +161,14 @@ def _geometry(g: Geometry) -> dict:
     return {"l1x": g.l1x_mm, "l1z": g.l1z_mm, "l2": g.l2_mm, "l3": g.l3_mm}
 
 
+def _kinematics(p: KinematicParams) -> dict:
+    return {"j2": p.j2_offset_deg, "j3": p.j3_offset_deg, "geometry": _geometry(p.geometry), "sag": p.sag_mm,
+            "reach": REACH_SCALE_MM, "rot": p.map_rotation_deg, "t": list(p.map_translation_mm)}
+
+
 def _hybrid(m: Hybrid) -> dict:
-    p = m.params
-    return {"kind": "hybrid", "kinematics": {"j2": p.j2_offset_deg, "j3": p.j3_offset_deg,
-                                             "geometry": _geometry(p.geometry), "sag": p.sag_mm,
-                                             "reach": REACH_SCALE_MM, "rot": p.map_rotation_deg,
-                                             "t": list(p.map_translation_mm)},
-            "residual": _grid(m.residual), "nominal": _geometry(NOMINAL)}
+    return {"kind": "hybrid", "kinematics": _kinematics(m.params), "residual": _grid(m.residual),
+            "nominal": _geometry(NOMINAL)}
 
 
 _MODELS = {
@@ -175,6 +176,7 @@ _MODELS = {
     "trilinear": lambda m: {"kind": "grid", "grid": _grid(m)},
     "nn-cartesian": lambda m: {"kind": "nn-cartesian", "net": _net(m.net), "use_z": m.use_z},
     "nn-joint": lambda m: {"kind": "nn-joint", "net": _net(m.net), "nominal": _geometry(NOMINAL)},
+    "kinematic": lambda m: {"kind": "kinematic", "kinematics": _kinematics(m.params), "nominal": _geometry(NOMINAL)},
     "hybrid": _hybrid,
 }
 """Each model kind's numbers as mgtui.lua reads them (`kind` picks its code there)."""

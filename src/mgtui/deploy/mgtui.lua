@@ -166,7 +166,7 @@ local function ik(x, y, z, r_deg, G, T)
 end
 
 -- the identified arm: the command that lands on a desired map position (sag depends on the pose)
-local function hybrid_command(K, nominal, x, y, z, r)
+local function arm_command(K, nominal, x, y, z, r)
   local T = I.tool_mm
   local c, s = cos(K.rot * D2R), sin(K.rot * D2R)
   local dx, dy, dz = x - K.t[1], y - K.t[2], z - K.t[3]
@@ -205,10 +205,14 @@ elseif MODEL.kind == "nn-joint" then
     local dq = mlp(MODEL.net, {q1, q2, q3})
     return fk(q1 + dq[1], q2 + dq[2], q3 + dq[3], q4 - dq[1], MODEL.nominal, I.tool_mm)
   end
+elseif MODEL.kind == "kinematic" then
+  command = function(x, y, z, r)
+    return arm_command(MODEL.kinematics, MODEL.nominal, x, y, z, r)
+  end
 elseif MODEL.kind == "hybrid" then
   command = function(x, y, z, r)
     local _, _, sz = shift(r)
-    local cx, cy, cz = hybrid_command(MODEL.kinematics, MODEL.nominal, x, y, z, r)
+    local cx, cy, cz = arm_command(MODEL.kinematics, MODEL.nominal, x, y, z, r)
     local rx, ry, rz = grid(MODEL.residual, x, y, z + sz)
     return cx + rx, cy + ry, cz + rz
   end

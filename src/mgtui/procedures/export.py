@@ -12,7 +12,7 @@ from mgtui.core.frames import two_point_frame
 from mgtui.core.kinematics import Tool
 from mgtui.core.model_kinds import KINDS
 from mgtui.core.stats import error_table
-from mgtui.correction.compare import UNCORRECTED, best, cross_validate, format_scores
+from mgtui.correction.compare import UNCORRECTED, Score, cross_validate, format_scores
 from mgtui.correction.grid_fit import PlanarLayout
 from mgtui.correction.methods import FitContext, fit
 from mgtui.correction.outliers import refuse_outliers
@@ -26,10 +26,13 @@ from mgtui.storage.session import Session, gathered_points
 
 AUTO = "auto"
 AUTO_STRIDE = 2
-STRUCTURE = "hybrid"
+STRUCTURE = "kinematic"
 """What auto takes when the held-out split leaves too few points to identify the arm's structure: on 10
-simulated robots from 9 dots it lands 0.045 mm from new points where bilinear, the only grid the split
+simulated robots from 9 dots it lands 0.042 mm from new points where bilinear, the only grid the split
 could score, lands 0.073 (bench/few_points.py)."""
+SPLITS = tuple((c, r) for r in range(AUTO_STRIDE) for c in range(AUTO_STRIDE))
+"""The held-out splits auto repeats: training on every AUTO_STRIDE-th row and column from each of these
+(column, row) starts, so every point is held out in most of them."""
 
 
 class Source(NamedTuple):
@@ -95,30 +98,66 @@ def load_source(source: str | Path, plane: int | None = None, tool: Tool | None 
 
 def choose(points: GatheredPoints, ctx: FitContext, layout: PlanarLayout,
            progress: Callable[[int, int, str], None] | None = None) -> tuple[str, dict]:
-    """What auto picks for these points, and the profile's `selection` saying why: the lowest mean
-    held-out error training on every AUTO_STRIDE-th row and column, or the arm's structure (STRUCTURE)
-    when that split leaves too few points to identify it."""
+    """What auto picks for these points, and the profile's `selection` saying why and how sure: the
+    lowest held-out error over the SPLITS the lattice allows, or the arm's structure (STRUCTURE) when
+    they leave too few points to identify it."""
     nth = {2: "second", 3: "third"}.get(AUTO_STRIDE, f"{AUTO_STRIDE}th")
-    try:
-        scores = cross_validate(points, ctx, stride=AUTO_STRIDE, layout=layout, progress=progress)
-        structure = next((sc for sc in scores if sc.method == STRUCTURE and sc.table is None), None)
-        why = None if structure is None else (f"training on every {nth} row and column leaves "
-                                              f"{structure.train_points} points, too few to score it "
-                                              f"({structure.problem})")
-    except MgtuiError as exc:                     # a lattice too small to hold any point out
-        scores, why = [], exc.what
+    runs: list[list[Score]] = []
+    why = None
+    for k, offset in enumerate(SPLITS):
+        step = None if progress is None else (lambda d, n, what, k=k: progress(k * n + d, len(SPLITS) * n,
+                                                                              f"split {k + 1} of {len(SPLITS)}: {what}"))
+        try:
+            runs.append(cross_validate(points, ctx, stride=AUTO_STRIDE, layout=layout, progress=step, offset=offset))
+        except MgtuiError as exc:                 # a lattice too small to hold points out from this start
+            if not runs:
+                why = exc.what
+                break
+    if why is None:
+        refused = [next(sc for sc in scores if sc.method == STRUCTURE) for scores in runs]
+        refused = [sc for sc in refused if sc.table is None]
+        if refused:
+            why = (f"training on every {nth} row and column leaves {refused[0].train_points} points, too few to "
+                   f"score it ({refused[0].problem})")
     if why is not None:
-        method = STRUCTURE
-        by = (f"the arm's structure: {why}; from so few dots it beats a grid (bench/few_points.py), so it is "
-              "not judged on held-out points")
+        return STRUCTURE, {"chosen": STRUCTURE, "held_out_mean_mm": {},
+                           "by": (f"the arm's structure: {why}; from so few dots it beats a grid "
+                                  "(bench/few_points.py), so it is not judged on held-out points"),
+                           "report": format_scores(runs[0], AUTO_STRIDE) if runs else why}
+    held = repeated(runs)
+    method = min(held, key=lambda m: float(np.mean(held[m])))
+    return method, {"chosen": method, "certainty": certainty(method, held),
+                    "by": (f"lowest mean held-out error, training on every {nth} row and column and testing on the "
+                           f"points in between, from {len(runs)} different starts"),
+                    "held_out_mean_mm": {m: float(np.mean(v)) for m, v in held.items()},
+                    "report": format_scores(runs[0], AUTO_STRIDE)}
+
+
+def repeated(runs: list[list[Score]]) -> dict[str, list[float]]:
+    """Each method's held-out mean on every split, for the methods every split could score."""
+    ok = [{sc.method: sc.table.total.mean for sc in scores if sc.table is not None and sc.method != UNCORRECTED}
+          for scores in runs]
+    return {m: [r[m] for r in ok] for m in ok[0] if all(m in r for r in ok)}
+
+
+def certainty(method: str, held: dict[str, list[float]]) -> str:
+    """How sure the choice is: on how many splits `method` was the best, and by how much it leads the
+    next best over them."""
+    n = len(held[method])
+    wins = sum(min(held, key=lambda m: held[m][k]) == method for k in range(n))
+    others = sorted((m for m in held if m != method), key=lambda m: float(np.mean(held[m])))
+    if not others:
+        return f"the only method scored, on {n} split{'s' if n > 1 else ''}"
+    lead = np.array(held[others[0]]) - np.array(held[method])
+    spread = f" ({lead.min():+.4f} to {lead.max():+.4f} over the splits)" if n > 1 else ""
+    if n == 1:
+        sure = "one split only: how sure cannot be told"
+    elif lead.min() <= 0:
+        sure = "not sure: on some split the next best did as well"
     else:
-        method = best(scores).method
-        by = (f"lowest mean held-out error, training on every {nth} row and column and testing on the points "
-              "in between")
-    return method, {"chosen": method, "by": by,
-                    "held_out_mean_mm": {s.method: s.table.total.mean for s in scores
-                                         if s.table is not None and s.method != UNCORRECTED},
-                    "report": format_scores(scores, AUTO_STRIDE)}
+        sure = "sure" if wins == n else "fairly sure"
+    return (f"best on {wins} of {n} split{'s' if n > 1 else ''}, {lead.mean():.4f} mm ahead of {others[0]} on "
+            f"average{spread}: {sure}")
 
 
 def export_profile(source: str | Path, out: str | Path, method: str = "bilinear", name: str | None = None,

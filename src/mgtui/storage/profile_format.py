@@ -107,9 +107,11 @@ def _check_meta(f: "Fields") -> None:
     if f.has("statistics.fit"):
         _numbers_only(f, "statistics.fit", f.get("statistics.fit", dict))
     if f.has("selection"):
-        f.keys("selection", {"chosen", "by", "held_out_mean_mm", "report"})
+        f.keys("selection", {"chosen", "by", "held_out_mean_mm", "report", "certainty"})
         for key in ("chosen", "by", "report"):
             f.get(f"selection.{key}", str)
+        if f.has("selection.certainty"):
+            f.get("selection.certainty", str)
         _numbers_only(f, "selection.held_out_mean_mm", f.get("selection.held_out_mean_mm", dict))
 
 

@@ -150,9 +150,13 @@ def _chosen(profile) -> str:
     sel = profile.meta.get("selection")
     if not sel:
         return f"model {profile.method} (chosen by hand)"
+    if profile.method not in sel["held_out_mean_mm"]:
+        return f"auto picked {profile.method}: too few dots to hold any out"
     held = sorted(sel["held_out_mean_mm"].items(), key=lambda kv: kv[1])
     runner = f"; next {held[1][0]} {held[1][1]:.3f} mm" if len(held) > 1 else ""
-    return f"auto picked {profile.method}: held-out mean {sel['held_out_mean_mm'][profile.method]:.3f} mm{runner}"
+    sure = f" ({sel['certainty']})" if "certainty" in sel else ""
+    return (f"auto picked {profile.method}: held-out mean {sel['held_out_mean_mm'][profile.method]:.3f} mm"
+            f"{runner}{sure}")
 
 
 class MovedBoardScreen(StepScreen):

@@ -14,7 +14,9 @@ points for all): the mean distance between the command it predicts and the one
 the test gathering found (which holds the arm's scatter twice: the floor is about the mean
 repeatability miss). `auto` is what the fit step's auto picks from the plan's dots alone (lowest mean
 held-out error, training on every second row and column of the plan, or the arm's structure where
-that leaves too few points: procedures.export.choose). Robot time: the arm's clock
+that leaves too few points: procedures.export.choose); `auto_said`: for each thing auto said of its
+pick ("sure", "fairly sure", "not sure…", "not judged"), [how often that pick was the best on the test board, how often
+it was said]. Robot time: the arm's clock
 (Robot.motion_s) over the plan's points, and the moves they took. `target`: the board gathered once more with
 `gather --target-mm 0.05` (its check landings counted in its minutes), judged the same way.
 `--camera-binning 2` measures every landing from rendered images through the detector instead.
@@ -100,7 +102,8 @@ def run_seed(seed: int, binning: int = 0) -> dict:
                     fitted[n]["models"][m] = fit(m, train, src.ctx).model
                 except MgtuiError as exc:
                     fitted[n]["models"][m] = exc.what
-            fitted[n]["auto"] = choose(train, src.ctx, PlanarLayout(train, src.ctx.axis_hint_deg))[0]
+            fitted[n]["auto"], sel = choose(train, src.ctx, PlanarLayout(train, src.ctx.axis_hint_deg))
+            fitted[n]["sure"] = sel.get("certainty", "not judged").rsplit(": ", 1)[-1]
         inside = np.ones(len(p), dtype=bool)
         for f in fitted.values():
             for model in f["models"].values():
@@ -118,7 +121,7 @@ def run_seed(seed: int, binning: int = 0) -> dict:
             auto = f["auto"]
             out["plans"][str(n)] = {"every": list(f["every"]), "dots": f["dots"], "moves": f["moves"],
                                     "robot_min": f["robot_min"], "held_out_mean_mm": errs,
-                                    "auto": auto, "auto_mm": errs.get(auto) if auto else None,
+                                    "auto": auto, "auto_mm": errs.get(auto) if auto else None, "auto_sure": f["sure"],
                                     "best": min((v, k) for k, v in errs.items() if v is not None)[1]}
         off = p[inside] - test.points.commanded_mm[inside]
         unc = np.linalg.norm(off - off.mean(axis=0), axis=1).mean()
@@ -162,7 +165,10 @@ def summarise(runs: list[dict]) -> dict:
                        "held_out_mean_mm": means,
                        "auto_mm": round(float(np.mean(autos)), 4) if len(autos) == len(per) else None,
                        "auto_picked": [q["auto"] for q in per],
-                       "auto_picked_the_best": sum(q["auto"] == q["best"] for q in per)}
+                       "auto_picked_the_best": sum(q["auto"] == q["best"] for q in per),
+                       "auto_said": {said: [sum(q["auto"] == q["best"] for q in per if q["auto_sure"] == said),
+                                            sum(q["auto_sure"] == said for q in per)]
+                                     for said in sorted({q["auto_sure"] for q in per})}}
     return out
 
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from conftest import SMALL, gather_board, sim_session
 
-from mgtui.cell import PLATE, Cell, FakeCell, Mg400, Person, Simulator, open_cell
+from mgtui.cell import PLATE, Cell, FakeCell, Mg400, Person, Simulator, noise_draw, open_cell
 from mgtui.core.kinematics import Tool
 from mgtui.devices.mg400.fake import FakeFaults
 from mgtui.devices.sim import SimFaults
@@ -20,7 +20,7 @@ def commands(session):
 
 
 def test_the_fake_cell_in_memory_gathers_what_the_simulator_gathers(tmp_path):
-    with open_cell(FakeCell(seed=0)) as fake, fake.session(tmp_path / "fake", "gather", gather=SMALL) as over_wire:
+    with open_cell(FakeCell(seed=0, run=noise_draw(tmp_path / "sim", 0))) as fake, fake.session(tmp_path / "fake", "gather", gather=SMALL) as over_wire:
         assert "fake cell" in fake.label and fake.identity.kind == "mg400"
         gather_board(fake, over_wire)
         cell, in_process = sim_session(tmp_path / "sim", SMALL)

@@ -8,7 +8,7 @@ import pytest
 from conftest import SMALL as SMALL_SETTINGS
 from conftest import settle
 
-from mgtui.cell import Mg400
+from mgtui.cell import Mg400, noise_draw
 from mgtui.cell.fake import FakeServers
 from mgtui.cli import main
 from mgtui.devices.sim import CAMERA_MOUNT_MM, SimFaults
@@ -34,7 +34,8 @@ class Fake:
 def fake_cell(tmp_path, request):
     faults = dict(getattr(request, "param", {}))
     pixels = faults.pop("pixels", False)
-    servers = FakeServers(0, Station(), SimFaults(**faults), dvs_pixels=pixels)
+    servers = FakeServers(0, Station(), SimFaults(**faults), dvs_pixels=pixels,
+                          run=noise_draw(tmp_path / "sim", 0))    # the noise of the simulator's session "sim"
     guesses = servers.frame_poses(SMALL_SETTINGS.frame_dots)
     servers.serve()
     station = tmp_path / "mgtui.toml"

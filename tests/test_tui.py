@@ -806,6 +806,6 @@ async def test_the_gather_step_gathers_to_a_target(tmp_path):
         await pilot.press("g")
         await settle(app, pilot)
         assert app.bench.session.manifest.gather.every == (4, 4) and len(app.bench.session.records(Point)) == 6 + 6
-        assert "gathered to 1 mm: every 4, 6 dots; hybrid checked on dots between" in log_text(app)
+        assert re.search(r"gathered to 1 mm: every 4, 6 dots; [a-z-]+ checked on dots between", log_text(app))
         await pilot.press("ctrl+q")
     app.bench.close()

@@ -112,7 +112,7 @@ def _mg400(t: Mg400, station: Station, fixture: str, person: Person) -> Parts:
 
 def _fake(t: FakeCell, station: Station, fixture: str, person: Person) -> Parts:
     clock = SYSTEM_CLOCK if t.over_tcp else FakeClock()
-    servers = FakeServers(t.seed, station, t.faults, t.fake_faults, t.dvs_pixels, clock)
+    servers = FakeServers(t.seed, station, t.faults, t.fake_faults, t.dvs_pixels, clock, t.run)
     connect: Connect
     if t.over_tcp:
         servers.serve()

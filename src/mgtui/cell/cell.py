@@ -4,6 +4,7 @@ the faces only say which cell to open (cell/targets.py) and show what the steps 
 
 from __future__ import annotations
 
+import zlib
 from dataclasses import replace
 from pathlib import Path
 
@@ -130,7 +131,7 @@ class Cell:
                 comparator: ComparatorSettings | None = None) -> Session:
         """Resume the session at `path` (made on this cell's robot), or make it: a gathering with
         `gather`, or a comparator test with `comparator` on the station's plate. Each opening is
-        journaled as a start; on the simulator each run draws fresh noise."""
+        journaled as a start; on the simulator each session and each opening draws its own noise."""
         path = Path(path)
         if (path / MANIFEST).exists():
             session = Session.open(path)
@@ -146,7 +147,7 @@ class Cell:
                 gather = replace(gather, camera_binning=0)        # rendered images are the simulator's
             plate = self.station.plate_spec() if comparator is not None else None
             session = Session.create(path, Manifest(self.identity, gather, comparator, plate))
-        run = len(session.records(Start))
+        run = noise_draw(path, len(session.records(Start)))
         session.append(Start(command=command))
         if isinstance(self.target, Simulator):
             self._bind(session.manifest, run)
@@ -186,3 +187,10 @@ def open_cell(target: Target, station: Station | None = None, *, fixture: str = 
     """Build the cell `target` names from the station file and connect it (`new_gather`: see Cell)."""
     return Cell(target, station or Station(), fixture, person, new_gather).open()
 
+
+def noise_draw(path: Path, starts: int) -> int:
+    """The simulator's noise for a session opened `starts` times before: its own for every session
+    (by its directory's name) and every opening, the same each time the same is done. Two sessions on
+    one simulated arm drew the same scatter, so a test on a second board replayed the first
+    board's noise and a map that had learnt that noise looked better than any model of the arm."""
+    return zlib.crc32(f"{path.name}\n{starts}".encode())

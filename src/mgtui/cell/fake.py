@@ -32,9 +32,10 @@ class FakeServers:
     """The fake cell's devices; `serve()` them on TCP, or `wire()` a client to them in memory."""
 
     def __init__(self, seed: int = 0, station: Station = Station(), faults: SimFaults | None = None,
-                 fake_faults: FakeFaults | None = None, dvs_pixels: bool = False, clock: Clock = SYSTEM_CLOCK) -> None:
+                 fake_faults: FakeFaults | None = None, dvs_pixels: bool = False, clock: Clock = SYSTEM_CLOCK,
+                 run: int = 0) -> None:
         self.station = station
-        self.sim = SimCell.create(seed, spec=board_spec(station), faults=faults, bare=True,
+        self.sim = SimCell.create(seed, spec=board_spec(station), faults=faults, bare=True, run=run,
                                   surface_z_mm=station.board.surface_z_mm)
         self.mg400 = FakeMG400(self.sim, fake_faults, clock)
         self.lock = self.mg400.lock

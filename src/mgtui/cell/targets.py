@@ -64,6 +64,8 @@ class FakeCell:
     over_tcp: bool = False
     manual_dial: bool = False
     """Readings typed in instead of read from the fake serial gauge."""
+    run: int = 0
+    """The simulated arm's noise draw (cell.noise_draw gives a simulator session's)."""
 
 
 Target = Simulator | Mg400 | FakeCell

@@ -143,7 +143,7 @@ def run(seed: int, tmp: Path) -> dict:
         one[m] = {"mean": float(error_table(slid_board_errors(cell, sdir, prof, m)).total.mean),
                   "fit_s": prof.meta["statistics"]["fit"]["seconds"]}
     src = load_source(sdir)
-    train, _ = split(PlanarLayout(src.points, src.ctx.axis_hint_deg), 3)
+    train = split(PlanarLayout(src.points, src.ctx.axis_hint_deg), 3)[0]
     write_points_csv(tmp / "sub.csv", subset(src.points, train))
     for m in ONE_PLANE:
         prof = export_profile(tmp / "sub.csv", tmp / f"sub-{m}.toml", m, tool=src.ctx.tool, r_deg=src.ctx.r_deg)

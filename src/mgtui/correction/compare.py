@@ -1,8 +1,12 @@
 """Honest comparison: fit every method on a subsample of the grid, score it on the points left out.
 
-Hold-out: the nodes on every `stride`-th row and column train; every other node inside
-their area tests (all planes). The score is how far each method's predicted command lands
-from the command that was measured to work — never a point it was trained on.
+Hold-out: the nodes on every `stride`-th row and column train; the nodes of the rows between them,
+inside their area, test (all planes). The score is how far each method's predicted command lands
+from the command that was measured to work — never a point it was trained on, nor one gathered
+just before or after one: a gathering runs along the rows, and the arm's scatter persists over
+short moves (devices/sim/robot_model.py), so a point between two trained ones on their own row
+shares their scatter, and a map that interpolates scatter would score better there than on a new
+point.
 """
 
 from __future__ import annotations
@@ -29,24 +33,29 @@ class Score(NamedTuple):
     problem: str | None = None
     """Why the method could not be scored, if it could not."""
     outside_points: int = 0
-    """Points neither trained on nor tested: beyond the last trained row or column (off the trained map)."""
+    """Points beyond the last trained row or column (off the trained map), not tested."""
+    beside_points: int = 0
+    """Points between trained ones on their own rows, not tested (they share their scatter)."""
 
 
-def split(layout: PlanarLayout, stride: int, offset: tuple[int, int] = (0, 0)) -> tuple[np.ndarray, np.ndarray]:
-    """Masks of the training and the held-out points for one stride: training on every `stride`-th
-    column and row from column and row `offset`, testing on the points between them."""
+def split(layout: PlanarLayout, stride: int,
+          offset: tuple[int, int] = (0, 0)) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Masks of the training points, the held-out points and the trained map's span for one stride:
+    training on every `stride`-th column and row from column and row `offset`, testing on the rows
+    between them."""
     rows, cols = layout.shape
     col, row = layout.index[:, 2], layout.index[:, 1]
     oc, orow = offset
     top_c = oc + (cols - 1 - oc) // stride * stride
     top_r = orow + (rows - 1 - orow) // stride * stride
     train = (col % stride == oc) & (row % stride == orow)
-    test = ~train & (col >= oc) & (col <= top_c) & (row >= orow) & (row <= top_r)
+    span = (col >= oc) & (col <= top_c) & (row >= orow) & (row <= top_r)
+    test = span & (row % stride != orow)
     if top_c - oc < stride or top_r - orow < stride:
         at = f" from column {oc + 1}, row {orow + 1}" if offset != (0, 0) else ""
         raise MgtuiError(f"a {cols} × {rows} grid is too small to hold out every {stride}th point{at}",
                          "use a smaller stride, or gather a larger grid")
-    return train, test
+    return train, test, span
 
 
 def subset(points: GatheredPoints, mask: np.ndarray) -> GatheredPoints:
@@ -61,11 +70,11 @@ def cross_validate(points: GatheredPoints, ctx: FitContext, methods: list[str] |
     `progress(done, total, what)` after each method (the networks take tens of seconds)."""
     layout = layout or PlanarLayout(points, ctx.axis_hint_deg)
     methods = methods or applicable(layout)
-    train, test = split(layout, stride, offset)
+    train, test, span = split(layout, stride, offset)
     train_pts, test_pts = subset(points, train), subset(points, test)
-    outside = int((~train & ~test).sum())
+    left = {"outside_points": int((~span).sum()), "beside_points": int((span & ~train & ~test).sum())}
     scores = [Score(UNCORRECTED, error_table(test_pts.desired_mm - test_pts.commanded_mm), 0.0, train_pts.count,
-                    outside_points=outside)]
+                    **left)]
     for k, m in enumerate(methods):
         if progress is not None:
             progress(k, len(methods), f"fitting {m} on {train_pts.count} points ({k + 1} of {len(methods)})")
@@ -73,9 +82,9 @@ def cross_validate(points: GatheredPoints, ctx: FitContext, methods: list[str] |
             fitted = fit(m, train_pts, ctx)
             predicted = test_pts.desired_mm + fitted.model.evaluate(test_pts.desired_mm, False, ctx.lookup)
             scores.append(Score(m, error_table(predicted - test_pts.commanded_mm), fitted.seconds, train_pts.count,
-                                outside_points=outside))
+                                **left))
         except MgtuiError as exc:
-            scores.append(Score(m, None, 0.0, train_pts.count, exc.what, outside))
+            scores.append(Score(m, None, 0.0, train_pts.count, exc.what, **left))
     return scores
 
 
@@ -106,10 +115,13 @@ def format_scores(scores: list[Score], stride: int) -> str:
     """The thesis table side by side per method: mean/std/max per axis and total, and fit time."""
     ok = [s for s in scores if s.table is not None]
     if ok:
-        beyond = (f" (the {ok[0].outside_points} beyond the last trained row or column lie off the trained map)"
-                  if ok[0].outside_points else "")
-        lines = [f"trained on the {ok[0].train_points} points whose row and column are multiples of {stride}, "
-                 f"tested on the {ok[0].table.n} between them{beyond}"]
+        first = ok[0]
+        left = [f"the {first.beside_points} between trained points on their rows are not tested: gathered just "
+                "before and after them, they share their scatter"] if first.beside_points else []
+        if first.outside_points:
+            left.append(f"the {first.outside_points} beyond the last trained row or column lie off the trained map")
+        lines = [f"trained on the {first.train_points} points whose row and column are multiples of {stride}, "
+                 f"tested on the {first.table.n} in the rows between them" + (f" ({'; '.join(left)})" if left else "")]
     else:
         lines = ["no method could be scored"]
     if ok:

@@ -75,9 +75,13 @@ def test_numpy_runtime_agrees_with_torch(profiles):
     assert np.max(np.abs(joint.correct_many(pts) - via_torch)) < 1e-6
 
 
-def test_hybrid_identifies_the_simulated_arm_from_three_planes(tmp_path, full_profile):
+def test_hybrid_identifies_the_simulated_arm_from_three_planes(tmp_path, full_profile, monkeypatch):
+    """On an arm of the model's own structure: the simulator's transmission errors (gear ratios, J1's
+    twice-per-turn wander) are not in the model, and the values it finds for them are a compensating set."""
     from mgtui.correction.kinematic import identify
+    from mgtui.devices.sim.robot_model import RobotErrorModel
 
+    monkeypatch.setattr(RobotErrorModel, "_transmission", staticmethod(lambda rng: {}))
     d = tmp_path / "three"
     cell, session = sim_session(d, GatherSettings(frame_approaches=2, planes_dz_mm=(0.0, 10.0, 20.0)))
     with cell, session:

@@ -58,7 +58,8 @@ def test_grid_solve_recovers_the_tool_and_the_arm_offsets():
 def test_multi_pose_tcp_on_a_perfect_arm_finds_the_camera():
     cell = SimCell.create(0)
     perfect = dataclasses.replace(cell.robot.model, joint_offsets_deg=(0, 0, 0, 0), geometry=NOMINAL, sag_mm=0.0,
-                                  backlash_deg=(0, 0, 0), scatter_mm=(0, 0, 0))
+                                  backlash_deg=(0, 0, 0), scatter_mm=(0, 0, 0), gear_scale=(0, 0, 0),
+                                  j1_wobble_deg=(0, 0))
     cell.robot.model = perfect
     true = (60.2, 4.3)
     probe = CameraProbe(SimCamera(cell, CameraModel().binned(4), Mount((*true, 0.0))), 15.0, 3.0)
@@ -96,7 +97,8 @@ def test_two_heights_read_the_tilt_on_a_perfect_arm():
 
     cell = SimCell.create(0)
     cell.robot.model = dataclasses.replace(cell.robot.model, joint_offsets_deg=(0, 0, 0, 0), geometry=NOMINAL,
-                                           sag_mm=0.0, backlash_deg=(0, 0, 0), scatter_mm=(0, 0, 0))
+                                           sag_mm=0.0, backlash_deg=(0, 0, 0), scatter_mm=(0, 0, 0),
+                                           gear_scale=(0, 0, 0), j1_wobble_deg=(0, 0))
     cell.robot.set_tool(Tool(59.45, 4.905))
     probe = CameraProbe(SimCamera(cell, CameraModel().binned(4), Mount(tilt_x_deg=0.4, tilt_y_deg=-0.2)), 15.0, 3.0)
     d = cell.board.dot_mm(5, 3)

@@ -39,7 +39,8 @@ class Identified(NamedTuple):
     """Root-mean-square of what the kinematic model leaves, over the gathered points."""
     iterations: int
     std_errors: dict[str, float]
-    """1σ uncertainty of each parameter from the fit, were the points' errors independent."""
+    """1σ uncertainty of each parameter from the fit, allowing for the scatter that one point
+    passes on to the next (`persistence`)."""
     inflation: dict[str, float] = {}
     """Each physical parameter's variance inflation factor (over MAX_INFLATION: inseparable)."""
     inseparable: tuple[str, ...] = ()
@@ -47,6 +48,16 @@ class Identified(NamedTuple):
     compensating set that corrects as well as the true one, not the arm's (one plane cannot separate
     the J2 and J3 zeros, the link lengths and the sag; several planes can). Their uncertainty is
     refused, and they are not reported as identified."""
+
+
+def persistence(residual_mm: np.ndarray) -> float:
+    """How much more a parameter varies than independent points' errors would make it: (1 + ρ) / (1 − ρ)
+    for errors correlated ρ from each point to the next in the order they were gathered (the arm's scatter
+    persists over short moves). With ρ 0.3 the uncertainty is 1.4× what independent errors would give."""
+    a, b = residual_mm[:-1], residual_mm[1:]
+    rho = float(np.sum(a * b) / max(np.sum(a * a), 1e-30)) if len(residual_mm) > 2 else 0.0
+    rho = min(max(rho, 0.0), 0.9)
+    return (1.0 + rho) / (1.0 - rho)
 
 
 def params_from(theta: np.ndarray) -> KinematicParams:
@@ -95,7 +106,7 @@ def identify(points: GatheredPoints, tool: kin.Tool, r_deg: float, max_iter: int
         cost = cost_new
     dof = max(len(r) - len(theta), 1)
     info = J.T @ J
-    cov = np.linalg.pinv(info) * (cost / dof)
+    cov = np.linalg.pinv(info) * (cost / dof) * persistence(r.reshape(-1, 3))
     std = {name: float(np.sqrt(max(cov[k, k], 0.0))) for k, name in enumerate(NAMES)}
     inflation = np.diag(info) * np.diag(np.linalg.pinv(info))            # 1 / (1 − R²) per parameter
     inseparable = tuple(name for k, name in enumerate(NAMES) if name in PHYSICAL and inflation[k] > MAX_INFLATION)

@@ -145,7 +145,7 @@ class SimRobot:
     def true_flange(self) -> tuple[np.ndarray, float]:
         """Where the flange really is (base frame, mm) and its true orientation r (degrees)."""
         m = self.model
-        q = self._q_cmd + np.array(m.joint_offsets_deg)
+        q = m.true_joints_deg(self._q_cmd)
         q[:3] += 0.5 * np.array(m.backlash_deg) * self._backlash_side
         x, y, z, r = kin.forward(q, geometry=m.geometry)
         reach = float(np.hypot(x, y))

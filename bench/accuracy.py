@@ -2,8 +2,8 @@
 
     python bench/accuracy.py --json [--seeds N ...]   (default: robots 0–9)
 
-Gathers the 26 × 11 board, returns to every point (repeatability), fits the bilinear
-profile, moves the board and runs the test uncorrected and corrected:
+Gathers the 26 × 11 board, returns to every point (repeatability), fits the profile (bilinear, the
+thesis's, unless --method names another), moves the board and runs the test uncorrected and corrected:
   translated — board slid so no dot coincides; fixed-offset counter-correction (§4.6.1)
   rotated    — board slid, test frame rotated by 90° (§5.8); iterative counter-correction
 All errors are true errors (mm, total) of single landings, as a perfect instrument sees them.
@@ -46,7 +46,7 @@ def stats(errors) -> dict:
     return {"mean": round(t.total.mean, 4), "max": round(t.total.max, 4), "table": t.as_dict()}
 
 
-def run(seed: int, workdir: Path, camera_binning: int = 0) -> dict:
+def run(seed: int, workdir: Path, camera_binning: int = 0, method: str = "bilinear") -> dict:
     settings = GatherSettings(camera_binning=camera_binning)
     with open_cell(Simulator(seed=seed)) as cell, cell.session(workdir / "session", "bench", gather=settings) as session:
         journal = TruthJournal(session, cell.sim)
@@ -58,8 +58,8 @@ def run(seed: int, workdir: Path, camera_binning: int = 0) -> dict:
         repeatability.run(job)
         repeat_truth = [e for r, e in journal.truth if isinstance(r, Repeat)]
         moves = [p.moves for p in session.records(Point, phase=TRAIN)]
-        profile = export_profile(workdir / "session", workdir / "profile.toml")
-        out = {"seed": seed, "points": len(moves), "gather_s": round(gather_s, 2)}
+        profile = export_profile(workdir / "session", workdir / "profile.toml", method)
+        out = {"seed": seed, "points": len(moves), "gather_s": round(gather_s, 2), "method": profile.method}
         for name, sc in SCENARIOS.items():
             journal.truth.clear()
             technician = SimTechnician(cell.sim, sc["shift_mm"])     # slides the board from where it first lay
@@ -122,14 +122,16 @@ def main() -> int:
                     help="simulated robots to run (each seed is one robot and board placement)")
     ap.add_argument("--camera-binning", type=int, default=0,
                     help="measure with rendered images and the detector, this binning (0: direct probe)")
+    ap.add_argument("--method", default="bilinear", help="the profile's method (auto: what the fit step picks)")
     args = ap.parse_args()
     runs = []
     for seed in args.seeds:
         with tempfile.TemporaryDirectory() as tmp:
-            runs.append(run(seed, Path(tmp), args.camera_binning))
+            runs.append(run(seed, Path(tmp), args.camera_binning, args.method))
     doc = {"seeds": args.seeds, "measurement": f"camera, {args.camera_binning}×{args.camera_binning} binning"
            if args.camera_binning else "direct probe", "points": runs[0]["points"],
            "gather_s_mean": round(float(np.mean([r["gather_s"] for r in runs])), 2),
+           "method": args.method, "methods_fitted": [r["method"] for r in runs],
            "scenarios": summarise(runs), "inverse_schemes": runs[0]["inverse_schemes"]}
     print(json.dumps(doc, indent=None if args.json else 2))
     return 0

@@ -153,7 +153,7 @@ def certainty(method: str, held: dict[str, list[float]]) -> str:
     if n == 1:
         sure = "one split only: how sure cannot be told"
     elif lead.min() <= 0:
-        sure = "not sure: on some split the next best did as well"
+        sure = "not sure, the next best did as well on some split"
     else:
         sure = "sure" if wins == n else "fairly sure"
     return (f"best on {wins} of {n} split{'s' if n > 1 else ''}, {lead.mean():.4f} mm ahead of {others[0]} on "

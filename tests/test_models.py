@@ -134,7 +134,7 @@ def test_auto_picks_by_cross_validation_and_says_why(planes_session, tmp_path):
     p = export_profile(planes_session, tmp_path / "auto.toml", "auto")
     sel = p.meta["selection"]
     assert p.method == sel["chosen"] == min(sel["held_out_mean_mm"], key=sel["held_out_mean_mm"].get)
-    assert "held out" in sel["by"] or "testing on the points in between" in sel["by"]
+    assert "testing on the rows in between" in sel["by"]
     assert set(sel["held_out_mean_mm"]) == {"trilinear", "nn-cartesian", "nn-joint", "kinematic", "hybrid"}
     assert "from 4 different starts" in sel["by"] and " of 4 splits, " in sel["certainty"]     # 7 × 5: all four
 

@@ -15,7 +15,8 @@ def register(sub) -> None:
     from mgtui.procedures.export import AUTO
 
     method_help = "".join(f"\n  {k:<13} {v.description}" for k, v in KINDS.items())
-    method_help += f"\n  {AUTO:<13} the best of these by `mgtui compare`, with the reason kept in the profile"
+    method_help += (f"\n  {AUTO:<13} the lowest held-out error over four splits (`mgtui compare` shows one),"
+                    f"\n  {'':<13} with why and how sure kept in the profile")
     f = sub.add_parser("fit", help="fit a correction and export a profile",
                        formatter_class=argparse.RawDescriptionHelpFormatter,
                        description="Fit a correction to a session or a points CSV.\n\nmethods:" + method_help)

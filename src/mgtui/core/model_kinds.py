@@ -32,7 +32,7 @@ KINDS: dict[str, ModelKind] = {k.name: k for k in (
               NNCartesian, "mgtui.correction.learned:fit_nn_cartesian", "any"),
     ModelKind("nn-joint", "neural network, J1–J3 in, joint correction out, tool-independent (thesis §4.5.3)",
               NNJoint, "mgtui.correction.learned:fit_nn_joint", "any"),
-    ModelKind("kinematic", "identified MG400 kinematics alone: a dozen numbers, the fewest dots", Kinematic,
+    ModelKind("kinematic", "identified MG400 kinematics alone: ten numbers, so few dots serve", Kinematic,
               "mgtui.correction.kinematic:fit_kinematic", "any"),
     ModelKind("hybrid", "identified MG400 kinematics, then a grid over the residual", Hybrid,
               "mgtui.correction.kinematic:fit_hybrid", "any"),

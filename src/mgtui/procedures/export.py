@@ -128,7 +128,7 @@ def choose(points: GatheredPoints, ctx: FitContext, layout: PlanarLayout,
     method = min(held, key=lambda m: float(np.mean(held[m])))
     return method, {"chosen": method, "certainty": certainty(method, held),
                     "by": (f"lowest mean held-out error, training on every {nth} row and column and testing on the "
-                           f"points in between, from {len(runs)} different starts"),
+                           f"rows in between, from {len(runs)} different starts"),
                     "held_out_mean_mm": {m: float(np.mean(v)) for m, v in held.items()},
                     "report": format_scores(runs[0], AUTO_STRIDE)}
 

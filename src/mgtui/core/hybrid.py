@@ -1,5 +1,5 @@
 """Corrections from the identified MG400 kinematics: alone (`kinematic`), or with a grid over what is
-left (`hybrid`).
+left, as far as held-out rows bear it out (`hybrid`).
 
 The kinematic part (J2/J3 zero offsets, link lengths, a gravity sag term and the rigid
 placement of the map frame) explains most of the error with a handful of numbers, so it
@@ -112,7 +112,8 @@ class Kinematic(CorrectionModel):
 class Hybrid(CorrectionModel):
     params: KinematicParams
     residual: GridMap
-    """commanded − kinematic command, interpolated over the gathered grid."""
+    """commanded − kinematic command, smoothed where held-out rows bear it out (correction/residual.py),
+    at the gathered grid's nodes."""
     kind = "hybrid"
 
     @property

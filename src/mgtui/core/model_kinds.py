@@ -34,7 +34,7 @@ KINDS: dict[str, ModelKind] = {k.name: k for k in (
               NNJoint, "mgtui.correction.learned:fit_nn_joint", "any"),
     ModelKind("kinematic", "identified MG400 kinematics alone: ten numbers, so few dots serve", Kinematic,
               "mgtui.correction.kinematic:fit_kinematic", "any"),
-    ModelKind("hybrid", "identified MG400 kinematics, then a grid over the residual", Hybrid,
+    ModelKind("hybrid", "identified MG400 kinematics, then a smooth residual where held-out rows bear it out", Hybrid,
               "mgtui.correction.kinematic:fit_hybrid", "any"),
 )}
 """Every model kind by name, in the order the CLI lists them."""

@@ -16,6 +16,7 @@ from mgtui.core import kinematics as kin
 from mgtui.core.dataset import GatheredPoints
 from mgtui.core.hybrid import Hybrid, Kinematic, KinematicParams
 from mgtui.correction.grid_fit import PlanarLayout, fit_grid
+from mgtui.correction.residual import smooth
 from mgtui.errors import MgtuiError
 
 NAMES = ("j2_offset_deg", "j3_offset_deg", "l1x_mm", "l2_mm", "l3_mm", "sag_mm",
@@ -121,9 +122,16 @@ def fit_kinematic(points: GatheredPoints, layout: PlanarLayout, ctx, band_mm: fl
 
 
 def fit_hybrid(points: GatheredPoints, layout: PlanarLayout, ctx, band_mm: float) -> tuple[Hybrid, dict]:
+    """The kinematics, and over them the residual as far as held-out rows bear it out (correction/residual.py)."""
     ident = identify(points, ctx.tool, ctx.r_deg)
     kinematic = ident.params.command_for(points.desired_mm, ctx.tool, ctx.r_deg)
-    return Hybrid(ident.params, fit_grid(points, layout, band_mm, points.commanded_mm - kinematic)), _notes(ident)
+    board = layout.index[:, 1:][:, ::-1] * np.array(layout.pitch_mm)           # column, row → mm on the board
+    height = np.array(layout.plane_z_mm)[layout.index[:, 0]]
+    kept, chosen = smooth(np.column_stack([board, height]), layout.index[:, 1], points.commanded_mm - kinematic,
+                          min(layout.pitch_mm))
+    notes = {**_notes(ident), "residual_length_mm": {axis: c.length_mm for axis, c in zip("xyz", chosen)},
+             "residual_strength": {axis: c.strength for axis, c in zip("xyz", chosen)}}
+    return Hybrid(ident.params, fit_grid(points, layout, band_mm, kept)), notes
 
 
 def _notes(ident: Identified) -> dict:

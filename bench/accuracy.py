@@ -84,10 +84,10 @@ def run(seed: int, workdir: Path, camera_binning: int = 0, method: str = "biline
 def inverse_schemes(profile) -> dict:
     """How well each inverse scheme solves correct(p) = target on interior points of the map."""
     rng = np.random.default_rng(0)
-    g = profile.model
-    wx, wy = g.extent_mm
+    a = profile.model.area
+    wx, wy = a.extent_mm
     local = np.stack([rng.uniform(0.2 * wx, 0.8 * wx, 200), rng.uniform(0.2 * wy, 0.8 * wy, 200), np.zeros(200)], 1)
-    targets = g.frame.to_base(local)
+    targets = a.frame.to_base(local)
     res = {}
     for scheme in ("single-jump", "thesis", "fixed-point"):
         inv = invert(lambda p: profile.correct_many(p), targets, scheme)

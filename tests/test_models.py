@@ -136,7 +136,7 @@ def test_auto_picks_by_cross_validation_and_says_why(planes_session, tmp_path):
     assert p.method == sel["chosen"] == min(sel["held_out_mean_mm"], key=sel["held_out_mean_mm"].get)
     assert "testing on the rows in between" in sel["by"]
     assert set(sel["held_out_mean_mm"]) == {"trilinear", "nn-cartesian", "nn-joint", "kinematic", "hybrid"}
-    assert "from 4 different starts" in sel["by"] and " of 4 splits, " in sel["certainty"]     # 7 × 5: all four
+    assert "from 4 starts" in sel["by"] and " of 4 splits, " in sel["certainty"]     # 7 × 5: all four
 
 
 def test_every_registered_kind_resolves_its_fit_and_decodes_its_table(profiles, full_profile):

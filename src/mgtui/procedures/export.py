@@ -28,8 +28,8 @@ AUTO = "auto"
 AUTO_STRIDE = 2
 STRUCTURE = "kinematic"
 """What auto takes when the held-out split leaves too few points to identify the arm's structure: on 10
-simulated robots from 9 dots it lands 0.042 mm from new points where bilinear, the only grid the split
-could score, lands 0.073 (bench/few_points.py)."""
+simulated robots from 9 dots it lands 0.044 mm from new points where bilinear, the only grid the split
+could score, lands 0.076 (bench/few_points.py)."""
 SPLITS = tuple((c, r) for r in range(AUTO_STRIDE) for c in range(AUTO_STRIDE))
 """The held-out splits auto repeats: training on every AUTO_STRIDE-th row and column from each of these
 (column, row) starts, so every point is held out in most of them."""
@@ -128,7 +128,7 @@ def choose(points: GatheredPoints, ctx: FitContext, layout: PlanarLayout,
     method = min(held, key=lambda m: float(np.mean(held[m])))
     return method, {"chosen": method, "certainty": certainty(method, held),
                     "by": (f"lowest mean held-out error, training on every {nth} row and column and testing on the "
-                           f"rows in between, from {len(runs)} different starts"),
+                           f"rows in between, from {len(runs)} start{'s' if len(runs) > 1 else ''}"),
                     "held_out_mean_mm": {m: float(np.mean(v)) for m, v in held.items()},
                     "report": format_scores(runs[0], AUTO_STRIDE)}
 

@@ -103,13 +103,14 @@ def _said(r: Round, target_mm: float) -> Progress:
 
 
 def _check(job: Job, profile, dots: list[tuple[int, int]]) -> float:
-    """Gather the check dots (phase CHECK) and the profile's mean error on them."""
+    """Gather the check dots (phase CHECK, on every plane) and the profile's mean error on them."""
     session = job.session
     rec = frame_record(session, TRAIN)
     probe = ready_probe(job, Pose(*rec.origin_mm, rec.r_deg))
     gather.gather_grid(job.cell.robot, probe, session, job.cancel, job.progress, only=dots, phase=CHECK)
-    found = {p.dot: p for p in current_points(session, CHECK) if p.plane == 0}
-    errs = [np.linalg.norm(np.subtract(found[d].commanded_mm, profile.correct(*found[d].desired_mm))) for d in dots]
+    wanted = set(dots)
+    errs = [np.linalg.norm(np.subtract(p.commanded_mm, profile.correct(*p.desired_mm)))
+            for p in current_points(session, CHECK) if p.dot in wanted]                 # on every plane
     return float(np.mean(errs))
 
 

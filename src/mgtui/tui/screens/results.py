@@ -154,9 +154,8 @@ def _chosen(profile) -> str:
         return f"auto picked {profile.method}: too few dots to hold any out"
     held = sorted(sel["held_out_mean_mm"].items(), key=lambda kv: kv[1])
     runner = f"; next {held[1][0]} {held[1][1]:.3f} mm" if len(held) > 1 else ""
-    sure = f" ({sel['certainty']})" if "certainty" in sel else ""
-    return (f"auto picked {profile.method}: held-out mean {sel['held_out_mean_mm'][profile.method]:.3f} mm"
-            f"{runner}{sure}")
+    mean = f"auto picked {profile.method}: held-out mean {sel['held_out_mean_mm'][profile.method]:.3f} mm"
+    return f"{mean}, {sel['certainty']}" if "certainty" in sel else mean + runner
 
 
 class MovedBoardScreen(StepScreen):

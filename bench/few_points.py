@@ -15,8 +15,9 @@ the test gathering found (which holds the arm's scatter twice: the floor is abou
 repeatability miss). `auto` is what the fit step's auto picks from the plan's dots alone (lowest mean
 held-out error, training on every second row and column of the plan, or the arm's structure where
 that leaves too few points: procedures.export.choose); `auto_said`: for each thing auto said of its
-pick ("sure", "fairly sure", "not sure…", "not judged"), [how often that pick was the best on the test board, how often
-it was said]. Robot time: the arm's clock
+pick ("sure", "fairly sure", "a tie…", "not sure…", "not judged"), [how often that pick was the best on the test board,
+how often it was said]; `auto_regret_mm`: how much worse than the best method on the test board auto's pick was, on
+average. Robot time: the arm's clock
 (Robot.motion_s) over the plan's points, and the moves they took. `target`: the board gathered once more with
 `gather --target-mm 0.05` (its check landings counted in its minutes), judged the same way.
 `--camera-binning 2` measures every landing from rendered images through the detector instead.
@@ -103,7 +104,7 @@ def run_seed(seed: int, binning: int = 0) -> dict:
                 except MgtuiError as exc:
                     fitted[n]["models"][m] = exc.what
             fitted[n]["auto"], sel = choose(train, src.ctx, PlanarLayout(train, src.ctx.axis_hint_deg))
-            fitted[n]["sure"] = sel.get("certainty", "not judged").rsplit(": ", 1)[-1]
+            fitted[n]["sure"] = sel.get("certainty", "not judged").rsplit(": ", 1)[-1]    # what it said of its pick
         inside = np.ones(len(p), dtype=bool)
         for f in fitted.values():
             for model in f["models"].values():
@@ -166,6 +167,8 @@ def summarise(runs: list[dict]) -> dict:
                        "auto_mm": round(float(np.mean(autos)), 4) if len(autos) == len(per) else None,
                        "auto_picked": [q["auto"] for q in per],
                        "auto_picked_the_best": sum(q["auto"] == q["best"] for q in per),
+                       "auto_regret_mm": round(float(np.mean([q["auto_mm"] - q["held_out_mean_mm"][q["best"]]
+                                                              for q in per])), 4) if len(autos) == len(per) else None,
                        "auto_said": {said: [sum(q["auto"] == q["best"] for q in per if q["auto_sure"] == said),
                                             sum(q["auto_sure"] == said for q in per)]
                                      for said in sorted({q["auto_sure"] for q in per})}}

@@ -45,7 +45,8 @@ async def finish(pilot) -> None:
         await pilot.app.workers.wait_for_complete()
     except WorkerFailed:
         pass
-    await pilot.pause()
+    for _ in range(3):                  # the job's last message, then what it writes, then the redraw
+        await pilot.pause()
 
 
 async def press_and_finish(pilot, *keys: str) -> None:

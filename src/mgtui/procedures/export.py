@@ -30,6 +30,9 @@ STRUCTURE = "kinematic"
 """What auto takes when the held-out split leaves too few points to identify the arm's structure: on 10
 simulated robots from 9 dots it lands 0.044 mm from new points where bilinear, the only grid the split
 could score, lands 0.076 (bench/few_points.py)."""
+NO_LEAD_MM = 0.001
+"""A lead over the next best under this, a micrometre, is a tie: on 10 simulated robots the kinematic
+model and the hybrid land within it of each other from new points at every density (bench/few_points.py)."""
 SPLITS = tuple((c, r) for r in range(AUTO_STRIDE) for c in range(AUTO_STRIDE))
 """The held-out splits auto repeats: training on every AUTO_STRIDE-th row and column from each of these
 (column, row) starts, so every point is held out in most of them."""
@@ -152,6 +155,8 @@ def certainty(method: str, held: dict[str, list[float]]) -> str:
     spread = f" ({lead.min():+.4f} to {lead.max():+.4f} over the splits)" if n > 1 else ""
     if n == 1:
         sure = "one split only: how sure cannot be told"
+    elif lead.mean() < NO_LEAD_MM:
+        sure = "a tie, either will do"
     elif lead.min() <= 0:
         sure = "not sure, the next best did as well on some split"
     else:

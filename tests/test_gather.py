@@ -173,6 +173,22 @@ def test_a_subset_gathering_keeps_its_plan_resumes_and_regathers(tmp_path):
     assert profile.meta["gathered"]["points"] == 12 and profile.model.area.extent_mm == pytest.approx((90.0, 60.0))
 
 
+def test_gathering_to_a_target_judges_its_check_on_every_plane_it_landed(tmp_path):
+    from mgtui.procedures import gather_target
+    from mgtui.procedures.export import AUTO, export_profile
+
+    cell, session = sim_session(tmp_path / "s", replace(SMALL, cols=9, rows=5, planes_dz_mm=(0.0, 10.0)))
+    with cell, session:
+        job = Job(cell, session)
+        frame.run(job)
+        done = gather_target.run(job, 1.0)
+        checks = session.records(Point, phase=gather_target.CHECK)
+    profile = export_profile(tmp_path / "s", tmp_path / "p.toml", AUTO)          # what the check judged
+    off = [np.linalg.norm(np.subtract(c.commanded_mm, profile.correct(*c.desired_mm))) for c in checks]
+    assert {c.plane for c in checks} == {0, 1} and len(done) == 1
+    assert done[0].checked_mean_mm == pytest.approx(np.mean(off), abs=1e-9)
+
+
 @pytest.mark.parametrize("target_mm, rounds", [(1.0, 1), (1e-4, 3)])
 def test_gathering_to_a_target_stops_when_the_check_is_within_it_and_reuses_its_landings(tmp_path, target_mm, rounds):
     """A 9 × 5 board: every 4th dot (3 × 2), then every 2nd, then all; each sparse round is checked on

@@ -780,7 +780,7 @@ async def test_the_gather_step_takes_a_subset_of_the_dots(tmp_path):
         await refused_in_field(app, pilot, field, (("every x", "not a plan"),
                                                    ("every 9", "each step must be 1 to the board's")))
         field.focus()
-        field.value = "12"                                           # about 12: every 2nd dot, 4 × 3
+        field.value = "about 12"                                     # every 2nd dot, 4 × 3
         await pilot.press("enter")
         await settle(app, pilot)
         assert "every 2nd dot: 4 × 3 = 12 dots at 30 × 30 mm" in str(app.screen.query_one("#facts").render())
@@ -798,7 +798,7 @@ async def test_the_gather_step_gathers_to_a_target(tmp_path):
     app = app_on(tmp_path, settings=GatherSettings(cols=9, rows=5, frame_approaches=1), station=station, step="gather")
     async with app.run_test(size=(80, 24)) as pilot:
         await settle(app, pilot)
-        assert "target 1 mm checked mean error" in str(app.screen.query_one("#facts").render())
+        assert "target 1 mm mean error" in str(app.screen.query_one("#facts").render())
         field = app.screen.query_one("#dots", Input)
         await refused_in_field(app, pilot, field, (("to -1", "above 0"),))
         field.value = "to 1"                                          # typed again, as the station file has it
@@ -807,5 +807,8 @@ async def test_the_gather_step_gathers_to_a_target(tmp_path):
         await settle(app, pilot)
         assert app.bench.session.manifest.gather.every == (4, 4) and len(app.bench.session.records(Point)) == 6 + 6
         assert re.search(r"gathered to 1 mm: every 4, 6 dots; [a-z-]+ checked on dots between", log_text(app))
+        verdict = str(app.screen.query_one("#verdict").render())       # why it stopped, after the log has scrolled
+        assert re.search(r"gathered to 1 mm: every 4th dot, 6 points; [a-z-]+ checked 0\.\d{3} mm on \d dots between",
+                         verdict), verdict
         await pilot.press("ctrl+q")
     app.bench.close()

@@ -53,8 +53,10 @@ def split(layout: PlanarLayout, stride: int,
     test = span & (row % stride != orow)
     if top_c - oc < stride or top_r - orow < stride:
         at = f" from column {oc + 1}, row {orow + 1}" if offset != (0, 0) else ""
-        raise MgtuiError(f"a {cols} × {rows} grid is too small to hold out every {stride}th point{at}",
-                         "use a smaller stride, or gather a larger grid")
+        nth = {2: "second", 3: "third"}.get(stride, f"{stride}th")
+        raise MgtuiError(f"a {cols} × {rows} grid is too small to train on every {nth} row and column{at} and "
+                         "test on the rows between", "gather more of the board's dots to compare models (auto "
+                         "takes the arm's structure meanwhile)")
     return train, test, span
 
 

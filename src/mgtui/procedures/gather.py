@@ -64,12 +64,15 @@ class Plan(NamedTuple):
 
 
 def parse_plan(text: str, cols: int, rows: int) -> Plan:
-    """What a typed plan names: "all", "every K", a number of dots (about that many) or "to T" (mm)."""
+    """What a typed plan names: "all", "every K", a number of dots ("N" or "about N": about that many) or
+    "to T" (mm)."""
     words = text.strip().lower().split()
     if words == ["all"]:
         return Plan((1, 1), None)
     if len(words) == 2 and words[0] == "every" and words[1].isdigit() and int(words[1]) >= 1:
         return Plan((int(words[1]), int(words[1])), None)
+    if words[:1] == ["about"]:
+        words = words[1:]
     if len(words) == 1 and words[0].isdigit() and int(words[0]) >= 1:
         return Plan(steps_for(cols, rows, int(words[0])), None)
     if len(words) == 2 and words[0] == "to":
@@ -80,8 +83,8 @@ def parse_plan(text: str, cols: int, rows: int) -> Plan:
         if target > 0:
             return Plan(None, target)
         raise ProcedureError(f"{text.strip()[:40]!r}: the target is a mean error in mm above 0", "type e.g. to 0.05")
-    raise ProcedureError(f"{text.strip()[:40]!r} is not a plan", "type all, every K (e.g. every 3), a number of "
-                         "dots (e.g. 36) or to T (e.g. to 0.05)")
+    raise ProcedureError(f"{text.strip()[:40]!r} is not a plan", "type all, every K (e.g. every 3), about N dots "
+                         "(e.g. about 36, or 36) or to T (e.g. to 0.05)")
 
 
 def serpentine(cols, rows) -> list[tuple[int, int]]:
@@ -113,14 +116,14 @@ def plan_text(g) -> str:
     if g.every == (1, 1):
         return f"every dot: {nc} × {nr} = {nc * nr} dots at {g.pitch_mm:g} mm"
     kx, ky = g.every
-    step = _every(kx, "dot") if kx == ky else f"{_every(kx, 'column')}, {_every(ky, 'row')}"
+    step = every_nth(kx, "dot") if kx == ky else f"{every_nth(kx, 'column')}, {every_nth(ky, 'row')}"
     span = ((nc - 1) * kx * g.pitch_mm, (nr - 1) * ky * g.pitch_mm)
     board = ((g.cols - 1) * g.pitch_mm, (g.rows - 1) * g.pitch_mm)
     over = "" if span == board else f", over {span[0]:g} × {span[1]:g} mm of the board's {board[0]:g} × {board[1]:g} mm"
     return f"{step}: {nc} × {nr} = {nc * nr} dots at {kx * g.pitch_mm:g} × {ky * g.pitch_mm:g} mm{over}"
 
 
-def _every(k: int, what: str) -> str:
+def every_nth(k: int, what: str) -> str:
     """"every dot", "every 2nd row", "every 5th column"."""
     return f"every {what}" if k == 1 else f"every {({2: '2nd', 3: '3rd'}).get(k, f'{k}th')} {what}"
 

@@ -22,7 +22,7 @@ from mgtui.procedures import gather
 from mgtui.procedures.export import AUTO, export_profile
 from mgtui.procedures.frame import frame_record
 from mgtui.procedures.job import Job, Progress, ready_probe
-from mgtui.storage.records import TRAIN
+from mgtui.storage.records import TRAIN, TargetCheck
 from mgtui.storage.session import current_points
 
 CHECK = "check"
@@ -89,6 +89,8 @@ def run(job: Job, target_mm: float) -> list[Round]:
             profile = export_profile(session.path, Path(tmp) / "check.toml", AUTO)
         dots = check_dots(g, steps[k + 1])
         mean = _check(job, profile, dots)
+        session.append(TargetCheck(step=step, method=profile.method, dots=len(dots), checked_mean_mm=mean,
+                                   target_mm=target_mm))
         rounds.append(Round(g.every, summary.points, mean, profile.method))
         job.progress(_said(rounds[-1], target_mm))
         if mean <= target_mm:

@@ -14,10 +14,11 @@ from typing import NamedTuple
 import numpy as np
 
 from mgtui.core.stats import error_table, rp_mm
+from mgtui.procedures import gather as gather_step
 from mgtui.procedures import orientation, verify
 from mgtui.procedures import repeatability as repeat_step
 from mgtui.procedures.comparator import AS_DRAWN, UNCORRECTED, comparator_complete, comparator_tables
-from mgtui.storage.records import TRAIN, BoardLanding, Frame, Orientation, TcpMeasured
+from mgtui.storage.records import TRAIN, BoardLanding, Frame, Orientation, TargetCheck, TcpMeasured
 from mgtui.storage.session import Journal, current_points
 
 PASS, WARN, FAIL = "✓", "⚠", "✗"
@@ -106,8 +107,20 @@ def gather(session: Journal) -> Verdict | None:
     points = len(current_points(session, TRAIN))
     if points < g.total_points:
         return None
-    return Verdict(PASS, f"all {points} points gathered", "every point planned", "the session's plan",
+    checks = session.records(TargetCheck)
+    if not checks:
+        return Verdict(PASS, f"all {points} points gathered", "every point planned", "the session's plan",
+                       "Go on to repeat.")
+    last = checks[-1]
+    threshold, source = f"checked mean at most {last.target_mm:g} mm (the target)", "gather to a target"
+    if last.step == g.every[0] and last.checked_mean_mm <= last.target_mm:
+        return Verdict(PASS, f"gathered to {last.target_mm:g} mm: {gather_step.every_nth(last.step, 'dot')}, {points} points; "
+                       f"{last.method} checked {last.checked_mean_mm:.3f} mm on {last.dots} dots between",
+                       threshold, source, "Go on to repeat.")
+    return Verdict(PASS, f"all {points} points gathered: the sparser lattices missed the target "
+                   f"({gather_step.every_nth(last.step, 'dot')}: {last.method} checked {last.checked_mean_mm:.3f} mm)", threshold, source,
                    "Go on to repeat.")
+
 
 
 def repeatability(session: Journal) -> Verdict | None:
@@ -173,7 +186,8 @@ def fit(profile, session: Journal | None) -> Verdict:
     those it was fitted on (auto measures it while choosing), against the gathering's repeatability."""
     sel, method = profile.meta.get("selection"), profile.method
     floor, floor_from = _floor(session)
-    threshold = f"at most {MOVED_BOARD_RATIO_PASS:g}× {floor_from} ({floor:.3f} mm), {MOVED_BOARD_RATIO_WARN:g}× warns"
+    threshold = (f"at most {MOVED_BOARD_RATIO_PASS * floor:.3f} mm ({MOVED_BOARD_RATIO_PASS:g}× {floor_from}, "
+                 f"{floor:.3f} mm), {MOVED_BOARD_RATIO_WARN:g}× warns")
     if not sel:
         return Verdict(WARN, f"{method}, chosen by hand: not judged on held-out points", threshold,
                        MOVED_BOARD_SOURCE, "Write it with auto (m) to have it judged, or go on to test.")

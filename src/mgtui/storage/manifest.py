@@ -72,7 +72,8 @@ class GatherSettings:
             if getattr(self, name) < 1:
                 raise MgtuiError(f"{name} = {getattr(self, name)}: must be 1 or more", "give a positive count")
         if len(self.every) != 2 or not all(1 <= k <= n for k, n in zip(self.every, (self.cols, self.rows))):
-            raise MgtuiError(f"every {list(self.every)}: each step must be 1 to the board's columns and rows "
+            steps = " × ".join(str(k) for k in self.every) if len(set(self.every)) > 1 else str(self.every[0])
+            raise MgtuiError(f"every {steps}: each step must be 1 to the board's columns and rows "
                              f"({self.cols} × {self.rows})", "give a smaller step (1: every dot)")
         if self.total_points > MAX_DOTS or len(self.planes_dz_mm) > MAX_PLANES:
             raise MgtuiError(f"{self.cols} × {self.rows} dots on {len(self.planes_dz_mm)} plane(s): over {MAX_DOTS} "

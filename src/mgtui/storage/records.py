@@ -367,3 +367,18 @@ class PlateFrame(Record):
     origin_mm: tuple[float, float, float] | None = _value(_XYZ, optional=True)
     angle_deg: float | None = _value(_number, optional=True)
     refused: str | None = _value(_text, optional=True)
+
+
+@record
+class TargetCheck(Record):
+    """One round of gathering to a target: the profile auto chose from a lattice, checked on dots of the
+    next finer one."""
+
+    TYPE: ClassVar[str] = "target_check"
+    step: int = _value(_integer)
+    """The lattice: every `step`-th dot both ways."""
+    method: str = _value(_text)
+    dots: int = _value(_integer)
+    """Check dots (each on every plane)."""
+    checked_mean_mm: float = _value(_number)
+    target_mm: float = _value(_number)

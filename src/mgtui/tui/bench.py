@@ -64,6 +64,8 @@ class Workbench:
     def __init__(self, target: Target, station: Station, session_dir: Path, settings: GatherSettings,
                  person: TuiPerson, profiles_dir: Path) -> None:
         self.target, self.station, self.session_dir, self.settings = target, station, Path(session_dir), settings
+        self._planned = settings
+        """The plan a new session starts from (every dot, the planes given), whatever the last one typed."""
         self.person, self.profiles_dir = person, Path(profiles_dir)
         self.cell: Cell | None = None
         self.session: Session | None = None
@@ -119,6 +121,8 @@ class Workbench:
             self._close_all()
             self.session_dir = Path(path)
             self.profile_path = None                       # the new session's own, found by `look`
+            self.settings = replace(self.settings, every=self._planned.every, planes_dz_mm=self._planned.planes_dz_mm)
+            self.target_mm = self.station.board.target_mm or None
         self.open()
 
     def rename_session(self, path: Path, to: Path) -> None:

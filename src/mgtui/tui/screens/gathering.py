@@ -122,8 +122,11 @@ a heat map axis; tab the heights field; F1 this help."""
             if self.bench.session_on_disk():
                 return f"{self.bench.summary()} — see the station step"
             g = self.bench.settings
+            if self.bench.target_mm is not None:
+                return (f"grid   {g.cols} × {g.rows} at {g.pitch_mm:g} mm{_planes(g)}: g gathers to the target"
+                        f"{self._target()}\n{self.bench.summary()}")
             return (f"grid   {gather.plan_text(g)}{_planes(g)}, {g.total_points} points: g "
-                    f"gathers them{self._target()}\n{self.bench.summary()}")
+                    f"gathers them\n{self.bench.summary()}")
         g = s.manifest.gather
         pts = current_points(s, TRAIN)
         planes = _planes(g)
@@ -144,8 +147,7 @@ a heat map axis; tab the heights field; F1 this help."""
 
     def _target(self) -> str:
         t = self.bench.target_mm
-        return "" if t is None else \
-            f"\ntarget {t:g} mm checked mean error: g starts sparse and gathers finer until within"
+        return "" if t is None else f"\ntarget {t:g} mm mean error: sparse first, finer until a check is within it"
 
     def update_body(self) -> None:
         s = self.bench.session

@@ -66,6 +66,8 @@ Keys: c compare; ↑↓ scroll the table; m next model; tab to the name; w write
         self.scores = ""
         self.written = ""
         """What the last write chose, and why."""
+        self._shown_for = None
+        """The session the scores and the written line are of."""
 
     def compose_body(self) -> ComposeResult:
         with VerticalScroll(id="table"):
@@ -84,6 +86,8 @@ Keys: c compare; ↑↓ scroll the table; m next model; tab to the name; w write
         return [AUTO, *for_planes(planes)]
 
     def facts(self) -> str:
+        if self._shown_for != self.bench.session_dir:                 # another session: nothing of the last one
+            self.scores, self.written, self._shown_for = "", "", self.bench.session_dir
         p = self.bench.profile_path
         written = "" if p is None else "written" if p == self._path() else f"written {p}"
         models = self.models
@@ -106,8 +110,7 @@ Keys: c compare; ↑↓ scroll the table; m next model; tab to the name; w write
         return self.bench.profiles_dir / f"{self._profile_name()}.toml"
 
     def update_body(self) -> None:
-        if self.scores:
-            self.query_one("#scores", Static).update(self.scores)
+        self.query_one("#scores", Static).update(self.scores or "c compares the models on held-out points")
 
     def action_model(self) -> None:
         self.model = (self.model + 1) % len(self.models)
@@ -193,6 +196,8 @@ Keys: t test (or go on); x origin only / with x axis; F1 this help."""
         return "x-axis" if self.with_x_axis else "slid"
 
     def facts(self) -> str:
+        if self._shown_for != self.bench.session_dir:                 # another session: nothing of the last one
+            self.scores, self.written, self._shown_for = "", "", self.bench.session_dir
         p = self.bench.profile_path
         frame = f"origin and x axis on dot {self._x_dot()}" if self.with_x_axis else "origin only (fixed offset)"
         return f"profile {p or 'none yet — write one in the fit step'}\nframe   {frame}; test '{self._test_name()}'"

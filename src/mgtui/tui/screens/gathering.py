@@ -152,7 +152,7 @@ a heat map axis; tab the heights field; F1 this help."""
     def update_body(self) -> None:
         s = self.bench.session
         held = bool(s is not None and s.manifest.gather is not None and s.records(Point, phase=TRAIN))
-        for field in self.query(Input):
+        for field in self.query("#planes, #dots"):
             field.display = not held                                   # the plan is fixed once a point is in
         if s is None or s.manifest.gather is None:
             self.query_one(Heatmap).show(0, 0, [], Heatmap.AXES[self.axis])     # a new session: nothing yet

@@ -3,6 +3,8 @@ and hand its path on."""
 
 from __future__ import annotations
 
+import textwrap
+
 from pathlib import Path
 
 from textual import on
@@ -42,14 +44,16 @@ class FitScreen(StepScreen):
     STEP, TITLE = "fit", "compare the models and write the profile"
     KEYS = "c compare (held-out points) · ↑↓ scroll · m model · tab name · w write"
     HELP = f"""\
-Every correction model is fitted on the grid's even rows and columns and judged on the points in
-between, which it never saw (mean, std and max error per axis, fit time). auto picks the lowest
-held-out mean and keeps the reason in the profile. The profile is written to the profiles
-folder; an existing one is never replaced without asking.
+Every correction model is fitted on the grid's even rows and columns and judged on the rows in
+between, which it never saw (mean, std and max error per axis, fit time). auto does that from
+each of four starts, picks the lowest mean and keeps why and how sure in the profile. The
+profile is written to the profiles folder; an existing one is never replaced without asking.
 
-Models: {', '.join(KINDS)}, and auto; m offers those that can fit the session's planes (trilinear
-needs several, bilinear one: the gather step's planes). c judges every model; w writes the one
-chosen and gives the step its verdict: its held-out mean against the gathering's repeatability.
+Models (m offers those that can fit the session's planes: the gather step's planes):
+""" + "\n".join(textwrap.fill(k.description, 70, initial_indent=f"  {k.name:<13}", subsequent_indent=" " * 15)
+               for k in KINDS.values()) + f"""
+c judges every model; w writes the one chosen and gives the step its verdict: its held-out mean
+against the gathering's repeatability (the MG400's ±0.05 mm until repeat has run).
 {THESIS}.
 
 Keys: c compare; ↑↓ scroll the table; m next model; tab to the name; w write; F1 this help."""
@@ -100,7 +104,8 @@ Keys: c compare; ↑↓ scroll the table; m next model; tab to the name; w write
         gathered = robot_time(current_points(s, TRAIN)) if s is not None and s.manifest.gather else ""
         return (f"model   {models[self.model % len(models)]} (m changes it: {len(models) - 1} fit these planes)\n"
                 f"profile {target}" + (f" ({written})" if written else ", not written yet")
-                + (f"\n        {self.written}" if self.written else "")
+                + ("\n" + textwrap.fill(self.written, 78, initial_indent=" " * 8, subsequent_indent=" " * 8)
+                   if self.written else "")
                 + (f"\npoints  {gathered}" if gathered else ""))
 
     def _profile_name(self) -> str:
@@ -158,7 +163,7 @@ def _chosen(profile) -> str:
     held = sorted(sel["held_out_mean_mm"].items(), key=lambda kv: kv[1])
     runner = f"; next {held[1][0]} {held[1][1]:.3f} mm" if len(held) > 1 else ""
     mean = f"auto picked {profile.method}: held-out mean {sel['held_out_mean_mm'][profile.method]:.3f} mm"
-    return f"{mean}, {sel['certainty']}" if "certainty" in sel else mean + runner
+    return f"{mean} over its splits (c shows the first), {sel['certainty']}" if "certainty" in sel else mean + runner
 
 
 class MovedBoardScreen(StepScreen):
@@ -196,8 +201,6 @@ Keys: t test (or go on); x origin only / with x axis; F1 this help."""
         return "x-axis" if self.with_x_axis else "slid"
 
     def facts(self) -> str:
-        if self._shown_for != self.bench.session_dir:                 # another session: nothing of the last one
-            self.scores, self.written, self._shown_for = "", "", self.bench.session_dir
         p = self.bench.profile_path
         frame = f"origin and x axis on dot {self._x_dot()}" if self.with_x_axis else "origin only (fixed offset)"
         return f"profile {p or 'none yet — write one in the fit step'}\nframe   {frame}; test '{self._test_name()}'"

@@ -15,8 +15,8 @@ the test gathering found (which holds the arm's scatter twice: the floor is abou
 repeatability miss). `auto` is what the fit step's auto picks from the plan's dots alone (lowest mean
 held-out error, training on every second row and column of the plan, or the arm's structure where
 that leaves too few points: procedures.export.choose); `auto_said`: for each thing auto said of its
-pick ("sure", "fairly sure", "a tie…", "not sure…", "not judged"), [how often that pick was the best on the test board,
-how often it was said]; `auto_regret_mm`: how much worse than the best method on the test board auto's pick was, on
+pick ("sure", "fairly sure", "a tie…", "not sure…", "not judged"), [how often that pick was the best on the
+test board, how often it was said]; `auto_regret_mm`: how much worse than the best method on the test board auto's pick was, on
 average. Robot time: the arm's clock
 (Robot.motion_s) over the plan's points, and the moves they took. `target`: the board gathered once more with
 `gather --target-mm 0.05` (its check landings counted in its minutes), judged the same way.

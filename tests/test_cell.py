@@ -20,7 +20,8 @@ def commands(session):
 
 
 def test_the_fake_cell_in_memory_gathers_what_the_simulator_gathers(tmp_path):
-    with open_cell(FakeCell(seed=0, run=noise_draw(tmp_path / "sim", 0))) as fake, fake.session(tmp_path / "fake", "gather", gather=SMALL) as over_wire:
+    fake_cell = FakeCell(seed=0, run=noise_draw(tmp_path / "sim", 0))       # the noise of the session "sim" below
+    with open_cell(fake_cell) as fake, fake.session(tmp_path / "fake", "gather", gather=SMALL) as over_wire:
         assert "fake cell" in fake.label and fake.identity.kind == "mg400"
         gather_board(fake, over_wire)
         cell, in_process = sim_session(tmp_path / "sim", SMALL)

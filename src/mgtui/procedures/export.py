@@ -108,8 +108,8 @@ def choose(points: GatheredPoints, ctx: FitContext, layout: PlanarLayout,
     runs: list[list[Score]] = []
     why = None
     for k, offset in enumerate(SPLITS):
-        step = None if progress is None else (lambda d, n, what, k=k: progress(k * n + d, len(SPLITS) * n,
-                                                                              f"split {k + 1} of {len(SPLITS)}: {what}"))
+        step = None if progress is None else (
+            lambda d, n, what, k=k: progress(k * n + d, len(SPLITS) * n, f"split {k + 1} of {len(SPLITS)}: {what}"))
         try:
             runs.append(cross_validate(points, ctx, stride=AUTO_STRIDE, layout=layout, progress=step, offset=offset))
         except MgtuiError as exc:                 # a lattice too small to hold points out from this start

@@ -113,13 +113,13 @@ def gather(session: Journal) -> Verdict | None:
                        "Go on to repeat.")
     last = checks[-1]
     threshold, source = f"checked mean at most {last.target_mm:g} mm (the target)", "gather to a target"
+    lattice = gather_step.every_nth(last.step, "dot")
     if last.step == g.every[0] and last.checked_mean_mm <= last.target_mm:
-        return Verdict(PASS, f"gathered to {last.target_mm:g} mm: {gather_step.every_nth(last.step, 'dot')}, {points} points; "
-                       f"{last.method} checked {last.checked_mean_mm:.3f} mm on {last.dots} dots between",
-                       threshold, source, "Go on to repeat.")
-    return Verdict(PASS, f"all {points} points gathered: the sparser lattices missed the target "
-                   f"({gather_step.every_nth(last.step, 'dot')}: {last.method} checked {last.checked_mean_mm:.3f} mm)", threshold, source,
-                   "Go on to repeat.")
+        return Verdict(PASS, f"gathered to {last.target_mm:g} mm: {lattice}, {points} points; {last.method} checked "
+                       f"{last.checked_mean_mm:.3f} mm on {last.dots} dots between", threshold, source,
+                       "Go on to repeat.")
+    return Verdict(PASS, f"all {points} points gathered: the sparser lattices missed the target ({lattice}: "
+                   f"{last.method} checked {last.checked_mean_mm:.3f} mm)", threshold, source, "Go on to repeat.")
 
 
 

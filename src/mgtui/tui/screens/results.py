@@ -4,7 +4,6 @@ and hand its path on."""
 from __future__ import annotations
 
 import textwrap
-
 from pathlib import Path
 
 from textual import on
@@ -43,7 +42,7 @@ class FitScreen(StepScreen):
     AUTO_FOCUS = "#table"
     STEP, TITLE = "fit", "compare the models and write the profile"
     KEYS = "c compare (held-out points) · ↑↓ scroll · m model · tab name · w write"
-    HELP = f"""\
+    HELP = """\
 Every correction model is fitted on the grid's even rows and columns and judged on the rows in
 between, which it never saw (mean, std and max error per axis, fit time). auto does that from
 each of four starts, picks the lowest mean and keeps why and how sure in the profile. The

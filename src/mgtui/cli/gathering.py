@@ -109,9 +109,7 @@ def cmd_gather(args) -> int:
 
             rounds = gather_target.run(job, args.target_mm)
             for r in rounds:
-                checked = "every dot is in" if r.checked_mean_mm is None else \
-                    f"{r.method} checked on dots between: {r.checked_mean_mm:.3f} mm"
-                print(one_line(f"every {r.every[0]}: {r.dots} dots; {checked}"))
+                print(one_line(r.text()))
         summary = gather.run(job)
         print(one_line(f"gathered {summary.points} points into {session.path} ({summary.gathered_now} this run, "
                        f"{summary.moves_mean:.2f} landings per point, {summary.not_converged} not converged)"))

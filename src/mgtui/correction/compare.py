@@ -38,6 +38,11 @@ class Score(NamedTuple):
     """Points between trained ones on their own rows, not tested (they share their scatter)."""
 
 
+def nth(stride: int) -> str:
+    """"second", "third", "4th": how the held-out split names its stride."""
+    return {2: "second", 3: "third"}.get(stride, f"{stride}th")
+
+
 def split(layout: PlanarLayout, stride: int,
           offset: tuple[int, int] = (0, 0)) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Masks of the training points, the held-out points and the trained map's span for one stride:
@@ -53,8 +58,7 @@ def split(layout: PlanarLayout, stride: int,
     test = span & (row % stride != orow)
     if top_c - oc < stride or top_r - orow < stride:
         at = f" from column {oc + 1}, row {orow + 1}" if offset != (0, 0) else ""
-        nth = {2: "second", 3: "third"}.get(stride, f"{stride}th")
-        raise MgtuiError(f"a {cols} × {rows} grid is too small to train on every {nth} row and column{at} and "
+        raise MgtuiError(f"a {cols} × {rows} grid is too small to train on every {nth(stride)} row and column{at} and "
                          "test on the rows between", "gather more of the board's dots to compare models (auto "
                          "takes the arm's structure meanwhile)")
     return train, test, span
@@ -124,9 +128,6 @@ def format_scores(scores: list[Score], stride: int) -> str:
             left.append(f"the {first.outside_points} beyond the last trained row or column lie off the trained map")
         lines = [f"trained on the {first.train_points} points whose row and column are multiples of {stride}, "
                  f"tested on the {first.table.n} in the rows between them" + (f" ({'; '.join(left)})" if left else "")]
-    else:
-        lines = ["no method could be scored"]
-    if ok:
         widths = [max(9, len(s.method) + 1) for s in ok]          # each column its own: the table fits 80 columns
         lines.append(f"{'Error (mm)':<13}" + "".join(f"{s.method:>{w}}" for s, w in zip(ok, widths)))
         for axis in ("total", "x", "y", "z"):
@@ -135,6 +136,8 @@ def format_scores(scores: list[Score], stride: int) -> str:
                     f"{getattr(getattr(s.table, axis), stat):>{w}.3f}" for s, w in zip(ok, widths)))
         lines.append(f"{'Fit (s)':<13}" + "".join(f"{s.fit_s:>{w}.2f}" for s, w in zip(ok, widths)))
         lines.append(f"{'Test points':<13}" + "".join(f"{s.table.n:>{w}d}" for s, w in zip(ok, widths)))
+    else:
+        lines = ["no method could be scored"]
     for s in scores:
         if s.table is None:
             lines.append(f"{s.method}: not scored — {s.problem}")

@@ -12,7 +12,7 @@ from mgtui.core.frames import two_point_frame
 from mgtui.core.kinematics import Tool
 from mgtui.core.model_kinds import KINDS
 from mgtui.core.stats import error_table
-from mgtui.correction.compare import UNCORRECTED, Score, cross_validate, format_scores
+from mgtui.correction.compare import UNCORRECTED, Score, cross_validate, format_scores, nth
 from mgtui.correction.grid_fit import PlanarLayout
 from mgtui.correction.methods import FitContext, fit
 from mgtui.correction.outliers import refuse_outliers
@@ -104,7 +104,6 @@ def choose(points: GatheredPoints, ctx: FitContext, layout: PlanarLayout,
     """What auto picks for these points, and the profile's `selection` saying why and how sure: the
     lowest held-out error over the SPLITS the lattice allows, or the arm's structure (STRUCTURE) when
     they leave too few points to identify it."""
-    nth = {2: "second", 3: "third"}.get(AUTO_STRIDE, f"{AUTO_STRIDE}th")
     runs: list[list[Score]] = []
     why = None
     for k, offset in enumerate(SPLITS):
@@ -116,12 +115,10 @@ def choose(points: GatheredPoints, ctx: FitContext, layout: PlanarLayout,
             if not runs:
                 why = exc.what
                 break
-    if why is None:
-        refused = [next(sc for sc in scores if sc.method == STRUCTURE) for scores in runs]
-        refused = [sc for sc in refused if sc.table is None]
-        if refused:
-            why = (f"training on every {nth} row and column leaves {refused[0].train_points} points, too few to "
-                   f"score it ({refused[0].problem})")
+    refused = [sc for scores in runs for sc in scores if sc.method == STRUCTURE and sc.table is None]
+    if why is None and refused:
+        why = (f"training on every {nth(AUTO_STRIDE)} row and column leaves {refused[0].train_points} points, too "
+               f"few to score it ({refused[0].problem})")
     if why is not None:
         return STRUCTURE, {"chosen": STRUCTURE, "held_out_mean_mm": {},
                            "by": (f"the arm's structure: {why}; from so few dots it beats a grid "
@@ -130,8 +127,8 @@ def choose(points: GatheredPoints, ctx: FitContext, layout: PlanarLayout,
     held = repeated(runs)
     method = min(held, key=lambda m: float(np.mean(held[m])))
     return method, {"chosen": method, "certainty": certainty(method, held),
-                    "by": (f"lowest mean held-out error, training on every {nth} row and column and testing on the "
-                           f"rows in between, from {len(runs)} start{'s' if len(runs) > 1 else ''}"),
+                    "by": (f"lowest mean held-out error, training on every {nth(AUTO_STRIDE)} row and column and "
+                           f"testing on the rows in between, from {len(runs)} start{'s' if len(runs) > 1 else ''}"),
                     "held_out_mean_mm": {m: float(np.mean(v)) for m, v in held.items()},
                     "report": format_scores(runs[0], AUTO_STRIDE)}
 

@@ -39,6 +39,12 @@ class Round(NamedTuple):
     """The profile's mean error on the check dots (None: the last, full lattice)."""
     method: str | None
 
+    def text(self) -> str:
+        """E.g. "every 4, 6 dots; kinematic checked on dots between: 0.044 mm"."""
+        checked = "every dot is in" if self.checked_mean_mm is None else \
+            f"{self.method} checked on dots between: {self.checked_mean_mm:.3f} mm"
+        return f"every {self.every[0]}, {self.dots} dots; {checked}"
+
 
 def ladder(cols: int, rows: int) -> list[int]:
     """The steps from the coarsest lattice still 3 × 2 dots or more down to 1, halving."""
@@ -100,8 +106,7 @@ def run(job: Job, target_mm: float) -> list[Round]:
 
 def _said(r: Round, target_mm: float) -> Progress:
     verdict = "within" if r.checked_mean_mm <= target_mm else "over"
-    return Progress(r.dots, r.dots, f"every {r.every[0]}: {r.dots} dots, {r.method} checked on the dots between: "
-                    f"{r.checked_mean_mm:.3f} mm, {verdict} the target {target_mm:g} mm", None)
+    return Progress(r.dots, r.dots, f"{r.text()}, {verdict} the target {target_mm:g} mm", None)
 
 
 def _check(job: Job, profile, dots: list[tuple[int, int]]) -> float:
@@ -111,9 +116,9 @@ def _check(job: Job, profile, dots: list[tuple[int, int]]) -> float:
     probe = ready_probe(job, Pose(*rec.origin_mm, rec.r_deg))
     gather.gather_grid(job.cell.robot, probe, session, job.cancel, job.progress, only=dots, phase=CHECK)
     wanted = set(dots)
-    errs = [np.linalg.norm(np.subtract(p.commanded_mm, profile.correct(*p.desired_mm)))
-            for p in current_points(session, CHECK) if p.dot in wanted]                 # on every plane
-    return float(np.mean(errs))
+    found = [p for p in current_points(session, CHECK) if p.dot in wanted]            # on every plane
+    commanded = np.array([p.commanded_mm for p in found])
+    return float(np.mean(np.linalg.norm(commanded - profile.correct_many([p.desired_mm for p in found]), axis=1)))
 
 
 def _take_checked(session, g) -> None:

@@ -122,7 +122,6 @@ def gather(session: Journal) -> Verdict | None:
                    f"{last.method} checked {last.checked_mean_mm:.3f} mm)", threshold, source, "Go on to repeat.")
 
 
-
 def repeatability(session: Journal) -> Verdict | None:
     """Once every gathered point has been returned to (the latest finished pass). A miss is the
     distance between two landings, each scattered about the arm's mean as much as the other, so the

@@ -231,11 +231,7 @@ a heat map axis; tab the heights field; F1 this help."""
             frame.run(job)
             if target is not None:
                 rounds = gather_target.run(job, target)
-                last = rounds[-1]
-                said = "every dot is in" if last.checked_mean_mm is None else \
-                    f"{last.method} checked on dots between: {last.checked_mean_mm:.3f} mm"
-                self.post_message(JobDone(f"gathered to {target:g} mm: every {last.every[0]}, {last.dots} dots; "
-                                          f"{said}"))
+                self.post_message(JobDone(f"gathered to {target:g} mm: {rounds[-1].text()}"))
                 return
             summary = gather.run(job)
             self.post_message(JobDone(f"gathered {summary.points} points ({summary.gathered_now} this run, "

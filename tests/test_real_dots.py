@@ -51,3 +51,20 @@ def test_a_clipboard_edge_in_the_crop_is_not_taken_for_a_blob_over_the_dot():
     crop, label = _crop_at("circle_regular_large", "image01.jpg", 828, 1197)
     det = detect_nearest(crop.grey, (0.6 * label.radius_px, 1.6 * label.radius_px))
     assert det.ok and np.hypot(det.dot.u_px - crop.u_px, det.dot.v_px - crop.v_px) < 2.0, det
+
+
+def test_the_centres_fit_the_boards_grid_as_well_as_opencvs_and_better_than_the_labels():
+    """No labels needed: the 12 dots of one photograph lie on a flat 4 × 3 grid, so their centres
+    must fit one projection of it. The detector's fit no worse than OpenCV's (0.869 against 0.867 px;
+    0.881 before each stretch of rim the fitted light missed was measured against its own light),
+    the hand labels' far worse (1.28 px)."""
+    labels = [lab for lab in R.labels(R.DATA / R.GRID_SET) if lab.image.name == "image01.jpg"]
+    grey = cv2.imread(str(labels[0].image), cv2.IMREAD_GRAYSCALE)
+    rng = np.random.default_rng(0)
+    outcomes = [R.measure(lab, grey, rng) for lab in labels]
+    assert all(o.centre_px is not None for o in outcomes), [o.detail for o in outcomes if o.centre_px is None]
+    nodes = R.grid_nodes(np.array([(lab.u_px, lab.v_px) for lab in labels]))
+    assert len({tuple(n) for n in nodes}) == 12
+    mine, opencv, hand = (R.grid_fit_rms(np.array(c), nodes, grey.shape) for c in (
+        [o.centre_px for o in outcomes], [o.baseline_px for o in outcomes], [(lab.u_px, lab.v_px) for lab in labels]))
+    assert mine <= 1.01 * opencv and mine < 0.8 * hand, (mine, opencv, hand)

@@ -13,10 +13,11 @@ as exactly as a round dot's.
 What is not a clean dot is refused or measured without it: candidates are found against the
 local background (a morphological closing), so gradients, vignetting and dark clutter do not
 hide a dot; pixels nearer a neighbouring blob than this dot count as bare board; the rim is then
-cut into sectors, each with its own radius (a sector in shade against its own light), and fitted
-by a shifted ellipse. Sectors off that fit (glare, dust, a bite) are left out and the centre taken
-from the rest; too many of them is a "rim defect", and a rim with a 3-, 4- or 6-fold shape (a
-square, a cross, a hexagon) is "not round". A board overexposed to full scale by the rim is
+cut into sectors, each with its own radius (against its own light where the fitted light misses
+the board beside it, in shade or not), and fitted by a shifted ellipse. Sectors off that fit
+(glare, dust, a bite) are left out and the centre taken from the rest; too many of them is a
+"rim defect", and a rim with a 3-, 4- or 6-fold shape (a square, a cross, a hexagon) is "not
+round". A board overexposed to full scale by the rim is
 clipped evenly (see `_overexposed`).
 """
 
@@ -66,12 +67,20 @@ SECTOR_OUTLIER_SIGMA = 4.0
 """A sector off the fitted ellipse by more than this many of the sectors' own scatter (and
 SECTOR_OUTLIER_PX) is left out."""
 LIGHT_CHECK_PX, LIGHT_TOLERANCE = 3.0, 0.1
-"""Each sector's board just beyond the band (this wide) must be within this fraction of the light
-fitted around the dot, unless it is as dark as half the dot (then it is a mark, judged by the
-rim's shape). Where it is not (a shadow, a glare: 25 % and more on the photographs, where a clean
-dot's board is within 6 % of the fitted light), the sector is measured against its own light: the
-board just beyond it and the ink just inside it (a shadow dims both alike), and the centre comes
-from the rim's fit, not the moments (which the fitted light misleads there)."""
+"""Each sector's board just beyond the band (this wide) is compared with that ring's level where
+the fitted light holds (its median over the sectors within this fraction of the fitted light: the
+blurred edge's tail still reaches the ring), unless it is as dark as half the dot (then it is a
+mark, judged by the rim's shape). Off by more than this fraction, the sector is in shade or glare
+(25 % and more on the photographs), and the verdicts say so."""
+OWN_LIGHT_SE, OWN_LIGHT_MIN = 4.0, 0.01
+"""A sector whose board is off that level by more than this many of its own standard errors and
+this fraction, with a neighbouring sector off the same way (a stretch of shade or of the light
+surface's miss, not a speck of glare or dust, which the rim's fit leaves out), is measured against
+its own light: the board just beyond it, and the ink just inside it as the lit sectors' ink is to
+the dot's (a shadow dims both alike); the centre then comes from the rim's fit, not the moments
+(which take the fitted light). On the large photographed dots the fitted light misses the board
+along the rim by 1.3 % (median over sectors; 3.3 % p90), and 1 % moves a sector's rim by about
+the band's half width × 1 % / contrast (0.07 px there)."""
 MAX_LEFT_OUT = 1 / 6
 """Leaving out more of the rim than this (60°) is a rim defect, not a measurement."""
 CONSENSUS_TRIES = 80
@@ -315,8 +324,10 @@ def _measure(frame: _Frame, blob: _Blob, blob_map: _BlobMap, radius_range_px: tu
     moments = cu, cv, r
     for _ in range(3):           # with sectors left out or shaded, cut the rim again around the rim's centre
         rim_fit = _rim(uu - np.float32(cu), vv - np.float32(cv), q, r, band, contrast, shape)
+        if (~rim_fit.kept).sum() > MAX_LEFT_OUT * len(rim_fit.kept):
+            break                # no rim to follow: reshaped around the few sectors left, a mark would pass for a dot
         shape = rim_fit.shape
-        if (rim_fit.kept.all() and not rim_fit.unlit.any()) or np.hypot(*rim_fit.shift_px) > RING_SLACK_PX:
+        if (rim_fit.kept.all() and not rim_fit.own.any()) or np.hypot(*rim_fit.shift_px) > RING_SLACK_PX:
             break
         cu, cv, r = cu + rim_fit.shift_px[0], cv + rim_fit.shift_px[1], rim_fit.radius_px
         if np.hypot(*rim_fit.shift_px) < 0.005:
@@ -337,7 +348,7 @@ def _measure(frame: _Frame, blob: _Blob, blob_map: _BlobMap, radius_range_px: tu
                  "a damaged print")
         return Detection(RIM_DEFECT, detail=f"{where}: " + "; ".join(
             part for part, there in ((shade, unlit.any()), (shape, off.any())) if there))
-    if not left_out and not rim_fit.unlit.any():     # a whole, evenly lit rim: the moments' centre and radius
+    if not left_out and not rim_fit.own.any():     # a whole rim under the fitted light: the moments' centre and radius
         cu, cv, r = moments
     dot = Dot(u + cu, v + cv, r, contrast, rim_fit.axis_ratio)
     notes = [f"{left_out} of {n} rim sectors left out (at {rim_fit.describe()})" if left_out else "",
@@ -446,7 +457,9 @@ class _RimFit(NamedTuple):
     kept: np.ndarray
     """Per sector (the first from 0° on), whether it is on the fitted ellipse (and lit)."""
     unlit: np.ndarray
-    """Per sector, whether the board beside it is off the light (LIGHT_TOLERANCE): measured against its own."""
+    """Per sector, whether the board beside it is in shade or glare (LIGHT_TOLERANCE)."""
+    own: np.ndarray
+    """Per sector, whether it was measured against its own light (OWN_LIGHT_SE; every unlit one is)."""
     shift_px: tuple[float, float]
     """The kept rim's centre from the centre the sectors were cut around."""
     radius_px: float
@@ -490,17 +503,29 @@ def _rim(du: np.ndarray, dv: np.ndarray, q: np.ndarray, r: float, band: float, c
     sector = (((np.arctan2(y, x) + np.pi) / (2 * np.pi)) * n).astype(np.intp) % n
     rho0, rho1 = max(r - band - 1.0, 1.0), r + band
 
-    def level(where: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Per sector: the mean of q over `where`, and how many pixels that is."""
+    def level(where: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per sector: the mean of q over `where`, its standard error, and how many pixels that is."""
         counts = np.bincount(sector[where], minlength=n)
-        return np.bincount(sector[where], weights=q[where], minlength=n) / np.maximum(counts, 1), counts
+        mean = np.bincount(sector[where], weights=q[where], minlength=n) / np.maximum(counts, 1)
+        square = np.bincount(sector[where], weights=q[where] ** 2, minlength=n) / np.maximum(counts, 1)
+        return mean, np.sqrt(np.maximum(square - mean ** 2, 0.0) / np.maximum(counts, 1)), counts
 
-    board, n_board = level((d > rho1) & (d <= rho1 + LIGHT_CHECK_PX))
-    unlit = (n_board > 0) & (np.abs(board - 1.0) > LIGHT_TOLERANCE) & (board > 1.0 - 0.5 * contrast)
-    ink, n_ink = level((d < rho0) & (d >= rho0 - LIGHT_CHECK_PX))
+    board, board_se, n_board = level((d > rho1) & (d <= rho1 + LIGHT_CHECK_PX))
+    ink, _, n_ink = level((d < rho0) & (d >= rho0 - LIGHT_CHECK_PX))
+    bare = (n_board > 0) & (board > 1.0 - 0.5 * contrast)
+    # each ring's level where the fitted light holds (the blurred edge's tail still reaches both rings)
+    lit = bare & (np.abs(board - 1.0) <= LIGHT_TOLERANCE)
+    board_lit = float(np.median(board[lit])) if lit.any() else 1.0
+    ink_lit = float(np.median(ink[lit & (n_ink > 0)])) if (lit & (n_ink > 0)).any() else 1.0 - contrast
+    own_light = board / board_lit
+    unlit = bare & (np.abs(own_light - 1.0) > LIGHT_TOLERANCE)
+    off = np.sign(board - board_lit) * (bare & (np.abs(board - board_lit)
+                                                > np.maximum(OWN_LIGHT_SE * board_se, OWN_LIGHT_MIN * board_lit)))
+    own = unlit | (off != 0) & ((np.roll(off, 1) == off) | (np.roll(off, -1) == off))    # a stretch, not a speck
+    own_dark = (1.0 - contrast) * ink / max(ink_lit, 1e-3)                # a shadow dims the ink alike
     sel = (d >= rho0) & (d <= rho1)
-    light = np.where(unlit, board, 1.0)[sector[sel]]
-    dark = np.where(unlit & (n_ink > 0), ink, 1.0 - contrast)[sector[sel]]
+    light = np.where(own, own_light, 1.0)[sector[sel]]
+    dark = np.where(own & (n_ink > 0), own_dark, 1.0 - contrast)[sector[sel]]
     w = np.where(d[sel] < r - band, 1.0, np.clip((light - q[sel]) / np.maximum(light - dark, 1e-3), -0.5, 1.5))
     counts = np.bincount(sector[sel], minlength=n)
     frac = np.bincount(sector[sel], weights=w, minlength=n) / np.maximum(counts, 1)
@@ -511,7 +536,8 @@ def _rim(du: np.ndarray, dv: np.ndarray, q: np.ndarray, r: float, band: float, c
     tol = max(SECTOR_OUTLIER_SIGMA * 1.4826 * float(np.median(np.abs(second))) / np.sqrt(1.5), SECTOR_OUTLIER_PX)
     usable = np.flatnonzero(counts > 0)
     if len(usable) < 7:                                  # the band missed the rim, or the light is unknown
-        return _RimFit(np.zeros(n, dtype=bool), np.roll(unlit, -(n // 2)), (0.0, 0.0), r, shape, 0.0, 0)
+        return _RimFit(np.zeros(n, dtype=bool), np.roll(unlit, -(n // 2)), np.roll(own, -(n // 2)), (0.0, 0.0), r,
+                       shape, 0.0, 0)
     fit = _consensus(M, radii, usable, tol) if n >= RIM_WAVES_SECTORS else None
     if fit is None:                                               # few sectors, or waves no rim has: an ellipse
         fit = _consensus(M[:, :5], radii, usable, tol, waves=False)
@@ -535,8 +561,8 @@ def _rim(du: np.ndarray, dv: np.ndarray, q: np.ndarray, r: float, band: float, c
     turn = np.array([[c, -s], [s, c]])
     new_shape = turn @ np.diag([np.sqrt(ratio), 1.0 / np.sqrt(ratio)]) @ turn.T @ shape
     shift = np.linalg.solve(shape, [a1, b1])
-    return _RimFit(np.roll(kept, -(n // 2)), np.roll(unlit, -(n // 2)), (float(shift[0]), float(shift[1])), R,
-                   new_shape, polygon, fold)
+    return _RimFit(np.roll(kept, -(n // 2)), np.roll(unlit, -(n // 2)), np.roll(own, -(n // 2)),
+                   (float(shift[0]), float(shift[1])), R, new_shape, polygon, fold)
 
 
 def _consensus(M: np.ndarray, radii: np.ndarray, usable: np.ndarray, tol: float,

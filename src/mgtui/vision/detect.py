@@ -17,8 +17,7 @@ cut into sectors, each with its own radius (against its own light where the fitt
 the board beside it, in shade or not), and fitted by a shifted ellipse. Sectors off that fit
 (glare, dust, a bite) are left out and the centre taken from the rest; too many of them is a
 "rim defect", and a rim with a 3-, 4- or 6-fold shape (a square, a cross, a hexagon) is "not
-round". A board overexposed to full scale by the rim is
-clipped evenly (see `_overexposed`).
+round". A board overexposed to full scale by the rim is clipped evenly (see `_overexposed`).
 """
 
 from __future__ import annotations

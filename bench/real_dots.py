@@ -223,45 +223,42 @@ def grid_nodes(centres_px: np.ndarray) -> np.ndarray:
     return best[1]
 
 
-def _projected_centres(p: np.ndarray, nodes_mm: np.ndarray, size_px: float) -> np.ndarray:
+def _projected_centres(p: np.ndarray, nodes_mm: np.ndarray, middle_px: np.ndarray, size_px: float) -> np.ndarray:
     """Image centres of the grid's dots under homography p[:8] (h33 = 1), then a radial term p[8]
-    about p[9:11] (the photo's middle; radius in units of `size_px`, its longer side)."""
+    about `middle_px` (radius in units of `size_px`, the photo's longer side)."""
     Hinv = np.linalg.inv(np.append(p[:8], 1.0).reshape(3, 3))
     out = np.empty((len(nodes_mm), 2))
     for k, (x, y) in enumerate(nodes_mm):
         circle = np.array([[1.0, 0.0, -x], [0.0, 1.0, -y], [-x, -y, x * x + y * y - GRID_DOT_RADIUS_MM ** 2]])
         conic = Hinv.T @ circle @ Hinv
         out[k] = np.linalg.solve(conic[:2, :2], -conic[:2, 2])
-    middle = p[9:11]
-    off = (out - middle) / size_px
-    return middle + off * (1.0 + p[8] * (off ** 2).sum(axis=1))[:, None] * size_px
+    off = (out - middle_px) / size_px
+    return middle_px + off * (1.0 + p[8] * (off ** 2).sum(axis=1))[:, None] * size_px
 
 
 def grid_fit_rms(centres_px: np.ndarray, nodes_mm: np.ndarray, shape: tuple[int, int]) -> float:
     """The rms (px) of the best projection of the grid through `centres_px` (Levenberg–Marquardt
     from the plain homography, the radial term about the photo's middle)."""
     H = cv2.findHomography(nodes_mm.astype(np.float64), centres_px.astype(np.float64), 0)[0]
-    p = np.concatenate([(H / H[2, 2]).ravel()[:8], [0.0, shape[1] / 2.0, shape[0] / 2.0]])
-    size = float(max(shape))
-    free = np.arange(9)                                            # the middle stays where it is
-    scale = np.abs(p[free]) + 1e-6
+    p = np.append((H / H[2, 2]).ravel()[:8], 0.0)
+    middle, size = np.array([shape[1], shape[0]]) / 2.0, float(max(shape))
+    scale = np.abs(p) + 1e-6
 
     def residual(q: np.ndarray) -> np.ndarray:
-        return (_projected_centres(q, nodes_mm, size) - centres_px).ravel()
+        return (_projected_centres(q, nodes_mm, middle, size) - centres_px).ravel()
 
     lam, e = 1e-3, residual(p)
     for _ in range(100):
-        J = np.empty((len(e), len(free)))
-        for k, i in enumerate(free):
+        J = np.empty((len(e), len(p)))
+        for k in range(len(p)):
             step = np.zeros_like(p)
-            step[i] = 1e-6 * scale[k]
-            J[:, k] = (residual(p + step) - e) / step[i] * scale[k]
+            step[k] = 1e-6 * scale[k]
+            J[:, k] = (residual(p + step) - e) / 1e-6           # per unit of scale[k]
         A, g = J.T @ J, J.T @ e
-        trial = p.copy()
-        trial[free] -= np.linalg.solve(A + lam * np.diag(np.diag(A)), g) * scale
+        trial = p - np.linalg.solve(A + lam * np.diag(np.diag(A)), g) * scale
         e_trial = residual(trial)
         if e_trial @ e_trial < e @ e:
-            done = np.abs((trial - p)[free] / scale).max() < 1e-10
+            done = np.abs((trial - p) / scale).max() < 1e-10
             p, e, lam = trial, e_trial, lam * 0.3
             if done:
                 break
